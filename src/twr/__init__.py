@@ -1,0 +1,22 @@
+"""twr: model, controllers, simulation and analysis of two-wheeled self-balancing robots."""
+
+from .controllers import ControlStatus, LFBController, LFBGains, LQRController
+from .params import PRESETS, RobotParams, load_params, preset, save_params
+from .simulate import SimStatus, Trajectory, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ControlStatus",
+    "LFBController",
+    "LFBGains",
+    "LQRController",
+    "PRESETS",
+    "RobotParams",
+    "SimStatus",
+    "Trajectory",
+    "load_params",
+    "preset",
+    "save_params",
+    "simulate",
+]

@@ -1,0 +1,47 @@
+"""The ``twr`` command line. Each command lives in its own module with a ``register``
+function; add new ones to :data:`COMMANDS`."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from .common import CliError, OneLineParser
+
+__all__ = ["main", "COMMANDS"]
+
+#: Modules of this package that define a command (``register(subparsers)``), in help order.
+COMMANDS = ("params_cmd", "simulate_cmd", "region_cmd")
+
+
+def build_parser() -> OneLineParser:
+    parser = OneLineParser(
+        prog="twr",
+        description="Design, verify and simulate controllers for two-wheeled self-balancing "
+        "robots (LFB and LQR).",
+    )
+    from .. import __version__
+
+    parser.add_argument("--version", action="version", version=f"twr {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except CliError as exc:
+        print(f"twr {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # validation errors of the library name the field and range
+        print(f"twr {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

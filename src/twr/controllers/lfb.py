@@ -1,0 +1,271 @@
+"""The Lyapunov-function-based (LFB) law of the paper (eqs. 10-18), in the corrected reading of
+docs/errata.md, with the printed form kept as a named variant.
+
+Every function of the law is pure and works in normalised variables (theta in rad, theta' =
+dtheta/dtau, q' = dq/dtau, tau = t sqrt(g/l)); :class:`LFBController` converts the physical
+state, calls them and returns the wheel torque in N m.
+
+Corrected law (default, ``variant="corrected"``)::
+
+    V0 = 1/2 (k1 cos^2 th - 1) th'^2 + (1 - cos th)/(1+a)                       (eq. 10)
+    beta = sin th (cos th/(1+a) - th'^2),   gamma = (1 - k1 cos^2 th)/(1+a)      (eq. 11)
+    W  = (q' - q'_ref)/(1+a) + k1 th' cos th                                    (eq. 13, corrected)
+    V1 = kd V0 + 1/2 kw W^2                                                     (eq. 12)
+    Z  = kd th' cos th + kw W                                                   (the paper's W')
+    v  = -(kv Z + k1 beta)/gamma                                                (eq. 16)
+    dV1/dtau = -kv Z^2
+
+Printed law (``variant="printed"``): W = (q' - q'_ref + k1 th' cos th)/(1+a), V1 = kd V0 +
+1/2 W^2 and Z = kd th' cos th + W/(1+a), as eqs. 13-16 are printed (kw and kv not used). It
+does not make dV1/dtau = -Z^2: a residual a v W/(1+a)^2 remains.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import THETA, THETADOT, XDOT, pfl_input, to_normalised_speed
+from ..params import RobotParams
+from .base import ControlOutput, ControlStatus, nonfinite_guard
+
+__all__ = [
+    "LFBGains",
+    "LFBController",
+    "VARIANTS",
+    "V0",
+    "beta",
+    "gamma",
+    "W",
+    "Z",
+    "V1",
+    "law_v",
+    "theta_tilde",
+    "k1_for_theta_tilde",
+    "omega0_level",
+    "omega1_level",
+    "DEFAULT_SINGULAR_GUARD",
+]
+
+VARIANTS = ("corrected", "printed")
+
+#: The law reports SINGULAR where |1 - k1 cos^2 theta| (that is |gamma| (1+a)) falls below
+#: this: gamma -> 0 at |theta| = theta_tilde and v = -(kv Z + k1 beta)/gamma overflows there.
+DEFAULT_SINGULAR_GUARD = 1e-3
+
+
+@dataclass(frozen=True)
+class LFBGains:
+    """Gains of the LFB law (dimensionless).
+
+    Parameters
+    ----------
+    k1 : float
+        Shape of V0, > 1; sets the certified tilt theta_tilde = arccos(1/sqrt(k1)).
+    kd : float
+        Weight of V0 in V1, > 0.
+    kv : float
+        Damping gain of the law, > 0 (the paper has 1).
+    kw : float
+        Weight of W^2 in V1, > 0 (the paper's scaling: 1/(1+a)^2).
+    """
+
+    k1: float
+    kd: float
+    kv: float = 1.0
+    kw: float = 1.0
+
+    def __post_init__(self) -> None:
+        checks = {
+            "k1": (1.0, "> 1 (k1 > 1 makes V0 positive definite)"),
+            "kd": (0.0, "> 0"),
+            "kv": (0.0, "> 0"),
+            "kw": (0.0, "> 0"),
+        }
+        for name, (low, rule) in checks.items():
+            value = getattr(self, name)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f"LFB gain {name} must be a finite number {rule}; got {value!r}")
+            if not (math.isfinite(number) and number > low):
+                raise ValueError(f"LFB gain {name} must be a finite number {rule}; got {value!r}")
+            object.__setattr__(self, name, number)
+
+    @classmethod
+    def paper_scaling(cls, params: RobotParams, k1: float, kd: float) -> LFBGains:
+        """The closest consistent reading of the paper: kv = 1, kw = 1/(1+a)^2, so that
+        V1 = kd V0 + 1/2 (W/(1+a))^2."""
+        return cls(k1=k1, kd=kd, kv=1.0, kw=1.0 / (1.0 + params.a) ** 2)
+
+    @property
+    def theta_tilde(self) -> float:
+        """Certified tilt bound arccos(1/sqrt(k1)), rad."""
+        return theta_tilde(self.k1)
+
+
+def theta_tilde(k1: float) -> float:
+    """theta_tilde = arccos(1/sqrt(k1)) (rad): gamma vanishes at |theta| = theta_tilde."""
+    return math.acos(1.0 / math.sqrt(k1))
+
+
+def k1_for_theta_tilde(theta_tilde_rad: float) -> float:
+    """The k1 whose theta_tilde is the given angle (rad, in (0, pi/2)): 1/cos^2."""
+    if not 0.0 < theta_tilde_rad < math.pi / 2:
+        raise ValueError(f"theta_tilde must be in (0, 90) degrees; got {math.degrees(theta_tilde_rad)}")
+    return 1.0 / math.cos(theta_tilde_rad) ** 2
+
+
+def V0(theta, thetap, k1: float, a: float):
+    """Pitch Lyapunov function, eq. 10 (dimensionless)."""
+    c = np.cos(theta)
+    return 0.5 * (k1 * c * c - 1.0) * thetap * thetap + (1.0 - c) / (1.0 + a)
+
+
+def beta(theta, thetap, a: float):
+    """beta = sin(theta) (cos(theta)/(1+a) - theta'^2), eq. 11."""
+    return np.sin(theta) * (np.cos(theta) / (1.0 + a) - thetap * thetap)
+
+
+def gamma(theta, k1: float, a: float):
+    """gamma = (1 - k1 cos^2 theta)/(1+a), eq. 11; negative inside |theta| < theta_tilde."""
+    c = np.cos(theta)
+    return (1.0 - k1 * c * c) / (1.0 + a)
+
+
+def W(qp, theta, thetap, k1: float, a: float, qp_ref: float = 0.0, variant: str = "corrected"):
+    """Auxiliary variable of eq. 13, corrected (default) or as printed."""
+    if variant == "corrected":
+        return (qp - qp_ref) / (1.0 + a) + k1 * thetap * np.cos(theta)
+    if variant == "printed":
+        return (qp - qp_ref + k1 * thetap * np.cos(theta)) / (1.0 + a)
+    raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
+
+
+def V1(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant="corrected"):
+    """Full Lyapunov function, eq. 12: kd V0 + 1/2 kw W^2 (printed: kd V0 + 1/2 W^2)."""
+    w = W(qp, theta, thetap, gains.k1, a, qp_ref, variant)
+    kw = gains.kw if variant == "corrected" else 1.0
+    return gains.kd * V0(theta, thetap, gains.k1, a) + 0.5 * kw * w * w
+
+
+def Z(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant="corrected"):
+    """Z = kd theta' cos(theta) + kw W, the factor with dV1/dtau = Z (k1 beta + v gamma);
+    the paper's "W'" of eqs. 15-16. Printed variant: kd theta' cos(theta) + W/(1+a)."""
+    w = W(qp, theta, thetap, gains.k1, a, qp_ref, variant)
+    kw = gains.kw if variant == "corrected" else 1.0 / (1.0 + a)
+    return gains.kd * thetap * np.cos(theta) + kw * w
+
+
+def law_v(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant="corrected"):
+    """Normalised acceleration command v = -(kv Z + k1 beta)/gamma, eq. 16 (no guard: the
+    caller checks gamma; see :class:`LFBController`). The printed variant uses kv = 1."""
+    z = Z(qp, theta, thetap, gains, a, qp_ref, variant)
+    kv = gains.kv if variant == "corrected" else 1.0
+    return -(kv * z + gains.k1 * beta(theta, thetap, a)) / gamma(theta, gains.k1, a)
+
+
+def omega0_level(k1: float, a: float, constants: str = "corrected") -> float:
+    """Level of Omega_0 (eq. 17): V0 < (1 - cos theta_tilde)/(1+a); the printed constant is
+    1 - cos theta_tilde, which is too large by the factor 1+a."""
+    tt = theta_tilde(k1)
+    if constants == "corrected":
+        return (1.0 - math.cos(tt)) / (1.0 + a)
+    if constants == "printed":
+        return 1.0 - math.cos(tt)
+    raise ValueError(f"constants must be 'corrected' or 'printed'; got {constants!r}")
+
+
+def omega1_level(gains: LFBGains, a: float, constants: str = "corrected") -> float:
+    """Level K of Omega_1 (eq. 18): V1 < kd times the Omega_0 level."""
+    return gains.kd * omega0_level(gains.k1, a, constants)
+
+
+class LFBController:
+    """The LFB law as a controller: physical state (x, xdot, theta, thetadot) and a speed
+    reference (m/s) in, total wheel torque (N m) out.
+
+    Parameters
+    ----------
+    params : RobotParams
+        The robot the law is designed for (its a, delta, b and scales).
+    gains : LFBGains
+    variant : {"corrected", "printed"}
+        The corrected law of docs/errata.md (default) or the law as printed.
+    singular_guard : float
+        The law returns status SINGULAR and torque 0 where |1 - k1 cos^2 theta| is below it.
+    """
+
+    def __init__(
+        self,
+        params: RobotParams,
+        gains: LFBGains,
+        *,
+        variant: str = "corrected",
+        singular_guard: float = DEFAULT_SINGULAR_GUARD,
+    ) -> None:
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
+        if not (math.isfinite(singular_guard) and 0.0 < singular_guard < gains.k1 - 1.0):
+            raise ValueError(
+                f"singular_guard must be in (0, k1 - 1 = {gains.k1 - 1.0:g}); got {singular_guard}"
+            )
+        self.params = params
+        self.gains = gains
+        self.variant = variant
+        self.singular_guard = float(singular_guard)
+        self.name = "LFB" if variant == "corrected" else "LFB (printed)"
+
+    @property
+    def theta_tilde(self) -> float:
+        """Certified tilt bound, rad."""
+        return self.gains.theta_tilde
+
+    def _normalised(self, state, speed_ref):
+        p = self.params
+        state = np.asarray(state, dtype=float)
+        qp = state[..., XDOT] / p.speed_scale
+        thetap = state[..., THETADOT] * p.time_scale
+        return state, qp, state[..., THETA], thetap, to_normalised_speed(p, speed_ref)
+
+    def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
+        p, g = self.params, self.gains
+        state, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
+        c = np.cos(theta)
+        singular = np.abs(1.0 - g.k1 * c * c) < self.singular_guard
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            v = law_v(qp, theta, thetap, g, p.a, qp_ref, self.variant)
+            u = pfl_input(p, theta, thetap, v)
+        torque = np.where(singular, 0.0, u * p.torque_scale)
+        status = np.where(singular, ControlStatus.SINGULAR, ControlStatus.OK)
+        torque, status = nonfinite_guard(state, torque, status)
+        return ControlOutput(torque=torque, status=status.astype(np.int8))
+
+    def singularity_margin(self, state):
+        """|1 - k1 cos^2 theta| minus the guard: the law reports SINGULAR where this is
+        negative (a smooth event function for adaptive integrators)."""
+        c = np.cos(np.asarray(state, dtype=float)[..., THETA])
+        return np.abs(1.0 - self.gains.k1 * c * c) - self.singular_guard
+
+    def lyapunov(self, state, speed_ref: float = 0.0):
+        """V1 at the physical states (dimensionless)."""
+        _, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
+        return V1(qp, theta, thetap, self.gains, self.params.a, qp_ref, self.variant)
+
+    def omega1_level(self, constants: str = "corrected") -> float:
+        """K of Omega_1 for these gains."""
+        return omega1_level(self.gains, self.params.a, constants)
+
+    def in_region(self, state, speed_ref: float = 0.0, constants: str = "corrected"):
+        """True where the state lies in Omega_1: |theta| < theta_tilde and V1 < K.
+
+        With the corrected constants every state in Omega_1 is certified to converge (V1 does
+        not increase and V1 < K keeps |theta| < theta_tilde). ``constants="printed"`` applies
+        the paper's larger level, which certifies states that are not safe.
+        """
+        state = np.asarray(state, dtype=float)
+        inside = np.abs(state[..., THETA]) < self.theta_tilde
+        with np.errstate(invalid="ignore"):
+            return inside & (self.lyapunov(state, speed_ref) < self.omega1_level(constants))

@@ -1,0 +1,137 @@
+"""Linear state feedback on the upright linearisation: LQR (python-control's Riccati solver)
+and pole placement for a given closed-loop polynomial (Ackermann's formula).
+
+The feedback state is z = (xdot - xdot_ref, theta, thetadot) (m/s, rad, rad/s), or with
+``include_position`` z = (x, xdot - xdot_ref, theta, thetadot) (then only zero speed
+references are allowed, since the law regulates x to 0). The torque is T = -K z, N m.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+
+from ..model import THETA, THETADOT, X, XDOT, linearise
+from ..params import RobotParams
+from .base import ControlOutput, ControlStatus, nonfinite_guard
+
+__all__ = ["LQRController", "reduced_linearisation", "lqr_gain", "gain_for_polynomial"]
+
+
+def reduced_linearisation(params: RobotParams, include_position: bool = False):
+    """(A, B) of the linearisation on the feedback state (with or without x)."""
+    A, B = linearise(params)
+    keep = [X, XDOT, THETA, THETADOT] if include_position else [XDOT, THETA, THETADOT]
+    return A[np.ix_(keep, keep)], B[keep, :]
+
+
+def _weights(q, r, n):
+    q = np.atleast_1d(np.asarray(q, dtype=float))
+    Q = np.diag(q) if q.ndim == 1 else q
+    if Q.shape != (n, n):
+        raise ValueError(f"Q must have {n} diagonal entries or be {n}x{n}; got shape {q.shape}")
+    if not np.all(np.isfinite(Q)) or np.any(np.linalg.eigvalsh((Q + Q.T) / 2) < 0):
+        raise ValueError("Q must be finite, symmetric and positive semidefinite")
+    R = float(r)
+    if not (math.isfinite(R) and R > 0):
+        raise ValueError(f"R must be a finite number > 0 (1/(N m)^2); got {r!r}")
+    return Q, np.array([[R]])
+
+
+def lqr_gain(params: RobotParams, q, r, include_position: bool = False):
+    """LQR gain K (1 x n), Riccati solution P and closed-loop eigenvalues.
+
+    Minimises the integral of z' Q z + R T^2 on the linearisation. ``q`` is the diagonal of
+    Q (or the full matrix) in the units of z, ``r`` weights torque in 1/(N m)^2.
+    """
+    A, B = reduced_linearisation(params, include_position)
+    Q, R = _weights(q, r, A.shape[0])
+    K, P, E = control.lqr(A, B, Q, R)
+    return np.asarray(K), np.asarray(P), np.asarray(E)
+
+
+def gain_for_polynomial(params: RobotParams, coefficients, include_position: bool = False):
+    """Gain K whose closed loop A - B K has the given characteristic polynomial.
+
+    ``coefficients`` are highest power first, in physical time (per second), of degree n
+    (3 without position, 4 with); the leading coefficient is normalised away.
+    """
+    A, B = reduced_linearisation(params, include_position)
+    coefficients = np.asarray(coefficients, dtype=float)
+    if coefficients.shape != (A.shape[0] + 1,) or coefficients[0] == 0:
+        raise ValueError(f"need {A.shape[0] + 1} polynomial coefficients with a nonzero lead")
+    poles = np.roots(coefficients / coefficients[0])
+    return np.asarray(control.acker(A, B, poles)).reshape(1, -1)
+
+
+class LQRController:
+    """Linear state feedback T = -K z on the physical state.
+
+    Parameters
+    ----------
+    params : RobotParams
+    K : array (n,)
+        Gain on z, N m per unit of each z component.
+    include_position : bool
+        Whether z includes x (then the speed reference must be 0).
+    P : array (n, n), optional
+        Riccati solution; :meth:`lyapunov` returns z' P z when given.
+    """
+
+    def __init__(self, params: RobotParams, K, *, include_position: bool = False, P=None, name="LQR"):
+        K = np.asarray(K, dtype=float).reshape(-1)
+        n = 4 if include_position else 3
+        if K.shape != (n,) or not np.all(np.isfinite(K)):
+            raise ValueError(f"K must hold {n} finite gains; got {K!r}")
+        self.params = params
+        self.K = K
+        self.include_position = include_position
+        self.P = None if P is None else np.asarray(P, dtype=float)
+        self.name = name
+
+    @classmethod
+    def lqr(cls, params: RobotParams, q=(1.0, 100.0, 1.0), r: float = 1e-2, *,
+            include_position: bool = False) -> LQRController:
+        """LQR on the linearisation with Q = diag(q) (units of z) and R = r (1/(N m)^2)."""
+        K, P, _ = lqr_gain(params, q, r, include_position)
+        ctrl = cls(params, K, include_position=include_position, P=P)
+        ctrl.q, ctrl.r = tuple(np.atleast_1d(q)), float(r)
+        return ctrl
+
+    @classmethod
+    def from_polynomial(cls, params: RobotParams, coefficients, *, include_position=False):
+        """Pole placement: the closed loop has the given characteristic polynomial."""
+        K = gain_for_polynomial(params, coefficients, include_position)
+        return cls(params, K, include_position=include_position, name="linear (placed)")
+
+    def feedback_state(self, state, speed_ref: float = 0.0) -> np.ndarray:
+        """z of the physical states, shape (..., n)."""
+        state = np.asarray(state, dtype=float)
+        cols = [state[..., XDOT] - speed_ref, state[..., THETA], state[..., THETADOT]]
+        if self.include_position:
+            if speed_ref != 0.0:
+                raise ValueError("an LQR with position feedback needs speed_ref = 0 m/s")
+            cols.insert(0, state[..., X])
+        return np.stack(cols, axis=-1)
+
+    def closed_loop_eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of A - B K on the linearisation, 1/s."""
+        A, B = reduced_linearisation(self.params, self.include_position)
+        return np.linalg.eigvals(A - B @ self.K.reshape(1, -1))
+
+    def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
+        z = self.feedback_state(state, speed_ref)
+        with np.errstate(invalid="ignore", over="ignore"):
+            torque = -(z @ self.K)
+        status = np.full(torque.shape, ControlStatus.OK, dtype=np.int8)
+        torque, status = nonfinite_guard(np.asarray(state, dtype=float), torque, status)
+        return ControlOutput(torque=torque, status=status.astype(np.int8))
+
+    def lyapunov(self, state, speed_ref: float = 0.0):
+        """Cost-to-go z' P z of the LQR (NaN for a placed gain without P)."""
+        z = self.feedback_state(state, speed_ref)
+        if self.P is None:
+            return np.full(z.shape[:-1], np.nan)
+        return np.einsum("...i,ij,...j->...", z, self.P, z)

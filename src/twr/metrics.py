@@ -1,0 +1,137 @@
+"""Performance metrics of one trajectory, each a small documented function of sampled signals.
+
+Signals are 1-D arrays over the sample times ``t`` (s); trailing NaN (after a member ended)
+are ignored. Integrals use the trapezoidal rule on the samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .simulate import SimStatus, Trajectory
+
+__all__ = [
+    "SETTLING_BAND",
+    "settling_time",
+    "settling_time_pitch",
+    "settling_time_speed",
+    "overshoot_pct",
+    "ise",
+    "peak_abs",
+    "torque_energy",
+    "rms_error",
+    "summary",
+]
+
+#: Half-width of the settling band as a fraction of the size of the transient.
+SETTLING_BAND = 0.02
+
+
+def _valid(t, y):
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    keep = np.isfinite(y)
+    return t[keep], y[keep]
+
+
+def settling_time(t, y, target: float, *, band: float = SETTLING_BAND) -> float:
+    """First time after which ``y`` stays within ``band`` times the transient size of
+    ``target`` until the last sample, s.
+
+    The transient size is |y(0) - target|. When it is zero (the signal starts on its target,
+    as the speed does under a zero speed reference from rest) it is the largest excursion
+    max |y - target| instead, so the band is 2 % of the peak deviation; a signal that never
+    leaves its target settles at t = 0. Returns NaN when the signal has not settled by the
+    last sample (or ends before the horizon).
+    """
+    t, y = _valid(t, y)
+    if y.size == 0:
+        return math.nan
+    error = np.abs(y - target)
+    size = error[0] if error[0] > 0 else float(np.max(error))
+    if size == 0:
+        return 0.0
+    outside = np.nonzero(error > band * size)[0]
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    if last == len(t) - 1:
+        return math.nan
+    return float(t[last + 1])
+
+
+def settling_time_pitch(traj: Trajectory, band: float = SETTLING_BAND) -> float:
+    """2 % settling time of the pitch towards the upright (theta = 0), s."""
+    if traj.status != SimStatus.COMPLETED:
+        return math.nan
+    return settling_time(traj.t, traj.theta, 0.0, band=band)
+
+
+def settling_time_speed(traj: Trajectory, band: float = SETTLING_BAND) -> float:
+    """2 % settling time of the wheel speed towards the speed reference, s."""
+    if traj.status != SimStatus.COMPLETED:
+        return math.nan
+    return settling_time(traj.t, traj.xdot, traj.meta["speed_ref"], band=band)
+
+
+def overshoot_pct(y, target: float = 0.0) -> float:
+    """Largest excursion past ``target`` on the side opposite to the start, in percent of
+    the initial distance |y(0) - target| (0 when the signal never crosses; NaN for a zero
+    initial distance)."""
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    start = y[0] - target
+    if start == 0:
+        return math.nan
+    past = -np.sign(start) * (y - target)
+    return float(max(0.0, np.max(past)) / abs(start) * 100.0)
+
+
+def ise(t, y, target: float = 0.0) -> float:
+    """Integral of the squared error (y - target)^2 dt, in (unit of y)^2 s."""
+    t, y = _valid(t, y)
+    return float(np.trapezoid((y - target) ** 2, t)) if y.size > 1 else 0.0
+
+
+def peak_abs(y) -> float:
+    """Largest |y| over the valid samples."""
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    return float(np.max(np.abs(y))) if y.size else math.nan
+
+
+def torque_energy(t, torque) -> float:
+    """Integral of T^2 dt, N^2 m^2 s (a proxy of the motors' copper losses)."""
+    return ise(t, torque, 0.0)
+
+
+def rms_error(t, y, target: float) -> float:
+    """Root-mean-square of y - target over the valid span, in the unit of y."""
+    t, y = _valid(t, y)
+    if y.size < 2 or t[-1] == t[0]:
+        return math.nan
+    return math.sqrt(ise(t, y, target) / (t[-1] - t[0]))
+
+
+def summary(traj: Trajectory) -> dict[str, float | str]:
+    """Every metric of one trajectory under the names the CLI and reports use."""
+    ref = traj.meta["speed_ref"]
+    theta_end = traj.theta[np.isfinite(traj.theta)]
+    speed_end = traj.xdot[np.isfinite(traj.xdot)]
+    return {
+        "status": SimStatus(traj.status).name.lower(),
+        "message": traj.message,
+        "settling_time_pitch_s": settling_time_pitch(traj),
+        "settling_time_speed_s": settling_time_speed(traj),
+        "overshoot_pitch_pct": overshoot_pct(traj.theta),
+        "ise_pitch_rad2s": ise(traj.t, traj.theta),
+        "peak_torque_Nm": peak_abs(traj.torque),
+        "initial_torque_Nm": float(traj.torque[0]),
+        "torque_energy_N2m2s": torque_energy(traj.t, traj.torque),
+        "speed_rms_error_m_s": rms_error(traj.t, traj.xdot, ref),
+        "final_pitch_error_deg": math.degrees(float(theta_end[-1])) if theta_end.size else math.nan,
+        "final_speed_error_m_s": float(speed_end[-1] - ref) if speed_end.size else math.nan,
+        "end_time_s": float(traj.end_time),
+    }

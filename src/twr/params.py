@@ -1,0 +1,177 @@
+"""Physical parameters of a two-wheeled robot, in SI units, validated on construction.
+
+The symbols follow eqs. 1-2 of the paper (Table I for the preset ``paper``). Derived groups
+(a, delta, b and the time, speed and torque scales of the normalisation) are computed, never
+stored, so they cannot drift from the parameters they come from.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+__all__ = ["RobotParams", "PRESETS", "preset", "load_params", "save_params"]
+
+
+def _spec(unit: str, doc: str, low: float = 0.0, high: float = math.inf):
+    return field(metadata={"unit": unit, "doc": doc, "low": low, "high": high})
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Planar model parameters of a wheeled inverted pendulum (eqs. 1-2 of the paper).
+
+    ``m`` and ``I`` are both wheels together (the total wheel mass and the total wheel
+    inertia about the axle), as eq. 2 is written; the torque ``T`` of the controllers is the
+    total torque of both motors.
+
+    Parameters
+    ----------
+    M : float
+        Body (intermediate body) mass, kg.
+    m : float
+        Mass of both wheels together, kg.
+    I : float
+        Moment of inertia of both wheels together about the axle (including gearbox and
+        transmission), kg m^2.
+    Ip : float
+        Body moment of inertia about the axle-parallel axis through its centre of mass, kg m^2.
+    l : float
+        Height of the body's centre of mass above the axle, m.
+    r : float
+        Wheel radius, m.
+    g : float
+        Gravitational acceleration, m/s^2.
+
+    Raises
+    ------
+    ValueError
+        If any value is not a finite number inside its allowed range; the message names the
+        field, its unit and the range.
+    """
+
+    M: float = _spec("kg", "body mass", 0.0, 1.0e4)
+    m: float = _spec("kg", "mass of both wheels", 0.0, 1.0e4)
+    I: float = _spec("kg m^2", "inertia of both wheels about the axle", 0.0, 1.0e3)
+    Ip: float = _spec("kg m^2", "body inertia about its centre of mass", 0.0, 1.0e4)
+    l: float = _spec("m", "centre-of-mass height above the axle", 0.0, 100.0)
+    r: float = _spec("m", "wheel radius", 0.0, 10.0)
+    g: float = _spec("m/s^2", "gravitational acceleration", 0.0, 100.0)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            low, high, unit = f.metadata["low"], f.metadata["high"], f.metadata["unit"]
+            allowed = f"a finite number in ({low:g}, {high:g}] {unit}"
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"{f.name} ({f.metadata['doc']}, {unit}) must be {allowed}; got {value!r}"
+                ) from None
+            if not (math.isfinite(number) and low < number <= high):
+                raise ValueError(
+                    f"{f.name} ({f.metadata['doc']}, {unit}) must be {allowed}; got {value!r}"
+                )
+            object.__setattr__(self, f.name, number)
+
+    # Derived groups of the normalisation (derivation section 2).
+    @property
+    def a(self) -> float:
+        """Body inertia ratio Ip / (M l^2), dimensionless."""
+        return self.Ip / (self.M * self.l**2)
+
+    @property
+    def delta(self) -> float:
+        """Wheel-to-body mass ratio m / M, dimensionless."""
+        return self.m / self.M
+
+    @property
+    def b(self) -> float:
+        """Wheel inertia ratio I / (M r^2), dimensionless."""
+        return self.I / (self.M * self.r**2)
+
+    @property
+    def time_scale(self) -> float:
+        """Seconds per unit of normalised time, sqrt(l / g), s."""
+        return math.sqrt(self.l / self.g)
+
+    @property
+    def speed_scale(self) -> float:
+        """Metres per second per unit of normalised speed q', sqrt(g l), m/s."""
+        return math.sqrt(self.g * self.l)
+
+    @property
+    def torque_scale(self) -> float:
+        """Newton metres per unit of normalised input u, M g r, N m."""
+        return self.M * self.g * self.r
+
+    def derived(self) -> dict[str, float]:
+        """The derived groups under the names the CLI and reports use."""
+        return {
+            "a": self.a,
+            "delta": self.delta,
+            "b": self.b,
+            "time_scale_s": self.time_scale,
+            "speed_scale_m_s": self.speed_scale,
+            "torque_scale_Nm": self.torque_scale,
+        }
+
+    def to_dict(self) -> dict[str, float]:
+        """The seven parameters, SI units, keyed by field name."""
+        return asdict(self)
+
+    def replace(self, **changes: float) -> RobotParams:
+        """A copy with some fields changed (validated again)."""
+        return RobotParams(**{**self.to_dict(), **changes})
+
+    @staticmethod
+    def field_specs() -> dict[str, dict]:
+        """Unit, description and allowed open-closed range (low, high] of each field."""
+        return {f.name: dict(f.metadata) for f in fields(RobotParams)}
+
+
+#: Table I of the paper, with g = 9.81 m/s^2.
+PRESETS: dict[str, RobotParams] = {
+    "paper": RobotParams(M=43.0, m=2.80, I=0.09, Ip=1.30, l=0.19, r=0.20, g=9.81),
+}
+
+
+def preset(name: str) -> RobotParams:
+    """A named parameter set; raises ``ValueError`` listing the known names."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"preset must be one of {sorted(PRESETS)}; got {name!r}") from None
+
+
+def load_params(path: str | Path) -> RobotParams:
+    """Read parameters from a TOML file with the field names as keys (SI units).
+
+    Keys may sit at the top level or under a ``[robot]`` table; missing keys take the values
+    of the ``paper`` preset, unknown keys raise ``ValueError``.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"robot file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"robot file {path} is not valid TOML: {exc}") from None
+    data = data.get("robot", data)
+    known = {f.name for f in fields(RobotParams)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"robot file {path}: unknown keys {unknown}; allowed {sorted(known)}")
+    return PRESETS["paper"].replace(**data)
+
+
+def save_params(params: RobotParams, path: str | Path) -> None:
+    """Write parameters as TOML under a ``[robot]`` table, with units as comments."""
+    specs = RobotParams.field_specs()
+    lines = ["[robot]"]
+    for name, value in params.to_dict().items():
+        lines.append(f"{name} = {value!r}  # {specs[name]['unit']}, {specs[name]['doc']}")
+    Path(path).write_text("\n".join(lines) + "\n")
