@@ -1,0 +1,23 @@
+"""Every numerical tolerance of the test suite, each with the reason for its size."""
+
+#: Two evaluations of the same formula in double precision (rounding of ~10 operations).
+SAME_FORMULA = 1e-12
+#: Two algebraically equal formulations (dimensional vs normalised, Cramer vs solve):
+#: different operation order, a few ulps times the condition of the 2x2 mass matrix.
+EQUIVALENT_FORMULATIONS = 1e-10
+#: Same algorithm in C and Python (same operation order, libm may differ by an ulp).
+C_VS_PYTHON = 1e-12
+#: Float (single-precision) C build against the double reference, relative.
+FLOAT_BUILD = 1e-5
+#: RK4 at dt = 1 ms against DOP853 at rtol 1e-10 over a few seconds of a smooth closed loop:
+#: the RK4 global error is C dt^4 with C of order 1e2 for this stiff-ish loop.
+RK4_VS_REFERENCE = 1e-6
+#: Monotonicity of V1 along RK4 steps: V1 may rise by the local truncation error only.
+V1_INCREASE = 1e-9
+#: Lyapunov identity V1(t) - V1(0) + integral kv Z^2 dtau, with trapezoidal quadrature of the
+#: integral on a 1 ms grid (quadrature error ~ dt^2 |d^2 Z^2/dt^2| T).
+V1_IDENTITY = 1e-5
+#: Relative energy drift of RK4 at dt = 1 ms over 5 s unforced.
+ENERGY_DRIFT = 1e-8
+#: Riccati residual relative to the size of the terms.
+RICCATI_RESIDUAL = 1e-9
