@@ -1,0 +1,331 @@
+/**
+ * @file twr.h
+ * @brief libtwr: the LFB and LQR laws, the plant of eqs. 1-2 and batch rollouts of a
+ *        two-wheeled self-balancing robot (wheeled inverted pendulum), in C99.
+ *
+ * The Python package `twr` is the oracle: every function here mirrors one of it and is
+ * tested against vectors that Python writes (tests/vectors/).
+ *
+ * Conventions
+ * - Precision: one typedef, ::twr_real, double by default, float when the library is
+ *   compiled with `-DTWR_USE_FLOAT` (microcontrollers with a single-precision FPU).
+ * - State layout (physical, SI): index ::TWR_X wheel travel x (m, + forward), ::TWR_XDOT
+ *   wheel speed (m/s), ::TWR_THETA pitch from the upright (rad, + leaning forward),
+ *   ::TWR_THETADOT pitch rate (rad/s). Torque T is the total of both wheels, N m.
+ * - Every struct is owned by the caller; `*_init` validates and fills it, the other
+ *   functions only read it. Nothing allocates, prints, exits or keeps global state.
+ * - Control laws return a ::twr_ctrl_status and always write a finite torque (0 when the
+ *   status is not ::TWR_CTRL_OK).
+ * - The core files (everything but twr_rollout_parallel()) use no threads, so the library
+ *   also builds for WebAssembly and bare-metal targets.
+ */
+#ifndef TWR_TWR_H
+#define TWR_TWR_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#ifdef TWR_USE_FLOAT
+/** Real type of the library: float in this build. */
+typedef float twr_real;
+#else
+/** Real type of the library: double in this build. */
+typedef double twr_real;
+#endif
+
+/** Version of the library (matches the Python package). */
+#define TWR_VERSION "0.1.0"
+
+/* cffi-begin (the declarations below are read by the Python binding) */
+
+/** Index of each state component (layout of twr.model). */
+enum twr_state_index {
+    TWR_X = 0,        /**< wheel travel x, m */
+    TWR_XDOT = 1,     /**< wheel speed, m/s */
+    TWR_THETA = 2,    /**< pitch from the upright, rad */
+    TWR_THETADOT = 3, /**< pitch rate, rad/s */
+    TWR_STATE_SIZE = 4
+};
+
+/** Status of one evaluation of a control law (= Python `ControlStatus`). */
+typedef enum twr_ctrl_status {
+    TWR_CTRL_OK = 0,        /**< torque valid */
+    TWR_CTRL_SINGULAR = 1,  /**< LFB within its guard of |theta| = theta_tilde; torque 0 */
+    TWR_CTRL_NONFINITE = 2  /**< NaN/inf in the state or the torque; torque 0 */
+} twr_ctrl_status;
+
+/** How a rollout member ended (= Python `SimStatus`). */
+typedef enum twr_sim_status {
+    TWR_SIM_COMPLETED = 0, /**< reached the horizon */
+    TWR_SIM_FELL = 1,      /**< |theta| reached the fall angle */
+    TWR_SIM_SINGULAR = 2,  /**< the control law reported its singularity */
+    TWR_SIM_NONFINITE = 3  /**< state or torque became NaN or infinite */
+} twr_sim_status;
+
+/** Error codes of the init and rollout functions (0 is success, errors are negative). */
+typedef enum twr_error {
+    TWR_OK = 0,
+    TWR_ERR_NULL = -1,       /**< a required pointer was NULL */
+    TWR_ERR_PARAM = -2,      /**< a robot parameter is not finite or out of its range */
+    TWR_ERR_GAIN = -3,       /**< a gain is not finite or out of its range */
+    TWR_ERR_GUARD = -4,      /**< the singular guard is not in (0, k1 - 1) */
+    TWR_ERR_VARIANT = -5,    /**< unknown LFB variant or controller kind */
+    TWR_ERR_CONFIG = -6,     /**< a rollout setting is out of range */
+    TWR_ERR_THREADS = -7     /**< threads could not be started */
+} twr_error;
+
+/** Which reading of eqs. 13-16 the LFB law uses (see docs/errata.md). */
+typedef enum twr_lfb_variant {
+    TWR_LFB_CORRECTED = 0, /**< W = (q'-q'_ref)/(1+a) + k1 th' cos th, dV1/dtau = -kv Z^2 */
+    TWR_LFB_PRINTED = 1    /**< the law as printed (kv, kw unused), kept for comparison */
+} twr_lfb_variant;
+
+/** Kind of controller held by a ::twr_controller. */
+typedef enum twr_controller_kind {
+    TWR_CONTROLLER_LFB = 0,
+    TWR_CONTROLLER_LQR = 1
+} twr_controller_kind;
+
+/** Robot parameters (SI) and the derived groups of the normalisation. Fill with
+ *  twr_params_init(); the derived members are computed there, never set by hand. */
+typedef struct twr_params {
+    twr_real M;  /**< body mass, kg */
+    twr_real m;  /**< mass of both wheels, kg */
+    twr_real I;  /**< inertia of both wheels about the axle, kg m^2 */
+    twr_real Ip; /**< body inertia about its centre of mass, kg m^2 */
+    twr_real l;  /**< centre-of-mass height above the axle, m */
+    twr_real r;  /**< wheel radius, m */
+    twr_real g;  /**< gravitational acceleration, m/s^2 */
+    /* derived */
+    twr_real a;            /**< Ip / (M l^2), 1 */
+    twr_real delta;        /**< m / M, 1 */
+    twr_real b;            /**< I / (M r^2), 1 */
+    twr_real time_scale;   /**< sqrt(l/g), s per unit of normalised time */
+    twr_real speed_scale;  /**< sqrt(g l), m/s per unit of q' */
+    twr_real torque_scale; /**< M g r, N m per unit of u */
+    /* products of eqs. 1-2 in the operation order of twr.model.accelerations */
+    twr_real Ml;     /**< M l, kg m */
+    twr_real Ml2_Ip; /**< M l l + Ip, kg m^2 */
+    twr_real a21;    /**< r (M + m) + I / r, kg m */
+    twr_real Mlr;    /**< M l r, kg m^2 */
+    twr_real Mgl;    /**< M g l, N m */
+} twr_params;
+
+/** Gains of the LFB law (dimensionless). */
+typedef struct twr_lfb_gains {
+    twr_real k1; /**< shape of V0, > 1; theta_tilde = arccos(1/sqrt(k1)) */
+    twr_real kd; /**< weight of V0 in V1, > 0 */
+    twr_real kv; /**< damping gain, > 0 */
+    twr_real kw; /**< weight of W^2 in V1, > 0 */
+} twr_lfb_gains;
+
+/** An LFB controller: the design robot, gains, variant, guard and derived constants.
+ *  Fill with twr_lfb_init(). */
+typedef struct twr_lfb {
+    twr_params params;       /**< robot the law is designed for */
+    twr_lfb_gains gains;     /**< gains */
+    int variant;             /**< a ::twr_lfb_variant */
+    twr_real singular_guard; /**< SINGULAR where |1 - k1 cos^2 theta| < guard, 1 */
+    twr_real theta_tilde;    /**< arccos(1/sqrt(k1)), rad */
+    twr_real omega1_level;   /**< K of Omega_1 = kd (1 - cos theta_tilde)/(1+a), 1 */
+} twr_lfb;
+
+/** Linear state feedback T = -K z, z = (xdot - xdot_ref, theta, thetadot) or, with
+ *  position, z = (x, xdot - xdot_ref, theta, thetadot). Fill with twr_lqr_init(). */
+typedef struct twr_lqr {
+    twr_real K[4];        /**< gains on z: N m per m, per m/s, per rad, per rad/s */
+    int include_position; /**< 1 when z includes x (then use a zero speed reference) */
+} twr_lqr;
+
+/** A controller of either kind, for the rollout. Fill with twr_controller_lfb() or
+ *  twr_controller_lqr(). */
+typedef struct twr_controller {
+    int kind; /**< a ::twr_controller_kind */
+    twr_lfb lfb;
+    twr_lqr lqr;
+} twr_controller;
+
+/** Settings of a rollout (mirror the keywords of twr.simulate.simulate). */
+typedef struct twr_rollout_config {
+    twr_real dt;           /**< RK4 step, s, > 0 */
+    long n_steps;          /**< number of RK4 steps (horizon = n_steps dt), >= 1 */
+    twr_real speed_ref;    /**< speed reference, m/s, finite */
+    twr_real torque_limit; /**< |T| <= torque_limit, N m; 0 means no limit */
+    long hold_steps;       /**< sampled control: hold the torque this many steps; 0 =
+                                continuous (the law evaluated at every RK4 stage) */
+    long record_every;     /**< keep every record_every-th step in the output, >= 1 */
+    twr_real fall_angle;   /**< |theta| at which a member has fallen, rad, > 0 */
+} twr_rollout_config;
+
+/** Caller-owned output arrays of a rollout; any pointer may be NULL. n_rec is
+ *  twr_rollout_n_records(). Samples after a member's end are NaN (saturated 0). */
+typedef struct twr_rollout_output {
+    twr_real *states;         /**< [n][n_rec][4] physical states at the samples */
+    twr_real *torques;        /**< [n][n_rec] torque applied from each sample on, N m */
+    unsigned char *saturated; /**< [n][n_rec] 1 where the torque limit was active */
+    int *status;              /**< [n] ::twr_sim_status of each member */
+    long *end_step;           /**< [n] step of each member's end (end time = end_step dt) */
+    twr_real *final_state;    /**< [n][4] state at each member's end */
+} twr_rollout_output;
+
+/** Precision of this build.
+ *  @return 64 for the double build, 32 for the float build (bits of ::twr_real). */
+int twr_precision_bits(void);
+
+/** Message of an error code. @param code a ::twr_error. @return static text, never NULL. */
+const char *twr_error_message(int code);
+
+/** Message of a control status. @param status a ::twr_ctrl_status. @return static text. */
+const char *twr_ctrl_status_message(int status);
+
+/** Message of a rollout status. @param status a ::twr_sim_status. @return static text. */
+const char *twr_sim_status_message(int status);
+
+/** Validate robot parameters and compute the derived groups (ranges of
+ *  twr.params.RobotParams: each value finite in (0, high]).
+ *  @param p   output, caller-owned
+ *  @param M   body mass, kg, (0, 1e4]
+ *  @param m   mass of both wheels, kg, (0, 1e4]
+ *  @param I   inertia of both wheels about the axle, kg m^2, (0, 1e3]
+ *  @param Ip  body inertia about its centre of mass, kg m^2, (0, 1e4]
+ *  @param l   centre-of-mass height above the axle, m, (0, 100]
+ *  @param r   wheel radius, m, (0, 10]
+ *  @param g   gravitational acceleration, m/s^2, (0, 100]
+ *  @return ::TWR_OK, ::TWR_ERR_NULL or ::TWR_ERR_PARAM (p is then left unchanged). */
+int twr_params_init(twr_params *p, twr_real M, twr_real m, twr_real I, twr_real Ip,
+                    twr_real l, twr_real r, twr_real g);
+
+/** Physical state to normalised state (q, q', theta, theta'): q = x/l, q' = xdot/sqrt(g l),
+ *  theta' = thetadot sqrt(l/g).
+ *  @param p robot  @param state physical state (m, m/s, rad, rad/s)
+ *  @param nstate output, normalised state (1, 1, rad, 1). */
+void twr_to_normalised_state(const twr_params *p, const twr_real state[4], twr_real nstate[4]);
+
+/** Inverse of twr_to_normalised_state().
+ *  @param p robot @param nstate normalised state @param state output, physical state (SI). */
+void twr_to_physical_state(const twr_params *p, const twr_real nstate[4], twr_real state[4]);
+
+/** Normalised input u that makes q'' = v (eq. 5 with q'' replaced by v).
+ *  @param p robot @param theta pitch, rad @param thetap theta' (1) @param v q'' (1)
+ *  @return u = T/(M g r), 1. */
+twr_real twr_pfl_input(const twr_params *p, twr_real theta, twr_real thetap, twr_real v);
+
+/** Set up an LFB controller.
+ *  @param c output, caller-owned
+ *  @param p robot the law is designed for (from twr_params_init())
+ *  @param gains k1 > 1, kd, kv, kw > 0 (finite)
+ *  @param variant a ::twr_lfb_variant
+ *  @param singular_guard in (0, k1 - 1), 1 (the Python default is 1e-3)
+ *  @return ::TWR_OK or a negative ::twr_error (c is then left unchanged). */
+int twr_lfb_init(twr_lfb *c, const twr_params *p, const twr_lfb_gains *gains, int variant,
+                 twr_real singular_guard);
+
+/** theta_tilde = arccos(1/sqrt(k1)), rad (NaN unless k1 > 1). @param k1 gain k1, 1. */
+twr_real twr_lfb_theta_tilde(twr_real k1);
+
+/** The LFB law: torque for a physical state.
+ *  @param c controller from twr_lfb_init()
+ *  @param state physical state (m, m/s, rad, rad/s)
+ *  @param speed_ref speed reference, m/s
+ *  @param torque output, total wheel torque, N m; 0 unless the status is ::TWR_CTRL_OK
+ *  @return ::TWR_CTRL_OK, ::TWR_CTRL_SINGULAR (|1 - k1 cos^2 theta| < guard) or
+ *          ::TWR_CTRL_NONFINITE (NaN/inf in the state or in the computed torque). */
+twr_ctrl_status twr_lfb_control(const twr_lfb *c, const twr_real state[4], twr_real speed_ref,
+                                twr_real *torque);
+
+/** The normalised acceleration command v = -(kv Z + k1 beta)/gamma of eq. 16, without
+ *  guard (it overflows at |theta| = theta_tilde).
+ *  @param c controller @param nstate normalised state (q, q', theta, theta')
+ *  @param qp_ref normalised speed reference q'_ref @return v, 1. */
+twr_real twr_lfb_v(const twr_lfb *c, const twr_real nstate[4], twr_real qp_ref);
+
+/** V1 = kd V0 + kw W^2 / 2 at a physical state (printed variant: kd V0 + W^2/2).
+ *  @param c controller @param state physical state (SI) @param speed_ref m/s
+ *  @return V1, 1 (NaN for a non-finite state). */
+twr_real twr_lfb_v1(const twr_lfb *c, const twr_real state[4], twr_real speed_ref);
+
+/** The Omega_1 monitor: is this state still certified to converge?
+ *  @param c controller @param state physical state (SI) @param speed_ref m/s
+ *  @return 1 when |theta| < theta_tilde and V1 < omega1_level (corrected constants),
+ *          0 otherwise (also for a non-finite state). */
+int twr_lfb_in_region(const twr_lfb *c, const twr_real state[4], twr_real speed_ref);
+
+/** Set up a linear state feedback.
+ *  @param c output @param K 3 gains (or 4 with position): N m per (m,) m/s, rad, rad/s
+ *  @param include_position 0 or 1
+ *  @return ::TWR_OK, ::TWR_ERR_NULL or ::TWR_ERR_GAIN (a non-finite gain). */
+int twr_lqr_init(twr_lqr *c, const twr_real *K, int include_position);
+
+/** The linear law T = -K z.
+ *  @param c controller @param state physical state (SI) @param speed_ref m/s
+ *  @param torque output, N m; 0 unless the status is ::TWR_CTRL_OK
+ *  @return ::TWR_CTRL_OK or ::TWR_CTRL_NONFINITE. */
+twr_ctrl_status twr_lqr_control(const twr_lqr *c, const twr_real state[4], twr_real speed_ref,
+                                twr_real *torque);
+
+/** Wrap an LFB controller for the rollout. @param out output @param lfb initialised law
+ *  @return ::TWR_OK or ::TWR_ERR_NULL. */
+int twr_controller_lfb(twr_controller *out, const twr_lfb *lfb);
+
+/** Wrap a linear controller for the rollout. @param out output @param lqr initialised law
+ *  @return ::TWR_OK or ::TWR_ERR_NULL. */
+int twr_controller_lqr(twr_controller *out, const twr_lqr *lqr);
+
+/** Evaluate the wrapped law. @param c controller @param state physical state (SI)
+ *  @param speed_ref m/s @param torque output, N m @return a ::twr_ctrl_status. */
+twr_ctrl_status twr_control(const twr_controller *c, const twr_real state[4],
+                            twr_real speed_ref, twr_real *torque);
+
+/** Time derivative of the physical state, eqs. 1-2 solved by Cramer's rule.
+ *  @param p plant @param state (m, m/s, rad, rad/s) @param torque total wheel torque, N m
+ *  @param dstate output (m/s, m/s^2, rad/s, rad/s^2); may alias state. */
+void twr_dynamics(const twr_params *p, const twr_real state[4], twr_real torque,
+                  twr_real dstate[4]);
+
+/** One classical RK4 step with the torque held over the step.
+ *  @param p plant @param state (SI) @param torque N m @param dt step, s
+ *  @param out output state after dt (SI); may alias state. */
+void twr_rk4_step(const twr_params *p, const twr_real state[4], twr_real torque, twr_real dt,
+                  twr_real out[4]);
+
+/** Number of samples per member in a rollout's output: n_steps / record_every + 1.
+ *  @param cfg settings @return count, or 0 for invalid settings. */
+long twr_rollout_n_records(const twr_rollout_config *cfg);
+
+/** Batch rollout of the closed loop from n initial states: fixed-step RK4 with
+ *  saturation, continuous or sampled control and decimated output, with exactly the
+ *  semantics and operation order of twr.simulate's numpy engine. Members are integrated
+ *  in SIMD lanes and a member that ends frees its lane for the next one.
+ *  @param plant plant parameters @param ctrl controller @param cfg settings
+ *  @param n number of members @param x0 [n][4] initial states (SI)
+ *  @param out caller-owned outputs (pointers may be NULL)
+ *  @return ::TWR_OK, ::TWR_ERR_NULL, ::TWR_ERR_CONFIG or ::TWR_ERR_VARIANT. */
+int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
+                const twr_rollout_config *cfg, size_t n, const twr_real *x0,
+                twr_rollout_output *out);
+
+/** The same rollout as a plain scalar loop (one member at a time, one state at a time,
+ *  through twr_control() and twr_dynamics()): the baseline the batch is measured and
+ *  tested against. Arguments and result as twr_rollout(). */
+int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
+                       const twr_rollout_config *cfg, size_t n, const twr_real *x0,
+                       twr_rollout_output *out);
+
+/** twr_rollout() split over threads (contiguous chunks of members; results identical to
+ *  twr_rollout()). Not part of the core: built from rollout_threads.c where pthreads
+ *  exist. @param n_threads >= 1 (1 runs in the caller's thread)
+ *  @return as twr_rollout(), or ::TWR_ERR_THREADS. */
+int twr_rollout_parallel(const twr_params *plant, const twr_controller *ctrl,
+                         const twr_rollout_config *cfg, size_t n, const twr_real *x0,
+                         twr_rollout_output *out, int n_threads);
+
+/* cffi-end */
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TWR_TWR_H */
