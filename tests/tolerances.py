@@ -21,3 +21,5 @@ V1_IDENTITY = 1e-5
 ENERGY_DRIFT = 1e-8
 #: Riccati residual relative to the size of the terms.
 RICCATI_RESIDUAL = 1e-9
+#: Central finite differences with h = 1e-6: truncation ~h^2, rounding ~eps/h = 1e-10.
+FINITE_DIFFERENCE = 1e-6

@@ -24,8 +24,9 @@ def use_symlog_if_wide(ax, values, decades: float = 2.0) -> None:
         ax.set_yscale("symlog", linthresh=max(float(np.percentile(v, 50)), 1e-6))
 
 
-def plot_transient(trajectories: list[Trajectory], labels: list[str] | None = None,
-                   title: str | None = None) -> Figure:
+def plot_transient(
+    trajectories: list[Trajectory], labels: list[str] | None = None, title: str | None = None
+) -> Figure:
     """Pitch, pitch rate, speed (with its reference) and torque against time, one line per
     trajectory, in a 2x2 grid."""
     labels = labels or [t.meta.get("controller", f"run {i}") for i, t in enumerate(trajectories)]

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .controllers.base import ControlStatus, Controller
-from .model import STATE_NAMES, STATE_SIZE, THETA, THETADOT, X, XDOT, dynamics
+from .controllers.base import Controller, ControlStatus
+from .model import STATE_SIZE, THETA, THETADOT, XDOT, X, dynamics
 from .params import RobotParams
 
 __all__ = ["SimStatus", "Trajectory", "simulate", "STATUS_MESSAGES", "load_npz", "METHODS"]
@@ -147,17 +147,29 @@ class Trajectory:
 
     def to_csv(self, path: str | Path) -> None:
         """Save the samples as CSV with units in the header (a ``member`` column for batches)."""
-        header = ["t_s", "x_m", "xdot_m_s", "theta_rad", "thetadot_rad_s", "torque_Nm", "V1",
-                  "saturated"]
+        header = [
+            "t_s",
+            "x_m",
+            "xdot_m_s",
+            "theta_rad",
+            "thetadot_rad_s",
+            "torque_Nm",
+            "V1",
+            "saturated",
+        ]
         members = [self] if not self.batched else [self[i] for i in range(len(self))]
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow((["member"] if self.batched else []) + header)
             for k, m in enumerate(members):
                 for j in range(len(self.t)):
-                    row = [repr(float(self.t[j])), *(repr(float(v)) for v in m.state[j]),
-                           repr(float(m.torque[j])), repr(float(m.lyapunov[j])),
-                           int(m.saturated[j])]
+                    row = [
+                        repr(float(self.t[j])),
+                        *(repr(float(v)) for v in m.state[j]),
+                        repr(float(m.torque[j])),
+                        repr(float(m.lyapunov[j])),
+                        int(m.saturated[j]),
+                    ]
                     writer.writerow(([k] if self.batched else []) + row)
 
 
@@ -277,11 +289,17 @@ def simulate(
     single = x0.ndim == 1
     x0 = np.atleast_2d(x0)
     if x0.ndim != 2 or x0.shape[1] != STATE_SIZE:
-        raise ValueError(f"initial_state must have shape (4,) or (N, 4); got {np.shape(initial_state)}")
+        raise ValueError(
+            f"initial_state must have shape (4,) or (N, 4); got {np.shape(initial_state)}"
+        )
 
     settings = dict(
-        params=params, controller=controller, speed_ref=float(speed_ref),
-        torque_limit=torque_limit, hold_steps=hold_steps, fall_angle=fall_angle,
+        params=params,
+        controller=controller,
+        speed_ref=float(speed_ref),
+        torque_limit=torque_limit,
+        hold_steps=hold_steps,
+        fall_angle=fall_angle,
     )
     if method == "rk4":
         result = _rk4_batch(x0, dt, n_steps, record_every, **settings)
@@ -292,15 +310,33 @@ def simulate(
     with np.errstate(invalid="ignore", over="ignore"):
         lyap = np.asarray(controller.lyapunov(states, float(speed_ref)), dtype=float)
     lyap = np.where(np.isnan(states[..., THETA]), np.nan, lyap)
-    messages = [f"{STATUS_MESSAGES[SimStatus(s)]} (t = {e:.4g} s)" for s, e in zip(status, end_time, strict=True)]
+    messages = [
+        f"{STATUS_MESSAGES[SimStatus(s)]} (t = {e:.4g} s)"
+        for s, e in zip(status, end_time, strict=True)
+    ]
     meta = dict(
-        controller=getattr(controller, "name", type(controller).__name__), method=method,
-        engine=engine if method == "rk4" else "scipy", dt=dt, t_final=t_final,
-        speed_ref=float(speed_ref), torque_limit=torque_limit, control_period=control_period,
-        fall_angle=fall_angle, params=params.to_dict(),
+        controller=getattr(controller, "name", type(controller).__name__),
+        method=method,
+        engine=engine if method == "rk4" else "scipy",
+        dt=dt,
+        t_final=t_final,
+        speed_ref=float(speed_ref),
+        torque_limit=torque_limit,
+        control_period=control_period,
+        fall_angle=fall_angle,
+        params=params.to_dict(),
     )
-    traj = Trajectory(t=t, state=states, torque=torques, lyapunov=lyap, saturated=saturated,
-                      status=status, message=messages, end_time=end_time, meta=meta)
+    traj = Trajectory(
+        t=t,
+        state=states,
+        torque=torques,
+        lyapunov=lyap,
+        saturated=saturated,
+        status=status,
+        message=messages,
+        end_time=end_time,
+        meta=meta,
+    )
     return traj[0] if single else traj
 
 
@@ -312,8 +348,19 @@ def _terminal_status(state, fall_angle):
     return status
 
 
-def _rk4_batch(x0, dt, n_steps, record_every, *, params, controller, speed_ref, torque_limit,
-               hold_steps, fall_angle):
+def _rk4_batch(
+    x0,
+    dt,
+    n_steps,
+    record_every,
+    *,
+    params,
+    controller,
+    speed_ref,
+    torque_limit,
+    hold_steps,
+    fall_angle,
+):
     n = x0.shape[0]
     n_rec = n_steps // record_every + 1
     t = np.arange(n_rec) * (dt * record_every)
@@ -346,8 +393,9 @@ def _rk4_batch(x0, dt, n_steps, record_every, *, params, controller, speed_ref, 
             torque, sat, ctrl_status = held
             singular = alive & (ctrl_status != ControlStatus.OK)
             if np.any(singular):
-                code = np.where(ctrl_status == ControlStatus.NONFINITE, SimStatus.NONFINITE,
-                                SimStatus.SINGULAR)
+                code = np.where(
+                    ctrl_status == ControlStatus.NONFINITE, SimStatus.NONFINITE, SimStatus.SINGULAR
+                )
                 status[singular] = code[singular]
                 end_step[singular] = k
                 alive &= ~singular
@@ -394,8 +442,21 @@ def _rk4_batch(x0, dt, n_steps, record_every, *, params, controller, speed_ref, 
     return t, states, torques, saturated, status, end_time
 
 
-def _reference_batch(x0, dt, n_steps, record_every, *, params, controller, speed_ref,
-                     torque_limit, hold_steps, fall_angle, rtol, atol):
+def _reference_batch(
+    x0,
+    dt,
+    n_steps,
+    record_every,
+    *,
+    params,
+    controller,
+    speed_ref,
+    torque_limit,
+    hold_steps,
+    fall_angle,
+    rtol,
+    atol,
+):
     n_rec = n_steps // record_every + 1
     t_rec = np.arange(n_rec) * (dt * record_every)
     t_final = n_steps * dt
@@ -418,6 +479,7 @@ def _reference_batch(x0, dt, n_steps, record_every, *, params, controller, speed
     events = [fall_event]
     margin = getattr(controller, "singularity_margin", None)
     if margin is not None and hold_steps is None:
+
         def singular_event(_t, y):
             return float(margin(y))
 
@@ -436,22 +498,36 @@ def _reference_batch(x0, dt, n_steps, record_every, *, params, controller, speed
                 break
             t1 = t_final if seg == n_segments - 1 else (seg + 1) * segment
             if hold_steps is None:
+
                 def rhs(_t, s):
                     return dynamics(params, s, law(s)[0])
             else:
                 held, sat, ctrl = law(y)
                 if ctrl != ControlStatus.OK:
-                    code = SimStatus.SINGULAR if ctrl == ControlStatus.SINGULAR else SimStatus.NONFINITE
+                    code = (
+                        SimStatus.SINGULAR
+                        if ctrl == ControlStatus.SINGULAR
+                        else SimStatus.NONFINITE
+                    )
                     end_time[i] = t0
                     break
 
                 def rhs(_t, s, held=held):
                     return dynamics(params, s, held)
+
             mask = (t_rec >= t0 - 1e-12) & (t_rec <= t1 + 1e-12)
             if ts:
                 mask &= t_rec > ts[-1][-1] + 1e-12
-            sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", t_eval=t_rec[mask], rtol=rtol,
-                            atol=atol, events=events)
+            sol = solve_ivp(
+                rhs,
+                (t0, t1),
+                y,
+                method="DOP853",
+                t_eval=t_rec[mask],
+                rtol=rtol,
+                atol=atol,
+                events=events,
+            )
             if sol.t.size:
                 ts.append(sol.t)
                 ys.append(sol.y.T)

@@ -40,8 +40,15 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def number(low: float = -math.inf, high: float = math.inf, *, unit: str = "",
-           low_open: bool = True, high_open: bool = True, integer: bool = False):
+def number(
+    low: float = -math.inf,
+    high: float = math.inf,
+    *,
+    unit: str = "",
+    low_open: bool = True,
+    high_open: bool = True,
+    integer: bool = False,
+):
     """An argparse type: a finite number in the given range, with a message naming it."""
     lo_b, hi_b = ("(" if low_open else "["), (")" if high_open else "]")
     allowed = f"{lo_b}{low:g}, {high:g}{hi_b}" + (f" {unit}" if unit else "")
@@ -53,8 +60,11 @@ def number(low: float = -math.inf, high: float = math.inf, *, unit: str = "",
             raise argparse.ArgumentTypeError(
                 f"must be {'an integer' if integer else 'a number'} in {allowed}; got {text!r}"
             ) from None
-        ok = math.isfinite(value) and (value > low if low_open else value >= low) and (
-            value < high if high_open else value <= high)
+        ok = (
+            math.isfinite(value)
+            and (value > low if low_open else value >= low)
+            and (value < high if high_open else value <= high)
+        )
         if not ok:
             raise argparse.ArgumentTypeError(f"must be in {allowed}; got {text}")
         return value
@@ -64,10 +74,18 @@ def number(low: float = -math.inf, high: float = math.inf, *, unit: str = "",
 
 def add_robot_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_mutually_exclusive_group()
-    group.add_argument("--preset", choices=sorted(PRESETS), default=None,
-                       help="named parameter set (default: paper, Table I of the paper)")
-    group.add_argument("--file", metavar="ROBOT.toml", default=None,
-                       help="robot parameters from a TOML file (keys M, m, I, Ip, l, r, g; SI)")
+    group.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default=None,
+        help="named parameter set (default: paper, Table I of the paper)",
+    )
+    group.add_argument(
+        "--file",
+        metavar="ROBOT.toml",
+        default=None,
+        help="robot parameters from a TOML file (keys M, m, I, Ip, l, r, g; SI)",
+    )
 
 
 def robot_from_args(args) -> RobotParams:
@@ -78,17 +96,29 @@ def robot_from_args(args) -> RobotParams:
 
 def add_lfb_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("LFB gains (default: the paper's scaling, theta_tilde = 86 deg)")
-    g.add_argument("--gains", choices=("paper", "designed"), default="paper",
-                   help="paper: kv = 1, kw = 1/(1+a)^2 and the best kd under that scaling; "
-                   "designed: the fastest linear modes for the certified tilt (twr.design)")
-    g.add_argument("--theta-tilde", type=number(0, 90, unit="deg"), metavar="DEG",
-                   help="certified tilt of the preset gains, degrees (default 86)")
+    g.add_argument(
+        "--gains",
+        choices=("paper", "designed"),
+        default="paper",
+        help="paper: kv = 1, kw = 1/(1+a)^2 and the best kd under that scaling; "
+        "designed: the fastest linear modes for the certified tilt (twr.design)",
+    )
+    g.add_argument(
+        "--theta-tilde",
+        type=number(0, 90, unit="deg"),
+        metavar="DEG",
+        help="certified tilt of the preset gains, degrees (default 86)",
+    )
     g.add_argument("--k1", type=number(1, math.inf), help="k1 > 1 (overrides the preset)")
     g.add_argument("--kd", type=number(0, math.inf), help="kd > 0 (overrides the preset)")
     g.add_argument("--kv", type=number(0, math.inf), help="kv > 0 (overrides the preset)")
     g.add_argument("--kw", type=number(0, math.inf), help="kw > 0 (overrides the preset)")
-    g.add_argument("--variant", choices=("corrected", "printed"), default="corrected",
-                   help="the corrected law (default) or the law as printed in the paper")
+    g.add_argument(
+        "--variant",
+        choices=("corrected", "printed"),
+        default="corrected",
+        help="the corrected law (default) or the law as printed in the paper",
+    )
 
 
 def lfb_from_args(params: RobotParams, args) -> LFBController:
@@ -115,7 +145,9 @@ def _triple(text: str):
     try:
         values = [float(p) for p in parts]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be three numbers Q1,Q2,Q3 >= 0; got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"must be three numbers Q1,Q2,Q3 >= 0; got {text!r}"
+        ) from None
     if len(values) != 3 or not all(math.isfinite(v) and v >= 0 for v in values):
         raise argparse.ArgumentTypeError(f"must be three numbers Q1,Q2,Q3 >= 0; got {text!r}")
     return tuple(values)
@@ -123,10 +155,19 @@ def _triple(text: str):
 
 def add_lqr_options(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("LQR weights on (xdot - xdot_ref, theta, thetadot)")
-    g.add_argument("--q", type=_triple, default=(1.0, 100.0, 1.0), metavar="Q1,Q2,Q3",
-                   help="diagonal of Q in (m/s)^-2, rad^-2, (rad/s)^-2 (default 1,100,1)")
-    g.add_argument("--r", type=number(0, math.inf, unit="1/(N m)^2"), default=1e-2,
-                   help="torque weight R > 0 (default 0.01)")
+    g.add_argument(
+        "--q",
+        type=_triple,
+        default=(1.0, 100.0, 1.0),
+        metavar="Q1,Q2,Q3",
+        help="diagonal of Q in (m/s)^-2, rad^-2, (rad/s)^-2 (default 1,100,1)",
+    )
+    g.add_argument(
+        "--r",
+        type=number(0, math.inf, unit="1/(N m)^2"),
+        default=1e-2,
+        help="torque weight R > 0 (default 0.01)",
+    )
 
 
 def lqr_from_args(params: RobotParams, args) -> LQRController:

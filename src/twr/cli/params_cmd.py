@@ -7,9 +7,12 @@ from .common import add_robot_options, print_json, robot_from_args
 
 
 def register(sub) -> None:
-    p = sub.add_parser("params", help="show robot parameters and derived groups",
-                       description="Show the robot parameters (SI) and the derived groups a, "
-                       "delta, b and the time, speed and torque scales of the normalisation.")
+    p = sub.add_parser(
+        "params",
+        help="show robot parameters and derived groups",
+        description="Show the robot parameters (SI) and the derived groups a, "
+        "delta, b and the time, speed and torque scales of the normalisation.",
+    )
     add_robot_options(p)
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
     p.set_defaults(run=run)

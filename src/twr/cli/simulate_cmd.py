@@ -34,38 +34,82 @@ METRIC_LABELS = {
 
 
 def add_run_options(p) -> None:
-    p.add_argument("--pitch0", type=number(-90, 90, unit="deg"), required=True, metavar="DEG",
-                   help="initial pitch from the upright, degrees")
-    p.add_argument("--pitch-rate0", type=number(unit="deg/s"), default=0.0, metavar="DEG/S",
-                   help="initial pitch rate, deg/s (default 0)")
-    p.add_argument("--speed-ref", type=number(-50, 50, unit="m/s"), default=0.0, metavar="M/S",
-                   help="speed reference, m/s (default 0)")
-    p.add_argument("--t-final", type=number(0, 1e4, unit="s", high_open=False), default=20.0,
-                   metavar="S", help="horizon, s (default 20)")
-    p.add_argument("--dt", type=number(0, 0.1, unit="s", high_open=False), default=1e-3,
-                   metavar="S", help="integration step, s (default 0.001)")
-    p.add_argument("--torque-limit", type=number(0, math.inf, unit="N m"), default=None,
-                   metavar="NM", help="symmetric wheel-torque limit, N m (default none)")
-    p.add_argument("--control-period", type=number(0, 1, unit="s", high_open=False),
-                   default=None, metavar="S",
-                   help="sampled control with zero-order hold, a multiple of --dt (default: "
-                   "continuous)")
-    p.add_argument("--method", choices=("rk4", "reference"), default="rk4",
-                   help="fixed-step RK4 (default) or the adaptive DOP853 reference")
+    p.add_argument(
+        "--pitch0",
+        type=number(-90, 90, unit="deg"),
+        required=True,
+        metavar="DEG",
+        help="initial pitch from the upright, degrees",
+    )
+    p.add_argument(
+        "--pitch-rate0",
+        type=number(unit="deg/s"),
+        default=0.0,
+        metavar="DEG/S",
+        help="initial pitch rate, deg/s (default 0)",
+    )
+    p.add_argument(
+        "--speed-ref",
+        type=number(-50, 50, unit="m/s"),
+        default=0.0,
+        metavar="M/S",
+        help="speed reference, m/s (default 0)",
+    )
+    p.add_argument(
+        "--t-final",
+        type=number(0, 1e4, unit="s", high_open=False),
+        default=20.0,
+        metavar="S",
+        help="horizon, s (default 20)",
+    )
+    p.add_argument(
+        "--dt",
+        type=number(0, 0.1, unit="s", high_open=False),
+        default=1e-3,
+        metavar="S",
+        help="integration step, s (default 0.001)",
+    )
+    p.add_argument(
+        "--torque-limit",
+        type=number(0, math.inf, unit="N m"),
+        default=None,
+        metavar="NM",
+        help="symmetric wheel-torque limit, N m (default none)",
+    )
+    p.add_argument(
+        "--control-period",
+        type=number(0, 1, unit="s", high_open=False),
+        default=None,
+        metavar="S",
+        help="sampled control with zero-order hold, a multiple of --dt (default: continuous)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("rk4", "reference"),
+        default="rk4",
+        help="fixed-step RK4 (default) or the adaptive DOP853 reference",
+    )
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="simulate one closed-loop run",
-                       description="Simulate the paper's robot (or another) under the LFB or "
-                       "LQR controller; print metrics, write the trajectory (CSV, NPZ) and a "
-                       "figure.")
+    p = sub.add_parser(
+        "simulate",
+        help="simulate one closed-loop run",
+        description="Simulate the paper's robot (or another) under the LFB or "
+        "LQR controller; print metrics, write the trajectory (CSV, NPZ) and a "
+        "figure.",
+    )
     p.add_argument("--controller", choices=("lfb", "lqr"), required=True)
     add_robot_options(p)
     add_lfb_options(p)
     add_lqr_options(p)
     add_run_options(p)
-    p.add_argument("--out", metavar="DIR", default=None,
-                   help="write trajectory.csv, trajectory.npz, metrics.json and figure.png here")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="write trajectory.csv, trajectory.npz, metrics.json and figure.png here",
+    )
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
     p.set_defaults(run=run)
 
@@ -78,10 +122,17 @@ def run(args) -> int:
     params = robot_from_args(args)
     controller = controller_from_args(params, args)
     state0 = [0.0, 0.0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
-    traj = simulate(params=params, controller=controller, initial_state=state0,
-                    t_final=args.t_final, dt=args.dt, speed_ref=args.speed_ref,
-                    torque_limit=args.torque_limit, control_period=args.control_period,
-                    method=args.method)
+    traj = simulate(
+        params=params,
+        controller=controller,
+        initial_state=state0,
+        t_final=args.t_final,
+        dt=args.dt,
+        speed_ref=args.speed_ref,
+        torque_limit=args.torque_limit,
+        control_period=args.control_period,
+        method=args.method,
+    )
     metrics = summary(traj)
     gains = controller_description(controller)
     report = {"controller": controller.name, **gains, **metrics}
@@ -116,6 +167,12 @@ def run(args) -> int:
 def controller_description(controller) -> dict:
     if hasattr(controller, "gains"):
         g = controller.gains
-        return {"k1": g.k1, "kd": g.kd, "kv": g.kv, "kw": g.kw,
-                "theta_tilde_deg": math.degrees(g.theta_tilde), "variant": controller.variant}
+        return {
+            "k1": g.k1,
+            "kd": g.kd,
+            "kv": g.kv,
+            "kw": g.kw,
+            "theta_tilde_deg": math.degrees(g.theta_tilde),
+            "variant": controller.variant,
+        }
     return {"K": [float(k) for k in controller.K]}

@@ -1,6 +1,6 @@
 """Controllers: pure control laws plus thin classes holding their gains."""
 
-from .base import ControlOutput, ControlStatus, Controller
+from .base import Controller, ControlOutput, ControlStatus
 from .lfb import LFBController, LFBGains
 from .lqr import LQRController
 

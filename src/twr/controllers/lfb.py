@@ -89,7 +89,9 @@ class LFBGains:
             try:
                 number = float(value)
             except (TypeError, ValueError):
-                raise ValueError(f"LFB gain {name} must be a finite number {rule}; got {value!r}")
+                raise ValueError(
+                    f"LFB gain {name} must be a finite number {rule}; got {value!r}"
+                ) from None
             if not (math.isfinite(number) and number > low):
                 raise ValueError(f"LFB gain {name} must be a finite number {rule}; got {value!r}")
             object.__setattr__(self, name, number)
@@ -114,7 +116,9 @@ def theta_tilde(k1: float) -> float:
 def k1_for_theta_tilde(theta_tilde_rad: float) -> float:
     """The k1 whose theta_tilde is the given angle (rad, in (0, pi/2)): 1/cos^2."""
     if not 0.0 < theta_tilde_rad < math.pi / 2:
-        raise ValueError(f"theta_tilde must be in (0, 90) degrees; got {math.degrees(theta_tilde_rad)}")
+        raise ValueError(
+            f"theta_tilde must be in (0, 90) degrees; got {math.degrees(theta_tilde_rad)}"
+        )
     return 1.0 / math.cos(theta_tilde_rad) ** 2
 
 
@@ -233,9 +237,10 @@ class LFBController:
     def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
         p, g = self.params, self.gains
         state, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
-        c = np.cos(theta)
-        singular = np.abs(1.0 - g.k1 * c * c) < self.singular_guard
+        # Non-finite states are flagged by nonfinite_guard below; keep numpy quiet meanwhile.
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            c = np.cos(theta)
+            singular = np.abs(1.0 - g.k1 * c * c) < self.singular_guard
             v = law_v(qp, theta, thetap, g, p.a, qp_ref, self.variant)
             u = pfl_input(p, theta, thetap, v)
         torque = np.where(singular, 0.0, u * p.torque_scale)
@@ -252,7 +257,8 @@ class LFBController:
     def lyapunov(self, state, speed_ref: float = 0.0):
         """V1 at the physical states (dimensionless)."""
         _, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
-        return V1(qp, theta, thetap, self.gains, self.params.a, qp_ref, self.variant)
+        with np.errstate(invalid="ignore", over="ignore"):
+            return V1(qp, theta, thetap, self.gains, self.params.a, qp_ref, self.variant)
 
     def omega1_level(self, constants: str = "corrected") -> float:
         """K of Omega_1 for these gains."""

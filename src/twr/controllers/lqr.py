@@ -13,7 +13,7 @@ import math
 import control
 import numpy as np
 
-from ..model import THETA, THETADOT, X, XDOT, linearise
+from ..model import THETA, THETADOT, XDOT, X, linearise
 from ..params import RobotParams
 from .base import ControlOutput, ControlStatus, nonfinite_guard
 
@@ -80,7 +80,9 @@ class LQRController:
         Riccati solution; :meth:`lyapunov` returns z' P z when given.
     """
 
-    def __init__(self, params: RobotParams, K, *, include_position: bool = False, P=None, name="LQR"):
+    def __init__(
+        self, params: RobotParams, K, *, include_position: bool = False, P=None, name="LQR"
+    ):
         K = np.asarray(K, dtype=float).reshape(-1)
         n = 4 if include_position else 3
         if K.shape != (n,) or not np.all(np.isfinite(K)):
@@ -92,8 +94,14 @@ class LQRController:
         self.name = name
 
     @classmethod
-    def lqr(cls, params: RobotParams, q=(1.0, 100.0, 1.0), r: float = 1e-2, *,
-            include_position: bool = False) -> LQRController:
+    def lqr(
+        cls,
+        params: RobotParams,
+        q=(1.0, 100.0, 1.0),
+        r: float = 1e-2,
+        *,
+        include_position: bool = False,
+    ) -> LQRController:
         """LQR on the linearisation with Q = diag(q) (units of z) and R = r (1/(N m)^2)."""
         K, P, _ = lqr_gain(params, q, r, include_position)
         ctrl = cls(params, K, include_position=include_position, P=P)

@@ -1,0 +1,116 @@
+"""LFB guard and validation; LQR Riccati residual, Hurwitz loop and pole placement."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tolerances import EQUIVALENT_FORMULATIONS, RICCATI_RESIDUAL
+from twr import ControlStatus, LFBController, LFBGains, LQRController, preset
+from twr.controllers.lqr import reduced_linearisation
+from twr.design import design_lfb, lfb_physical_polynomial, paper_scaling_gains, slowest_rate_bound
+
+PARAMS = preset("paper")
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [("k1", 1.0), ("k1", 0.5), ("kd", 0.0), ("kv", -1.0), ("kw", math.nan), ("kd", math.inf)],
+)
+def test_bad_lfb_gains_name_the_gain(name, value):
+    gains = {**dict(k1=10.0, kd=1.0, kv=1.0, kw=1.0), name: value}
+    with pytest.raises(ValueError, match=f"^LFB gain {name} must be a finite number"):
+        LFBGains(**gains)
+
+
+def test_singular_guard_gives_a_status_and_a_finite_torque():
+    gains = LFBGains(k1=4.0, kd=1.0, kv=1.0, kw=0.3)
+    ctrl = LFBController(PARAMS, gains)
+    tt = gains.theta_tilde
+    states = np.array(
+        [
+            [0.0, 0.0, tt, 0.0],
+            [0.0, 0.0, -tt, 0.3],
+            [0.0, 0.0, tt - 1e-7, 0.0],
+            [0.0, 0.0, 0.5 * tt, 0.0],
+        ]
+    )
+    out = ctrl(states)
+    assert list(out.status) == [ControlStatus.SINGULAR] * 3 + [ControlStatus.OK]
+    assert np.all(np.isfinite(out.torque)) and np.all(out.torque[:3] == 0.0)
+
+
+def test_nonfinite_states_give_a_status_and_zero_torque():
+    ctrl = LFBController(PARAMS, LFBGains(k1=4.0, kd=1.0))
+    lqr = LQRController.lqr(PARAMS)
+    states = np.array([[0.0, math.nan, 0.1, 0.0], [0.0, 0.0, math.inf, 0.0], [0, 0, 0.1, 0]])
+    for c in (ctrl, lqr):
+        out = c(states)
+        assert list(out.status) == [ControlStatus.NONFINITE] * 2 + [ControlStatus.OK]
+        assert np.all(np.isfinite(out.torque))
+
+
+def test_lfb_law_is_vectorised_over_any_batch_shape():
+    ctrl = LFBController(PARAMS, design_lfb(PARAMS, math.radians(80)))
+    rng = np.random.default_rng(0)
+    states = rng.uniform(-1, 1, size=(3, 5, 4))
+    batch = ctrl(states, 0.2).torque
+    single = np.array([[ctrl(states[i, j], 0.2).torque for j in range(5)] for i in range(3)])
+    np.testing.assert_array_equal(batch, single)
+
+
+def test_lqr_riccati_residual_vanishes_and_loop_is_hurwitz():
+    for q, r in [((1.0, 100.0, 1.0), 1e-2), ((10.0, 1.0, 0.1), 1.0), ((0.01, 50.0, 0.0), 1e-3)]:
+        ctrl = LQRController.lqr(PARAMS, q=q, r=r)
+        A, B = reduced_linearisation(PARAMS)
+        Q, P = np.diag(q), ctrl.P
+        residual = A.T @ P + P @ A - P @ B @ B.T @ P / r + Q
+        scale = np.abs(A.T @ P).max() + np.abs(P @ B @ B.T @ P / r).max() + np.abs(Q).max()
+        assert np.abs(residual).max() < RICCATI_RESIDUAL * scale
+        np.testing.assert_allclose(ctrl.K, (B.T @ P / r).ravel(), rtol=1e-10)
+        assert np.all(ctrl.closed_loop_eigenvalues().real < 0)
+
+
+def test_lqr_with_position_regulates_x_and_refuses_a_speed_reference():
+    ctrl = LQRController.lqr(PARAMS, q=(1.0, 1.0, 100.0, 1.0), r=1e-2, include_position=True)
+    assert np.all(ctrl.closed_loop_eigenvalues().real < 0)
+    with pytest.raises(ValueError, match="speed_ref = 0"):
+        ctrl([0.0, 0.0, 0.1, 0.0], speed_ref=0.5)
+
+
+def test_lqr_weights_are_validated():
+    with pytest.raises(ValueError, match="R must be a finite number > 0"):
+        LQRController.lqr(PARAMS, r=0.0)
+    with pytest.raises(ValueError, match="Q must have 3 diagonal entries"):
+        LQRController.lqr(PARAMS, q=(1.0, 2.0))
+    with pytest.raises(ValueError, match="positive semidefinite"):
+        LQRController.lqr(PARAMS, q=(1.0, -2.0, 1.0))
+
+
+def test_pole_placement_reproduces_the_lfb_linearised_polynomial():
+    gains = design_lfb(PARAMS, math.radians(80.0))
+    poly = lfb_physical_polynomial(PARAMS, gains)
+    placed = LQRController.from_polynomial(PARAMS, poly)
+    A, B = reduced_linearisation(PARAMS)
+    achieved = np.poly(A - B @ placed.K.reshape(1, -1))
+    np.testing.assert_allclose(achieved, poly, rtol=1e-7, atol=1e-9)
+
+
+def test_lqr_torque_is_minus_K_times_the_feedback_state():
+    ctrl = LQRController.lqr(PARAMS)
+    state = np.array([3.0, 0.4, 0.1, -0.2])
+    expected = -(ctrl.K @ np.array([0.4 - 0.25, 0.1, -0.2]))
+    assert ctrl(state, 0.25).torque == pytest.approx(expected, rel=EQUIVALENT_FORMULATIONS)
+
+
+def test_designed_gains_reach_the_decay_bound_and_paper_scaling_is_far_from_it():
+    for deg in [30.0, 70.0, 86.0]:
+        gains = design_lfb(PARAMS, math.radians(deg))
+        bound = slowest_rate_bound(PARAMS, gains.k1)
+        poles = np.roots(lfb_physical_polynomial(PARAMS, gains))
+        # a triple pole: numerically split by ~eps^(1/3), so compare loosely
+        np.testing.assert_allclose(poles.real, -bound, rtol=1e-4)
+        assert math.degrees(gains.theta_tilde) == pytest.approx(deg)
+    paper = paper_scaling_gains(PARAMS, math.radians(86.0))
+    slowest = -np.max(np.roots(lfb_physical_polynomial(PARAMS, paper)).real)
+    assert slowest < 0.1 * slowest_rate_bound(PARAMS, paper.k1)

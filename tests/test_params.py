@@ -1,0 +1,84 @@
+"""Validation, derived groups and TOML round trip of RobotParams."""
+
+import math
+
+import pytest
+
+from twr import RobotParams, load_params, preset, save_params
+
+PAPER = dict(M=43.0, m=2.80, I=0.09, Ip=1.30, l=0.19, r=0.20, g=9.81)
+
+
+@pytest.mark.parametrize("field", list(PAPER))
+@pytest.mark.parametrize("bad", [-1.0, 0.0, math.nan, math.inf, -math.inf, "heavy", None])
+def test_every_bad_value_names_the_field_its_unit_and_range(field, bad):
+    with pytest.raises(ValueError) as err:
+        RobotParams(**{**PAPER, field: bad})
+    text = str(err.value)
+    unit = RobotParams.field_specs()[field]["unit"]
+    assert text.startswith(f"{field} (")
+    assert unit in text and "must be a finite number in (0," in text
+
+
+def test_values_above_the_upper_bound_are_refused():
+    with pytest.raises(ValueError, match=r"l \(.*\(0, 100\] m"):
+        RobotParams(**{**PAPER, "l": 150.0})
+
+
+def test_parameters_are_frozen():
+    p = preset("paper")
+    with pytest.raises(AttributeError):
+        p.M = 50.0
+
+
+def test_paper_preset_is_table_1():
+    assert preset("paper").to_dict() == PAPER
+
+
+def test_derived_groups_are_computed_from_the_fields():
+    p = RobotParams(M=2.0, m=3.0, I=5.0, Ip=7.0, l=11.0, r=1.3, g=17.0)
+    assert p.a == 7.0 / (2.0 * 11.0**2)
+    assert p.delta == 3.0 / 2.0
+    assert p.b == 5.0 / (2.0 * 1.3**2)
+    assert p.time_scale == math.sqrt(11.0 / 17.0)
+    assert p.speed_scale == math.sqrt(17.0 * 11.0)
+    assert p.torque_scale == 2.0 * 17.0 * 1.3
+    # the normalisation is consistent: speed scale = length / time scale
+    assert math.isclose(p.speed_scale, p.l / p.time_scale, rel_tol=1e-15)
+
+
+def test_paper_magnitudes_match_the_derivation_section_7():
+    d = preset("paper").derived()
+    assert round(d["a"], 3) == 0.837
+    assert round(d["delta"], 3) == 0.065
+    assert round(d["b"], 3) == 0.052
+    assert round(1 / d["time_scale_s"], 2) == 7.19
+    assert round(d["torque_scale_Nm"], 1) == 84.4
+    assert round(d["speed_scale_m_s"], 2) == 1.37
+
+
+def test_toml_round_trip(tmp_path):
+    p = preset("paper").replace(M=61.25, l=0.45)
+    path = tmp_path / "robot.toml"
+    save_params(p, path)
+    assert load_params(path) == p
+
+
+def test_toml_errors_are_clear(tmp_path):
+    path = tmp_path / "robot.toml"
+    path.write_text("[robot]\nM = 50\nmass = 3\n")
+    with pytest.raises(ValueError, match="unknown keys \\['mass'\\]"):
+        load_params(path)
+    path.write_text("[robot]\nM = -50\n")
+    with pytest.raises(ValueError, match="^M \\(body mass, kg\\)"):
+        load_params(path)
+    path.write_text("M = = 3")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        load_params(path)
+    with pytest.raises(ValueError, match="does not exist"):
+        load_params(tmp_path / "missing.toml")
+
+
+def test_unknown_preset_lists_the_known_ones():
+    with pytest.raises(ValueError, match="preset must be one of \\['paper'\\]"):
+        preset("segway")
