@@ -1,0 +1,41 @@
+"""Every public name has a docstring, and the documents the README points to exist."""
+
+import importlib
+import inspect
+import pathlib
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+MODULES = [
+    "twr",
+    "twr.params",
+    "twr.model",
+    "twr.controllers",
+    "twr.controllers.base",
+    "twr.controllers.lfb",
+    "twr.controllers.lqr",
+    "twr.simulate",
+    "twr.metrics",
+    "twr.design",
+    "twr.plotting",
+]
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_public_functions_and_classes_have_docstrings(name):
+    module = importlib.import_module(name)
+    assert module.__doc__, f"{name} has no module docstring"
+    missing = []
+    for public in module.__all__:
+        obj = getattr(module, public)
+        if (inspect.isfunction(obj) or inspect.isclass(obj)) and not inspect.getdoc(obj):
+            missing.append(public)
+    assert not missing, f"{name}: no docstring for {missing}"
+
+
+def test_readme_points_to_existing_documents():
+    readme = (ROOT / "README.md").read_text()
+    for doc in ("docs/architecture.md", "docs/conventions.md"):
+        assert doc in readme and (ROOT / doc).is_file()
+    assert "make reproduce" in readme and "make test" in readme
