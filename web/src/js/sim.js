@@ -1,0 +1,182 @@
+// The page's simulation: one or two robots (LFB, LQR) from the same start, advanced in whole
+// chunks by the WebAssembly engine, with their recorded samples, status and metrics. No DOM
+// here: the unit tests drive it in node against the Python library's trajectories.
+
+import { SIM } from './engine.js';
+import { pushJump, THETA, XDOT } from './model.js';
+import { SETTLE_BAND_DEG } from './scenario.js';
+
+/** Samples kept per robot (60 s at 10 ms); older ones are dropped. */
+export const MAX_SAMPLES = 6000;
+
+export const STATUS_TEXT = {
+  [SIM.RUNNING]: 'running',
+  [SIM.FELL]: 'fallen',
+  [SIM.SINGULAR]: 'singular',
+  [SIM.NONFINITE]: 'numerical failure',
+};
+
+class Run {
+  constructor(name, robot) {
+    this.name = name;
+    this.robot = robot;
+    this.t = [];
+    this.x = [];
+    this.xdot = [];
+    this.theta = [];
+    this.thetadot = [];
+    this.torque = [];
+    this.saturated = [];
+    this.status = SIM.RUNNING;
+    this.endTime = null;
+    this.lastOutside = null; // time of the last sample with |theta| >= the settle band
+    this.firstInsideAfter = 0; // time of the first sample after lastOutside
+    this.peakTorque = 0;
+    this.peakSpeed = 0;
+    this.certified = false;
+    this.V1 = null;
+    this.state = null;
+  }
+
+  append(t, s, torque, sat) {
+    this.t.push(t);
+    this.x.push(s[0]);
+    this.xdot.push(s[1]);
+    this.theta.push(s[2]);
+    this.thetadot.push(s[3]);
+    this.torque.push(torque);
+    this.saturated.push(sat);
+    if (Math.abs(s[THETA]) >= (SETTLE_BAND_DEG * Math.PI) / 180) this.lastOutside = t;
+    else if (this.lastOutside !== null && this.firstInsideAfter <= this.lastOutside) this.firstInsideAfter = t;
+    if (Number.isFinite(torque)) this.peakTorque = Math.max(this.peakTorque, Math.abs(torque));
+    this.peakSpeed = Math.max(this.peakSpeed, Math.abs(s[XDOT]));
+    if (this.t.length > MAX_SAMPLES) {
+      const drop = this.t.length - MAX_SAMPLES;
+      for (const k of ['t', 'x', 'xdot', 'theta', 'thetadot', 'torque', 'saturated']) this[k].splice(0, drop);
+    }
+  }
+
+  /** Time after which |theta| has stayed below the band (1 degree), or null while outside. */
+  get settleTime() {
+    if (this.lastOutside === null) return this.t.length ? this.t[0] : null;
+    return this.firstInsideAfter > this.lastOutside ? this.firstInsideAfter : null;
+  }
+
+  get running() {
+    return this.status === SIM.RUNNING;
+  }
+
+  /** The most recent sample's saturation flag. */
+  get saturatedNow() {
+    return this.running && this.saturated.length > 0 && this.saturated[this.saturated.length - 1] === 1;
+  }
+}
+
+export class Simulation {
+  /** engine: an Engine; scenario: from buildScenario() (must be ok). */
+  constructor(engine, scenario) {
+    this.engine = engine;
+    this.scenario = scenario;
+    this.reset();
+  }
+
+  reset() {
+    const sc = this.scenario;
+    this.steps = 0;
+    this.pushes = [];
+    this.speedRef = sc.speedRef;
+    this.runs = sc.controllers.map((name, slot) => {
+      const robot = this.engine.robot(slot);
+      const controller =
+        name === 'lfb'
+          ? { kind: 'lfb', gains: sc.lfb.gains, guard: sc.lfb.guard }
+          : { kind: 'lqr', K: sc.lqr.K };
+      robot.configure({
+        params: sc.params, controller, dt: sc.dt, torqueLimit: sc.torqueLimit,
+        holdSteps: sc.holdSteps, fallAngle: sc.fallAngle, speedRef: sc.speedRef,
+      });
+      robot.setState(sc.x0);
+      const run = new Run(name, robot);
+      run.state = [...sc.x0];
+      return run;
+    });
+    // The first advance also records sample 0, the start.
+    this.started = false;
+  }
+
+  /** Simulated time, s (at the last sample). */
+  get time() {
+    return this.steps * this.scenario.dt;
+  }
+
+  /** Duration of one chunk (the sample period), s. */
+  get chunkTime() {
+    return this.scenario.chunkSteps * this.scenario.dt;
+  }
+
+  /** Advance by n chunks (every running robot). */
+  advanceChunks(n) {
+    if (n < 1) return;
+    const sc = this.scenario;
+    const cs = sc.chunkSteps;
+    const max = this.engine.maxRecords - 1;
+    while (n > 0) {
+      const k = Math.min(n, max);
+      const t0 = this.steps;
+      for (const run of this.runs) {
+        if (!run.running) continue;
+        const out = run.robot.advance(k, cs);
+        const first = this.started ? 1 : 0;
+        const last = out.status === SIM.RUNNING ? k : Math.floor(out.endStep / cs);
+        for (let j = first; j <= last; j++) {
+          const s = out.states.subarray(4 * j, 4 * j + 4);
+          if (!s.every(Number.isFinite)) break;
+          run.append((t0 + j * cs) * sc.dt, Array.from(s), out.torques[j], out.saturated[j]);
+        }
+        run.state = run.robot.getState();
+        if (out.status !== SIM.RUNNING) {
+          run.status = out.status;
+          run.endTime = (t0 + out.endStep) * sc.dt;
+        }
+        if (run.name === 'lfb') {
+          run.certified = run.running && run.robot.inRegion();
+          run.V1 = run.robot.v1();
+        }
+      }
+      this.started = true;
+      this.steps += k * cs;
+      n -= k;
+    }
+  }
+
+  /** Advance to the last chunk boundary at or before time t (s). Returns chunks run. */
+  advanceTo(t) {
+    const n = Math.floor((t - this.time) / this.chunkTime + 1e-9);
+    if (n > 0) this.advanceChunks(n);
+    return Math.max(n, 0);
+  }
+
+  /** Change the speed reference (m/s) of every robot from the next chunk on. */
+  setSpeedRef(v) {
+    this.speedRef = v;
+    for (const run of this.runs) run.robot.setSpeedRef(v);
+  }
+
+  /**
+   * Push every running robot: a horizontal impulse of direction * scenario.push (N s) at the
+   * top of the body (height scenario.pushHeight above the axle).
+   */
+  push(direction) {
+    const sc = this.scenario;
+    for (const run of this.runs) {
+      if (!run.running) continue;
+      const s = run.robot.getState();
+      const d = pushJump(sc.params, s[THETA], direction * sc.push, sc.pushHeight);
+      s[1] += d.dxdot;
+      s[3] += d.dthetadot;
+      run.robot.setState(s);
+      run.state = s;
+    }
+    this.pushes.push({ t: this.time, direction });
+  }
+}

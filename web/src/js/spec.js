@@ -1,0 +1,178 @@
+// Every setting of the page: its URL name, label, unit, allowed range and default, and the
+// parsing and validation of a typed or linked value. The URL holds the whole state of the page
+// (only the values that differ from the defaults), so a link reproduces a scenario. The names
+// are documented in docs/web.md.
+
+/** Table I of the paper (twr.params.PRESETS["paper"]), SI units. */
+export const PRESETS = {
+  paper: { M: 43.0, m: 2.8, I: 0.09, Ip: 1.3, l: 0.19, r: 0.2, g: 9.81 },
+};
+
+/** Gravitational acceleration of every robot of the page, m/s^2 (the paper's value). */
+export const GRAVITY = 9.81;
+
+/** The robot fields with the ranges of twr.params.RobotParams.field_specs(): (low, high]. */
+export const ROBOT_FIELDS = ['M', 'm', 'I', 'Ip', 'l', 'r'];
+
+/** Control rates the page offers (Hz; 'cont' evaluates the law at every RK4 stage). Each
+ * period is a whole number of 1 ms physics steps that divides or is a multiple of 10 ms. */
+export const CONTROL_RATES = ['cont', '1000', '500', '200', '100', '50', '20', '10'];
+
+export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
+
+const num = (def, low, high, extra = {}) => ({
+  type: 'number', def, low, high, lowOpen: false, highOpen: false, ...extra,
+});
+
+/**
+ * The settings. type 'number' has a range [low, high] (lowOpen/highOpen make an end open) and
+ * optional: true when empty means "not set" (a derived value is used then).
+ */
+export const FIELDS = {
+  preset: { type: 'choice', def: 'paper', choices: ['paper', 'custom'], label: 'robot' },
+  M: num(PRESETS.paper.M, 0, 1e4, { lowOpen: true, unit: 'kg', label: 'M', doc: 'body mass' }),
+  m: num(PRESETS.paper.m, 0, 1e4, { lowOpen: true, unit: 'kg', label: 'm', doc: 'mass of both wheels' }),
+  I: num(PRESETS.paper.I, 0, 1e3, { lowOpen: true, unit: 'kg m²', label: 'I', doc: 'inertia of both wheels about the axle' }),
+  Ip: num(PRESETS.paper.Ip, 0, 1e4, { lowOpen: true, unit: 'kg m²', label: 'Ip', doc: 'body inertia about its centre of mass' }),
+  l: num(PRESETS.paper.l, 0, 100, { lowOpen: true, unit: 'm', label: 'l', doc: 'centre-of-mass height above the axle' }),
+  r: num(PRESETS.paper.r, 0, 10, { lowOpen: true, unit: 'm', label: 'r', doc: 'wheel radius' }),
+  ctrl: { type: 'choice', def: 'both', choices: ['both', 'lfb', 'lqr'], label: 'controllers' },
+  theta_tilde: num(70, 2, 89.9, { unit: '°', label: 'θ̃', doc: 'certified tilt (sets k1 = 1/cos²θ̃)' }),
+  k1: num(null, 1.01, 1e6, { optional: true, unit: '', label: 'k1', doc: 'shape of V0 (overrides θ̃)' }),
+  kv: num(1, 0, 1e6, { lowOpen: true, unit: '', label: 'kv', doc: 'damping gain of the law' }),
+  kd: num(null, 0, 1e6, { lowOpen: true, optional: true, unit: '', label: 'kd', doc: 'weight of V0 in V1' }),
+  kw: num(null, 0, 1e6, { lowOpen: true, optional: true, unit: '', label: 'kw', doc: 'weight of W² in V1' }),
+  q_speed: num(1, 0, 1e8, { unit: '(m/s)⁻²', label: 'Q speed', doc: 'LQR weight of the speed error' }),
+  q_pitch: num(100, 0, 1e8, { unit: 'rad⁻²', label: 'Q pitch', doc: 'LQR weight of the pitch' }),
+  q_rate: num(1, 0, 1e8, { unit: '(rad/s)⁻²', label: 'Q rate', doc: 'LQR weight of the pitch rate' }),
+  lqr_r: num(0.01, 0, 1e8, { lowOpen: true, unit: '(N m)⁻²', label: 'R', doc: 'LQR weight of the torque' }),
+  torque_limit: num(null, 0, 1e5, { lowOpen: true, optional: true, unit: 'N m', label: 'torque limit', doc: '|T| ≤ limit (empty: none)' }),
+  control_rate: { type: 'choice', def: 'cont', choices: CONTROL_RATES, label: 'control rate' },
+  pitch0: num(30, -89, 89, { unit: '°', label: 'pitch θ0', doc: 'initial pitch from the upright' }),
+  pitch_rate0: num(0, -1000, 1000, { unit: '°/s', label: 'pitch rate θ̇0', doc: 'initial pitch rate' }),
+  speed_ref: num(0, -10, 10, { unit: 'm/s', label: 'speed reference', doc: 'desired forward speed' }),
+  push: num(10, 0, 200, { lowOpen: true, unit: 'N s', label: 'push', doc: 'impulse at the top of the body' }),
+  play_speed: { type: 'choice', def: '1', choices: PLAY_SPEEDS, label: 'playback speed' },
+  paused: { type: 'choice', def: '0', choices: ['0', '1'], label: 'paused' },
+};
+
+/** URL names in the order they are written. */
+export const FIELD_NAMES = Object.keys(FIELDS);
+
+/** The default value of every field. */
+export function defaults() {
+  return Object.fromEntries(FIELD_NAMES.map((k) => [k, FIELDS[k].def]));
+}
+
+const DECIMAL = /^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$/;
+
+function fmt(v) {
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  return a >= 1e6 || a < 1e-3 ? v.toExponential().replace('e+', 'e') : String(v);
+}
+
+/** The allowed range of a number field as text, e.g. "(0, 10000] kg". */
+export function rangeText(name) {
+  const f = FIELDS[name];
+  const lo = f.lowOpen ? '(' : '[';
+  const hi = f.highOpen ? ')' : ']';
+  return `${lo}${fmt(f.low)}, ${fmt(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
+}
+
+/**
+ * Parse and validate one field from text. Returns {ok: true, value} or {ok: false, error} with
+ * an error that names the allowed range. Empty text is valid (value null) for optional fields.
+ */
+export function validateField(name, text) {
+  const f = FIELDS[name];
+  if (!f) return { ok: false, error: `unknown setting ${name}` };
+  const t = String(text ?? '').trim();
+  if (f.type === 'choice') {
+    if (f.choices.includes(t)) return { ok: true, value: t };
+    return { ok: false, error: `${f.label} must be one of ${f.choices.join(', ')}` };
+  }
+  if (t === '') {
+    if (f.optional) return { ok: true, value: null };
+    return { ok: false, error: `${f.label} is required: a number in ${rangeText(name)}` };
+  }
+  const v = DECIMAL.test(t) ? Number(t) : NaN;
+  const inside =
+    Number.isFinite(v) &&
+    (f.lowOpen ? v > f.low : v >= f.low) &&
+    (f.highOpen ? v < f.high : v <= f.high);
+  if (!inside) {
+    const what = Number.isFinite(v) ? `got ${t}` : `"${t}" is not a number`;
+    return { ok: false, error: `${f.label} must be in ${rangeText(name)}; ${what}` };
+  }
+  return { ok: true, value: v };
+}
+
+/** Text of a value for a form field or the URL ('' for an unset optional number). */
+export function formatValue(name, value) {
+  if (value === null || value === undefined) return '';
+  return FIELDS[name].type === 'number' ? String(value) : value;
+}
+
+/**
+ * Read the page state from a URL query string. Unknown names and invalid values are reported
+ * in warnings and replaced by defaults. lqr_q=Q1,Q2,Q3 is accepted for the three LQR weights.
+ * A robot field given without preset makes the preset "custom".
+ */
+export function parseQuery(search) {
+  const values = defaults();
+  const warnings = [];
+  const params = new URLSearchParams(search);
+  let robotGiven = false;
+  for (const [key, raw] of params) {
+    if (key === 'lqr_q') {
+      const parts = raw.split(',');
+      if (parts.length !== 3) {
+        warnings.push(`lqr_q must be three numbers Q1,Q2,Q3; got "${raw}"`);
+        continue;
+      }
+      ['q_speed', 'q_pitch', 'q_rate'].forEach((k, i) => {
+        const res = validateField(k, parts[i]);
+        if (res.ok) values[k] = res.value;
+        else warnings.push(`lqr_q: ${res.error}`);
+      });
+      continue;
+    }
+    if (!(key in FIELDS)) {
+      warnings.push(`unknown URL parameter "${key}" ignored`);
+      continue;
+    }
+    const res = validateField(key, raw);
+    if (!res.ok) {
+      warnings.push(`URL parameter ${key}: ${res.error}; the default is used`);
+      continue;
+    }
+    values[key] = res.value;
+    if (ROBOT_FIELDS.includes(key)) robotGiven = true;
+  }
+  if (values.preset === 'paper' && !params.has('preset') && robotGiven) values.preset = 'custom';
+  if (values.preset === 'paper') Object.assign(values, robotOf(PRESETS.paper));
+  return { values, warnings };
+}
+
+function robotOf(p) {
+  return Object.fromEntries(ROBOT_FIELDS.map((k) => [k, p[k]]));
+}
+
+/** The query string (without "?") of a page state: the values that differ from the defaults. */
+export function toQuery(values) {
+  const d = defaults();
+  const params = new URLSearchParams();
+  const custom = values.preset !== 'paper';
+  for (const name of FIELD_NAMES) {
+    if (ROBOT_FIELDS.includes(name)) {
+      if (custom) params.set(name, formatValue(name, values[name]));
+      continue;
+    }
+    if (['q_speed', 'q_pitch', 'q_rate'].includes(name)) continue;
+    if (values[name] !== d[name]) params.set(name, formatValue(name, values[name]));
+  }
+  const q = [values.q_speed, values.q_pitch, values.q_rate];
+  if (q[0] !== d.q_speed || q[1] !== d.q_pitch || q[2] !== d.q_rate) params.set('lqr_q', q.join(','));
+  return params.toString();
+}

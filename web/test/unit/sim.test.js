@@ -1,0 +1,112 @@
+// The WebAssembly physics through the page's Simulation, against twr.simulate's trajectories.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { loadEngine } from './engine.js';
+import { Simulation } from '../../src/js/sim.js';
+import { SIM } from '../../src/js/engine.js';
+import { buildScenario, DT, FALL_ANGLE, SINGULAR_GUARD } from '../../src/js/scenario.js';
+import { defaults } from '../../src/js/spec.js';
+import { designLfb, k1ForThetaTilde } from '../../src/js/model.js';
+import { lqrGain } from '../../src/js/lqr.js';
+import { vectors, robot } from './vectors.js';
+import { SIM_VS_PYTHON } from './tolerances.js';
+
+const engine = await loadEngine();
+
+test('the module is the double build of the library', () => {
+  assert.equal(engine.precisionBits, 64);
+});
+
+function scenarioFor(traj, p) {
+  const k1 = k1ForThetaTilde((70 * Math.PI) / 180);
+  const lqr = lqrGain(p, [1, 100, 1], 0.01);
+  const hold = traj.control_period ? Math.round(traj.control_period / traj.dt) : 0;
+  return {
+    params: p,
+    lfb: { gains: designLfb(p, k1, 1), guard: SINGULAR_GUARD },
+    lqr: { K: lqr.K },
+    controllers: [traj.controller],
+    dt: traj.dt,
+    holdSteps: hold,
+    chunkSteps: traj.record_every,
+    torqueLimit: traj.torque_limit ?? 0,
+    fallAngle: FALL_ANGLE,
+    x0: traj.initial_state,
+    speedRef: traj.speed_ref,
+    push: 1,
+    pushHeight: 0,
+  };
+}
+
+for (const traj of vectors.trajectories.paper) {
+  test(`trajectory "${traj.name}" as twr.simulate (status, end time, samples)`, () => {
+    const p = robot('paper').params;
+    const sim = new Simulation(engine, scenarioFor(traj, p));
+    sim.advanceTo(traj.t_final);
+    const run = sim.runs[0];
+    assert.equal(run.status, traj.status, `status ${run.status} vs ${traj.status}`);
+    if (traj.status !== SIM.RUNNING) assert.ok(Math.abs(run.endTime - traj.end_time) < 1e-9, `end ${run.endTime} vs ${traj.end_time}`);
+    const n = traj.state.filter((s) => s !== null).length;
+    assert.equal(run.t.length, n, 'number of samples');
+    for (let j = 0; j < n; j++) {
+      assert.ok(Math.abs(run.t[j] - traj.t[j]) < 1e-12, `t[${j}]`);
+      const want = traj.state[j];
+      const got = [run.x[j], run.xdot[j], run.theta[j], run.thetadot[j]];
+      const scale = Math.max(1, ...want.map(Math.abs));
+      got.forEach((v, q) => assert.ok(Math.abs(v - want[q]) <= SIM_VS_PYTHON * scale, `state[${j}][${q}] ${v} vs ${want[q]}`));
+      if (traj.torque[j] !== null) {
+        const ts = Math.max(1, Math.abs(traj.torque[j]));
+        assert.ok(Math.abs(run.torque[j] - traj.torque[j]) <= SIM_VS_PYTHON * ts, `torque[${j}] ${run.torque[j]} vs ${traj.torque[j]}`);
+      }
+    }
+  });
+}
+
+test('advancing in many small calls equals one long call (the chunks carry no hidden state)', () => {
+  const traj = vectors.trajectories.paper[1]; // sampled control, saturation, speed reference
+  const p = robot('paper').params;
+  const one = new Simulation(engine, scenarioFor(traj, p));
+  one.advanceTo(1.5);
+  const many = new Simulation(engine, scenarioFor(traj, p));
+  for (let t = 0.01; t <= 1.5 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
+  many.advanceTo(1.5);
+  assert.deepEqual(many.runs[0].theta, one.runs[0].theta);
+  assert.deepEqual(many.runs[0].torque, one.runs[0].torque);
+});
+
+test('the default scenario builds, runs both robots and recovers within 1 degree', () => {
+  const { ok, errors, scenario } = buildScenario(defaults());
+  assert.ok(ok, JSON.stringify(errors));
+  assert.equal(scenario.dt, DT);
+  const sim = new Simulation(engine, scenario);
+  sim.advanceTo(15);
+  for (const run of sim.runs) {
+    assert.equal(run.status, SIM.RUNNING);
+    assert.ok(run.settleTime !== null && run.settleTime < 15, `${run.name} settles`);
+  }
+  assert.equal(sim.runs[0].certified, true, 'LFB ends in Omega_1');
+});
+
+test('a push tilts the robot, and the controller brings it back', () => {
+  const v = { ...defaults(), pitch0: 0, push: 10 };
+  const { scenario } = buildScenario(v);
+  const sim = new Simulation(engine, scenario);
+  sim.advanceTo(0.5);
+  sim.push(+1);
+  sim.advanceTo(12);
+  for (const run of sim.runs) {
+    const peak = Math.max(...run.theta.map(Math.abs));
+    assert.ok(peak > (2 * Math.PI) / 180, `${run.name} tilted by ${(peak * 180) / Math.PI} deg`);
+    assert.equal(run.status, SIM.RUNNING);
+    assert.ok(run.settleTime > 0.5 && run.settleTime < 12, `${run.name} recovered at ${run.settleTime}`);
+  }
+});
+
+test('the library refuses invalid settings with a message (no NaN reaches the page)', () => {
+  const robotSlot = engine.robot(0);
+  assert.throws(() => robotSlot.configure({
+    params: { M: -1, m: 1, I: 1, Ip: 1, l: 1, r: 1, g: 9.81 },
+    controller: { kind: 'lqr', K: [0, 0, 0] }, dt: DT, torqueLimit: 0, holdSteps: 0,
+    fallAngle: FALL_ANGLE, speedRef: 0,
+  }), /robot parameter/);
+});

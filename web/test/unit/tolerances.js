@@ -1,0 +1,14 @@
+// Every tolerance of the page's unit tests, each with the reason for its size.
+
+/** Same formula in JavaScript and Python doubles (rounding of ~10 operations; libm may differ
+ * by an ulp). Relative. */
+export const SAME_FORMULA = 1e-12;
+/** A Riccati solution by a different algorithm (sign function + Newton-Kleinman here, Schur
+ * vectors in python-control): both near machine precision times the condition of the CARE. */
+export const RICCATI = 1e-8;
+/** Roots of a cubic from Cardano's formula against numpy's companion-matrix eigenvalues. */
+export const ROOTS = 1e-9;
+/** The same RK4 on the same law in JavaScript or C (WebAssembly) and Python: each step rounds
+ * differently by an ulp; over 1500 steps of a stable loop the difference stays near 1e-12
+ * relative to the state's size, and near the fall (unstable) it grows, hence 1e-9. */
+export const SIM_VS_PYTHON = 1e-9;
