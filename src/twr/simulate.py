@@ -30,7 +30,7 @@ from .params import RobotParams
 __all__ = ["SimStatus", "Trajectory", "simulate", "STATUS_MESSAGES", "load_npz", "METHODS"]
 
 METHODS = ("rk4", "reference")
-ENGINES = ("numpy",)
+ENGINES = ("auto", "numpy", "c")
 
 
 class SimStatus(IntEnum):
@@ -220,7 +220,8 @@ def simulate(
     torque_limit: float | None = None,
     control_period: float | None = None,
     method: str = "rk4",
-    engine: str = "numpy",
+    engine: str = "auto",
+    threads: int = 1,
     record_every: int = 1,
     fall_angle: float = math.pi / 2,
     rtol: float = 1e-10,
@@ -249,8 +250,13 @@ def simulate(
         evaluates the law continuously (at every RK4 stage).
     method : {"rk4", "reference"}
         Fixed-step RK4, or scipy DOP853 with ``rtol``/``atol`` (output on the same grid).
-    engine : {"numpy"}
-        Implementation of the fixed-step method.
+    engine : {"auto", "numpy", "c"}
+        Implementation of the fixed-step method: ``"c"`` is libtwr (the fast path; LFB and
+        LQR controllers only), ``"numpy"`` the readable reference, ``"auto"`` (default) C
+        when it supports the controller and numpy otherwise. Both give the same
+        trajectories (same operation order, to about 1e-12).
+    threads : int
+        Threads of the C engine (results do not depend on it).
     record_every : int
         Keep every ``record_every``-th step in the output.
     fall_angle : float
@@ -302,7 +308,13 @@ def simulate(
         fall_angle=fall_angle,
     )
     if method == "rk4":
-        result = _rk4_batch(x0, dt, n_steps, record_every, **settings)
+        engine = _resolve_engine(engine, controller)
+        if engine == "c":
+            from . import cengine
+
+            result = cengine.rk4_batch(x0, dt, n_steps, record_every, threads=threads, **settings)
+        else:
+            result = _rk4_batch(x0, dt, n_steps, record_every, **settings)
     else:
         result = _reference_batch(x0, dt, n_steps, record_every, rtol=rtol, atol=atol, **settings)
     t, states, torques, saturated, status, end_time = result
@@ -338,6 +350,20 @@ def simulate(
         meta=meta,
     )
     return traj[0] if single else traj
+
+
+def _resolve_engine(engine: str, controller) -> str:
+    """The fixed-step engine to run: "auto" picks C when it implements the controller."""
+    from . import cengine
+
+    if engine == "auto":
+        return "c" if cengine.available() and cengine.supports(controller) else "numpy"
+    if engine == "c" and not cengine.supports(controller):
+        raise ValueError(
+            f"engine='c' implements LFBController and LQRController only; got "
+            f"{type(controller).__name__} (use engine='numpy' or 'auto')"
+        )
+    return engine
 
 
 def _terminal_status(state, fall_angle):

@@ -19,7 +19,8 @@ class ControlStatus(IntEnum):
     #: The LFB law is within its guard of the singularity |theta| = theta_tilde; the torque
     #: returned is 0 and must not be applied as a control.
     SINGULAR = 1
-    #: The state had a NaN or an infinite entry; the torque returned is 0.
+    #: The state had a NaN or an infinite entry, or the torque overflowed; the torque
+    #: returned is 0.
     NONFINITE = 2
 
 
@@ -47,8 +48,9 @@ class Controller(Protocol):
 
 
 def nonfinite_guard(state: np.ndarray, torque: np.ndarray, status: np.ndarray):
-    """Replace the torque of states with non-finite entries by 0 and flag them NONFINITE."""
-    bad = ~np.all(np.isfinite(state), axis=-1)
+    """Replace the torque of states with non-finite entries, and a torque that is itself
+    not finite (an overflow of the law), by 0 and flag them NONFINITE (as libtwr does)."""
+    bad = ~np.all(np.isfinite(state), axis=-1) | ~np.isfinite(torque)
     if np.any(bad):
         torque = np.where(bad, 0.0, torque)
         status = np.where(bad, ControlStatus.NONFINITE, status)

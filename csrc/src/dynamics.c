@@ -1,0 +1,29 @@
+/* The plant of eqs. 1-2 and one RK4 step with a held torque. */
+#include "twr_internal.h"
+
+void twr_dynamics(const twr_params *p, const twr_real state[4], twr_real torque,
+                  twr_real dstate[4]) {
+    twr_real s, c, xdd, tdd, xd = state[TWR_XDOT], td = state[TWR_THETADOT];
+    twr__sincos(state[TWR_THETA], &s, &c);
+    twr__accel(p, s, c, td, torque, &xdd, &tdd);
+    dstate[TWR_X] = xd;
+    dstate[TWR_XDOT] = xdd;
+    dstate[TWR_THETA] = td;
+    dstate[TWR_THETADOT] = tdd;
+}
+
+void twr_rk4_step(const twr_params *p, const twr_real state[4], twr_real torque, twr_real dt,
+                  twr_real out[4]) {
+    twr_real k1[4], k2[4], k3[4], k4[4], xs[4];
+    twr_real h2 = TWR_R(0.5) * dt, h6 = dt / TWR_R(6.0);
+    int i;
+    twr_dynamics(p, state, torque, k1);
+    for (i = 0; i < 4; i++) xs[i] = state[i] + h2 * k1[i];
+    twr_dynamics(p, xs, torque, k2);
+    for (i = 0; i < 4; i++) xs[i] = state[i] + h2 * k2[i];
+    twr_dynamics(p, xs, torque, k3);
+    for (i = 0; i < 4; i++) xs[i] = state[i] + dt * k3[i];
+    twr_dynamics(p, xs, torque, k4);
+    for (i = 0; i < 4; i++)
+        out[i] = state[i] + h6 * (k1[i] + TWR_R(2.0) * k2[i] + TWR_R(2.0) * k3[i] + k4[i]);
+}

@@ -1,0 +1,172 @@
+/*
+ * Internal inline math of libtwr, shared by the scalar API (lfb.c, lqr.c, dynamics.c) and
+ * the batch kernel (rollout.c) so that a batch equals a loop of single calls bit for bit.
+ *
+ * Everything here is branch-free arithmetic on twr_real (selections are ternaries that
+ * compilers turn into blends) so that a loop over SIMD lanes calling it vectorises: no
+ * libm call in the double build (sin/cos are the polynomial below), no integer division.
+ * The operation order follows the Python reference (twr.model, twr.controllers); the only
+ * deviations are constant divisors replaced by precomputed reciprocals and one reciprocal
+ * of the determinant, which move results by an ulp (tests/tolerances.py C_VS_PYTHON).
+ */
+#ifndef TWR_INTERNAL_H
+#define TWR_INTERNAL_H
+
+#include <float.h>
+#include <math.h>
+
+#include "twr/twr.h"
+
+#ifdef TWR_USE_FLOAT
+#define TWR_REAL_MAX FLT_MAX
+#define TWR_R(x) x##f
+#else
+#define TWR_REAL_MAX DBL_MAX
+#define TWR_R(x) x
+#endif
+
+/** 1 when v is finite (false for NaN and +-inf), without a libm call. */
+static inline int twr__finite(twr_real v) { return fabs(v) <= TWR_REAL_MAX; }
+
+#ifdef TWR_USE_FLOAT
+static inline void twr__sincos(twr_real x, twr_real *s, twr_real *c) {
+    *s = sinf(x);
+    *c = cosf(x);
+}
+#else
+/*
+ * sin and cos of x (rad), within about one ulp for |x| < 2^20 pi/2, branch-free.
+ * Cody-Waite reduction by pi/2 in two parts (the leading part has 33 bits, so n pio2_1 is
+ * exact for |n| < 2^20), then the minimax kernels of fdlibm/musl (__sin, __cos) on
+ * [-pi/4, pi/4] and a selection by quadrant. Beyond 2^20 pi/2 the reduction loses
+ * accuracy gradually; NaN and +-inf give NaN.
+ */
+static inline void twr__sincos(double x, double *s, double *c) {
+    const double toint = 6755399441055744.0; /* 1.5 * 2^52: adding it rounds to integer */
+    const double invpio2 = 6.36619772367581382433e-01;
+    const double pio2_1 = 1.57079632673412561417e+00;
+    const double pio2_1t = 6.07710050650619224932e-11;
+    const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+                 S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+                 S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+    const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+                 C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+                 C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+    double fn = (x * invpio2 + toint) - toint;          /* nearest integer to x / (pi/2) */
+    double q = fn - 4.0 * ((fn * 0.25 + toint) - toint); /* fn mod 4 in {-2, -1, 0, 1, 2} */
+    double r = (x - fn * pio2_1) - fn * pio2_1t;         /* x - fn pi/2, |r| <= pi/4 */
+    double z = r * r, w = z * z;
+    double rs = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    double sr = r + z * r * (S1 + z * rs);
+    double rc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    double hz = 0.5 * z, one_hz = 1.0 - hz;
+    double cr = one_hz + (((1.0 - one_hz) - hz) + z * rc);
+    int odd = (q == 1.0) | (q == -1.0);
+    int neg_s = (q == 2.0) | (q == -2.0) | (q == -1.0);
+    int neg_c = (q == 1.0) | (q == 2.0) | (q == -2.0);
+    double sb = odd ? cr : sr, cb = odd ? sr : cr;
+    *s = neg_s ? -sb : sb;
+    *c = neg_c ? -cb : cb;
+}
+#endif
+
+/** Wheel and pitch accelerations of eqs. 1-2 (m/s^2, rad/s^2) by Cramer's rule, given
+ *  s = sin(theta), c = cos(theta), the pitch rate (rad/s) and the torque (N m). */
+static inline void twr__accel(const twr_params *p, twr_real s, twr_real c, twr_real thetadot,
+                              twr_real torque, twr_real *xddot, twr_real *thetaddot) {
+    twr_real a11 = p->Ml * c, a12 = p->Ml2_Ip, a21 = p->a21, a22 = p->Mlr * c;
+    twr_real b1 = p->Mgl * s;
+    twr_real b2 = torque + p->Mlr * s * thetadot * thetadot;
+    twr_real inv_det = TWR_R(1.0) / (a11 * a22 - a12 * a21);
+    *xddot = (b1 * a22 - a12 * b2) * inv_det;
+    *thetaddot = (a11 * b2 - a21 * b1) * inv_det;
+}
+
+/** Constants of the LFB law folded for the inner loop (from a twr_lfb). */
+typedef struct twr__lfb_k {
+    twr_real inv_speed, time_scale, inv1a, k1, kd, kv, kw_eff, torque_scale, one_db,
+        guard;
+    int printed;
+} twr__lfb_k;
+
+static inline twr__lfb_k twr__lfb_constants(const twr_lfb *c) {
+    twr__lfb_k k;
+    const twr_params *p = &c->params;
+    k.inv_speed = TWR_R(1.0) / p->speed_scale;
+    k.time_scale = p->time_scale;
+    k.inv1a = TWR_R(1.0) / (TWR_R(1.0) + p->a);
+    k.k1 = c->gains.k1;
+    k.kd = c->gains.kd;
+    k.printed = c->variant == TWR_LFB_PRINTED;
+    k.kv = k.printed ? TWR_R(1.0) : c->gains.kv;
+    k.kw_eff = k.printed ? k.inv1a : c->gains.kw;
+    k.torque_scale = p->torque_scale;
+    k.one_db = TWR_R(1.0) + p->delta + p->b;
+    k.guard = c->singular_guard;
+    return k;
+}
+
+/* Placeholder constants for a lane kernel that runs another law (never evaluated). */
+static inline twr__lfb_k twr__lfb_constants_zero(void) {
+    twr__lfb_k k = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    return k;
+}
+
+/*
+ * The LFB law at one physical state: returns the torque (N m) and writes the status as a
+ * twr_real (0 OK, 1 SINGULAR, 2 NONFINITE) so that lanes of a batch stay in one type.
+ * qp_ref is the normalised speed reference; s, c are sin and cos of theta.
+ */
+static inline twr_real twr__lfb_eval(const twr__lfb_k *k, twr_real xdot, twr_real theta,
+                                     twr_real thetadot, twr_real x, twr_real s, twr_real c,
+                                     twr_real qp_ref, twr_real *status) {
+    twr_real qp = xdot * k->inv_speed;
+    twr_real thp = thetadot * k->time_scale;
+    twr_real one_k1c2 = TWR_R(1.0) - k->k1 * c * c;
+    twr_real dq = qp - qp_ref;
+    twr_real wc = (dq + k->k1 * thp * c) * k->inv1a;       /* printed W */
+    twr_real wr = dq * k->inv1a + k->k1 * thp * c;         /* corrected W */
+    twr_real w = k->printed ? wc : wr;
+    twr_real zz = k->kd * thp * c + k->kw_eff * w;
+    twr_real thp2 = thp * thp;
+    twr_real beta = s * (c * k->inv1a - thp2);
+    twr_real gamma = one_k1c2 * k->inv1a;
+    twr_real v = -(k->kv * zz + k->k1 * beta) / gamma;
+    twr_real u = (k->one_db - c * c * k->inv1a) * v + s * c * k->inv1a - thp2 * s;
+    twr_real torque = u * k->torque_scale;
+    int singular = fabs(one_k1c2) < k->guard;
+    int bad = !(twr__finite(xdot) & twr__finite(theta) & twr__finite(thetadot) &
+                twr__finite(x));
+    torque = singular ? TWR_R(0.0) : torque;
+    bad = bad | !twr__finite(torque);
+    *status = bad ? TWR_R(2.0) : (singular ? TWR_R(1.0) : TWR_R(0.0));
+    return bad ? TWR_R(0.0) : torque;
+}
+
+/* The linear law T = -K z at one physical state, status as in twr__lfb_eval. */
+static inline twr_real twr__lqr_eval(const twr_lqr *c, twr_real x, twr_real xdot,
+                                     twr_real theta, twr_real thetadot, twr_real speed_ref,
+                                     twr_real *status) {
+    twr_real dv = xdot - speed_ref;
+    twr_real torque;
+    int bad;
+    if (c->include_position) {
+        torque = -(((x * c->K[0] + dv * c->K[1]) + theta * c->K[2]) + thetadot * c->K[3]);
+    } else {
+        torque = -((dv * c->K[0] + theta * c->K[1]) + thetadot * c->K[2]);
+    }
+    bad = !(twr__finite(xdot) & twr__finite(theta) & twr__finite(thetadot) & twr__finite(x) &
+            twr__finite(torque));
+    *status = bad ? TWR_R(2.0) : TWR_R(0.0);
+    return bad ? TWR_R(0.0) : torque;
+}
+
+/* np.clip semantics: NaN passes through; returns the clipped torque, sets *sat. */
+static inline twr_real twr__saturate(twr_real torque, twr_real limit, twr_real *sat) {
+    int on = limit > TWR_R(0.0);
+    *sat = (on & (fabs(torque) > limit)) ? TWR_R(1.0) : TWR_R(0.0);
+    torque = (on & (torque > limit)) ? limit : torque;
+    return (on & (torque < -limit)) ? -limit : torque;
+}
+
+#endif /* TWR_INTERNAL_H */

@@ -1,0 +1,300 @@
+"""The C engine: libtwr (``csrc/``) through its cffi binding ``twr._libtwr``.
+
+Python validates and allocates, C loops: :func:`rk4_batch` has the signature and the
+result of the numpy reference ``twr.simulate._rk4_batch`` and the same semantics and
+operation order, so the two give the same trajectories to ``C_VS_PYTHON``. The thin
+wrappers of the control laws, the dynamics and the RK4 step evaluate the C functions at
+many states (a Python loop: they are for tests and export checks, not for speed).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .controllers.lfb import LFBController
+from .controllers.lqr import LQRController
+from .params import RobotParams
+
+try:  # the extension is built by ``pip install``; a source tree without it still imports
+    from ._libtwr import ffi, lib
+except ImportError as exc:  # pragma: no cover - exercised only without a build
+    ffi = lib = None
+    _IMPORT_ERROR = str(exc)
+else:
+    _IMPORT_ERROR = ""
+
+__all__ = [
+    "available",
+    "supports",
+    "precision_bits",
+    "c_params",
+    "c_controller",
+    "rk4_batch",
+    "rollout_final",
+    "control",
+    "lfb_v",
+    "lfb_v1",
+    "lfb_in_region",
+    "dynamics",
+    "rk4_step",
+]
+
+_VARIANTS = {"corrected": 0, "printed": 1}
+
+
+def available() -> bool:
+    """Whether the compiled extension could be imported."""
+    return lib is not None
+
+
+def _lib():
+    if lib is None:
+        raise RuntimeError(
+            f"the C engine is not built ({_IMPORT_ERROR}); reinstall the package with "
+            "`pip install -e .` (it needs a C compiler)"
+        )
+    return lib
+
+
+def supports(controller) -> bool:
+    """Whether the C engine implements this controller (exactly an LFBController or an
+    LQRController; subclasses may override the law and stay on the numpy engine)."""
+    return type(controller) in (LFBController, LQRController)
+
+
+def precision_bits() -> int:
+    """Bits of ``twr_real`` in the built extension (64: double)."""
+    return int(_lib().twr_precision_bits())
+
+
+def _check(code: int, what: str) -> None:
+    if code != 0:
+        message = ffi.string(_lib().twr_error_message(code)).decode()
+        raise ValueError(f"{what}: {message} (libtwr error {code})")
+
+
+def c_params(params: RobotParams):
+    """A filled ``twr_params *`` for the robot."""
+    p = ffi.new("twr_params *")
+    _check(
+        _lib().twr_params_init(
+            p, params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
+        ),
+        "robot parameters",
+    )
+    return p
+
+
+def c_controller(controller):
+    """A filled ``twr_controller *`` for an LFBController or LQRController.
+
+    Raises
+    ------
+    ValueError
+        For any other controller (the C engine implements only these two laws).
+    """
+    L = _lib()
+    out = ffi.new("twr_controller *")
+    if type(controller) is LFBController:
+        g = controller.gains
+        gains = ffi.new("twr_lfb_gains *", {"k1": g.k1, "kd": g.kd, "kv": g.kv, "kw": g.kw})
+        lfb = ffi.new("twr_lfb *")
+        _check(
+            L.twr_lfb_init(
+                lfb,
+                c_params(controller.params),
+                gains,
+                _VARIANTS[controller.variant],
+                controller.singular_guard,
+            ),
+            "LFB controller",
+        )
+        _check(L.twr_controller_lfb(out, lfb), "LFB controller")
+    elif type(controller) is LQRController:
+        lqr = ffi.new("twr_lqr *")
+        K = ffi.new("twr_real[4]", [float(k) for k in controller.K])
+        _check(L.twr_lqr_init(lqr, K, int(controller.include_position)), "LQR controller")
+        _check(L.twr_controller_lqr(out, lqr), "LQR controller")
+    else:
+        raise ValueError(
+            f"the C engine implements LFBController and LQRController only; got "
+            f"{type(controller).__name__} (use engine='numpy')"
+        )
+    return out
+
+
+def _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle):
+    cfg = ffi.new("twr_rollout_config *")
+    cfg.dt = dt
+    cfg.n_steps = n_steps
+    cfg.speed_ref = speed_ref
+    cfg.torque_limit = 0.0 if torque_limit is None else torque_limit
+    cfg.hold_steps = 0 if hold_steps is None else hold_steps
+    cfg.record_every = record_every
+    cfg.fall_angle = fall_angle
+    return cfg
+
+
+def _ptr(ctype: str, array: np.ndarray | None):
+    return ffi.NULL if array is None else ffi.cast(ctype, ffi.from_buffer(array))
+
+
+def _run(x0, cfg, params, controller, speed_ref, threads, scalar, arrays):
+    L = _lib()
+    if type(controller) is LQRController and controller.include_position and speed_ref != 0:
+        raise ValueError("an LQR with position feedback needs speed_ref = 0 m/s")
+    if not (isinstance(threads, int | np.integer) and 1 <= threads <= 64):
+        raise ValueError(f"threads must be an integer in [1, 64]; got {threads!r}")
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    out = ffi.new("twr_rollout_output *")
+    out.states = _ptr("twr_real *", arrays.get("states"))
+    out.torques = _ptr("twr_real *", arrays.get("torques"))
+    out.saturated = _ptr("unsigned char *", arrays.get("saturated"))
+    out.status = _ptr("int *", arrays.get("status"))
+    out.end_step = _ptr("long *", arrays.get("end_step"))
+    out.final_state = _ptr("twr_real *", arrays.get("final_state"))
+    plant, ctrl = c_params(params), c_controller(controller)
+    xp = ffi.cast("twr_real *", ffi.from_buffer(x0))
+    n = x0.shape[0]
+    if scalar:
+        code = L.twr_rollout_scalar(plant, ctrl, cfg, n, xp, out)
+    else:
+        code = L.twr_rollout_parallel(plant, ctrl, cfg, n, xp, out, int(threads))
+    _check(code, "rollout")
+
+
+def _long_array(n):
+    return np.zeros(n, dtype=np.dtype(f"i{ffi.sizeof('long')}"))
+
+
+def rk4_batch(
+    x0,
+    dt,
+    n_steps,
+    record_every,
+    *,
+    params,
+    controller,
+    speed_ref,
+    torque_limit,
+    hold_steps,
+    fall_angle,
+    threads: int = 1,
+    scalar: bool = False,
+):
+    """The C twin of ``twr.simulate._rk4_batch``: same arguments, same result tuple
+    ``(t, states, torques, saturated, status, end_time)``.
+
+    ``threads`` splits the batch over POSIX threads (identical results); ``scalar`` runs
+    the plain scalar loop instead of the SIMD-lane kernel (identical results, slower).
+    """
+    n = x0.shape[0]
+    cfg = _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle)
+    n_rec = int(_lib().twr_rollout_n_records(cfg))
+    arrays = {
+        "states": np.empty((n, n_rec, 4)),
+        "torques": np.empty((n, n_rec)),
+        "saturated": np.zeros((n, n_rec), dtype=np.uint8),
+        "status": np.zeros(n, dtype=np.intc),
+        "end_step": _long_array(n),
+    }
+    _run(x0, cfg, params, controller, speed_ref, threads, scalar, arrays)
+    t = np.arange(n_rec) * (dt * record_every)
+    return (
+        t,
+        arrays["states"],
+        arrays["torques"],
+        arrays["saturated"].astype(bool),
+        arrays["status"].astype(np.int8),
+        arrays["end_step"] * dt,
+    )
+
+
+def rollout_final(
+    x0,
+    *,
+    params,
+    controller,
+    t_final: float,
+    dt: float = 1e-3,
+    speed_ref: float = 0.0,
+    torque_limit: float | None = None,
+    control_period: float | None = None,
+    fall_angle: float = math.pi / 2,
+    threads: int = 1,
+    scalar: bool = False,
+):
+    """End of every member only (no samples): ``(status, end_time, final_state)``, the
+    fast path of region-of-attraction grids. Arguments as :func:`twr.simulate.simulate`."""
+    x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    n_steps = int(round(t_final / dt))
+    hold = None if control_period is None else int(round(control_period / dt))
+    cfg = _config(dt, n_steps, float(speed_ref), torque_limit, hold, n_steps, fall_angle)
+    arrays = {
+        "status": np.zeros(x0.shape[0], dtype=np.intc),
+        "end_step": _long_array(x0.shape[0]),
+        "final_state": np.empty((x0.shape[0], 4)),
+    }
+    _run(x0, cfg, params, controller, float(speed_ref), threads, scalar, arrays)
+    return arrays["status"].astype(np.int8), arrays["end_step"] * dt, arrays["final_state"]
+
+
+def _rows(states) -> np.ndarray:
+    return np.atleast_2d(np.ascontiguousarray(states, dtype=np.float64))
+
+
+def control(controller, states, speed_ref: float = 0.0):
+    """(torque N m, ControlStatus codes) of the C law (``twr_control``) at each state."""
+    L, ctrl = _lib(), c_controller(controller)
+    rows = _rows(states)
+    torque = ffi.new("twr_real *")
+    out_t, out_s = np.empty(len(rows)), np.empty(len(rows), dtype=np.int8)
+    for i, row in enumerate(rows):
+        out_s[i] = L.twr_control(ctrl, ffi.new("twr_real[4]", row.tolist()), speed_ref, torque)
+        out_t[i] = torque[0]
+    return out_t, out_s
+
+
+def _lfb_each(controller, rows, reference, fn, cast):
+    lfb = ffi.addressof(c_controller(controller).lfb)
+    return np.array(
+        [cast(fn(lfb, ffi.new("twr_real[4]", r.tolist()), reference)) for r in _rows(rows)]
+    )
+
+
+def lfb_v(controller: LFBController, nstates, qp_ref: float = 0.0) -> np.ndarray:
+    """The unguarded normalised law v of eq. 16 (``twr_lfb_v``) at normalised states."""
+    return _lfb_each(controller, nstates, qp_ref, _lib().twr_lfb_v, float)
+
+
+def lfb_v1(controller: LFBController, states, speed_ref: float = 0.0) -> np.ndarray:
+    """V1 (``twr_lfb_v1``) at physical states."""
+    return _lfb_each(controller, states, speed_ref, _lib().twr_lfb_v1, float)
+
+
+def lfb_in_region(controller: LFBController, states, speed_ref: float = 0.0) -> np.ndarray:
+    """The Omega_1 monitor (``twr_lfb_in_region``) at physical states."""
+    return _lfb_each(controller, states, speed_ref, _lib().twr_lfb_in_region, bool)
+
+
+def _plant_each(fn, params, states, torques, *extra) -> np.ndarray:
+    p, out = c_params(params), ffi.new("twr_real[4]")
+    rows = _rows(states)
+    torques = np.broadcast_to(np.asarray(torques, dtype=float), len(rows))
+    result = np.empty_like(rows)
+    for i, (row, torque) in enumerate(zip(rows, torques, strict=True)):
+        fn(p, ffi.new("twr_real[4]", row.tolist()), float(torque), *extra, out)
+        result[i] = list(out)
+    return result
+
+
+def dynamics(params: RobotParams, states, torques) -> np.ndarray:
+    """``twr_dynamics`` at each (state, torque)."""
+    return _plant_each(_lib().twr_dynamics, params, states, torques)
+
+
+def rk4_step(params: RobotParams, states, torques, dt: float) -> np.ndarray:
+    """``twr_rk4_step`` (torque held over the step) at each (state, torque)."""
+    return _plant_each(_lib().twr_rk4_step, params, states, torques, float(dt))

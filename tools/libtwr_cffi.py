@@ -1,0 +1,53 @@
+"""cffi build script of the extension ``twr._libtwr`` (out-of-line API mode).
+
+It compiles the C library of ``csrc/`` (double precision) together with the generated
+wrapper; the declarations come from the public header itself (the block between its
+``cffi-begin`` and ``cffi-end`` markers), so the binding cannot drift from the header.
+``setup.py`` names this file in ``cffi_modules``, so a plain ``pip install`` builds it.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+from cffi import FFI
+
+ROOT = Path(__file__).resolve().parent.parent
+HEADER = ROOT / "csrc" / "include" / "twr" / "twr.h"
+SOURCES = ["params.c", "status.c", "lfb.c", "lqr.c", "dynamics.c", "rollout.c", "rollout_threads.c"]
+
+
+def header_declarations(text: str) -> str:
+    """The cffi-readable declarations of the header: the marked block without comments
+    and preprocessor lines, with ``twr_real`` fixed to double."""
+    block = text.split("/* cffi-begin", 1)[1].split("/* cffi-end */", 1)[0]
+    block = block.split("*/", 1)[1]
+    block = re.sub(r"/\*.*?\*/", "", block, flags=re.S)
+    lines = [ln for ln in block.splitlines() if not ln.lstrip().startswith("#")]
+    return "typedef double twr_real;\n" + "\n".join(lines)
+
+
+def compile_args() -> list[str]:
+    if sys.platform == "win32":
+        return []
+    # ffp-contract=off keeps the operation order of the numpy reference (no fused
+    # multiply-add); no-trapping-math lets the lane kernel's selections vectorise without
+    # changing any result; target clones pick AVX-512/AVX2/SSE2 at load time.
+    return ["-std=c99", "-O3", "-ffp-contract=off", "-fno-trapping-math", "-DTWR_TARGET_CLONES"]
+
+
+ffibuilder = FFI()
+ffibuilder.cdef(header_declarations(HEADER.read_text()))
+ffibuilder.set_source(
+    "twr._libtwr",
+    '#include "twr/twr.h"\n',
+    sources=[str((Path("csrc") / "src" / name).as_posix()) for name in SOURCES],
+    include_dirs=["csrc/include"],
+    extra_compile_args=compile_args(),
+    libraries=[] if sys.platform == "win32" else ["m", "pthread"],
+)
+
+if __name__ == "__main__":
+    ffibuilder.compile(verbose=True)
