@@ -27,6 +27,11 @@ __all__ = [
     "design_lfb",
     "paper_scaling_gains",
     "DEFAULT_THETA_TILDE_DEG",
+    "LQR_BASE_WEIGHTS",
+    "lqr_family",
+    "settling_lower_bound",
+    "slowest_rate",
+    "tradeoff_curve",
 ]
 
 #: Default certified tilt of the gain presets, degrees: it certifies the paper's 85 degree start.
@@ -90,3 +95,81 @@ def paper_scaling_gains(params: RobotParams, theta_tilde: float | None = None) -
     best = minimize_scalar(slowest, bounds=(math.log(1e-4), math.log(1e5)), method="bounded",
                            options={"xatol": 1e-10})
     return LFBGains.paper_scaling(params, k1, math.exp(best.x))
+
+
+# --- LQR families and the certified-tilt trade-off --------------------------------------------
+
+#: Baseline LQR weights on z = (xdot - xdot_ref, theta, thetadot) and the torque, by Bryson's
+#: rule: 1 m/s of speed error, 0.01 rad of pitch, 1 rad/s of pitch rate and 10 N m of torque
+#: cost alike. Q = diag(q_speed, q_pitch, q_rate) in (m/s)^-2, rad^-2, (rad/s)^-2; R = r in
+#: (N m)^-2. (The CLI default Q = diag(1, 100, 1), R = 0.01 falls from 85 degrees.)
+LQR_BASE_WEIGHTS: dict[str, float] = {"q_speed": 1.0, "q_pitch": 1.0e4, "q_rate": 1.0, "r": 1.0e-2}
+
+
+def lqr_family(params: RobotParams, **weights: float):
+    """LQR on the upright linearisation with the weights of :data:`LQR_BASE_WEIGHTS`, any of
+    them overridden by keyword (``q_speed``, ``q_pitch``, ``q_rate``, ``r``).
+
+    The families the comparisons tune are one-parameter slices of this: ``q_speed`` sets how
+    fast the speed (the slowest mode) is regulated, ``r`` how much torque the law spends.
+    """
+    from .controllers.lqr import LQRController
+
+    unknown = set(weights) - set(LQR_BASE_WEIGHTS)
+    if unknown:
+        raise ValueError(
+            f"unknown LQR weights {sorted(unknown)}; allowed {sorted(LQR_BASE_WEIGHTS)}"
+        )
+    w = {**LQR_BASE_WEIGHTS, **weights}
+    ctrl = LQRController.lqr(params, q=(w["q_speed"], w["q_pitch"], w["q_rate"]), r=w["r"])
+    ctrl.weights = w
+    return ctrl
+
+
+def settling_lower_bound(rate: float, band: float = 0.02) -> float:
+    """Shortest time (s) in which a mode decaying at ``rate`` (1/s) shrinks to ``band`` of its
+    start: ln(1/band)/rate. Any loop whose slowest mode decays at ``rate`` needs at least this
+    long to settle within the band (from a generic initial state)."""
+    return math.log(1.0 / band) / rate
+
+
+def slowest_rate(params: RobotParams, gains: LFBGains) -> float:
+    """Decay rate of the slowest linearised mode of the LFB loop, 1/s (-max Re of the poles)."""
+    return float(-np.max(lfb_poles(params, gains).real))
+
+
+def tradeoff_curve(params: RobotParams, theta_tilde_deg, *, margin_deg: float = 1.0,
+                   reference_pitch_deg: float = 28.0) -> dict:
+    """What a certified tilt costs, for each theta_tilde (degrees, in (0, 90)).
+
+    Returns arrays keyed by name: ``k1``; ``rate_bound_per_s`` (:func:`slowest_rate_bound`,
+    reached by :func:`design_lfb`); ``rate_paper_scaling_per_s`` (best slowest rate with kv = 1,
+    kw = 1/(1+a)^2); ``settling_bound_s`` (:func:`settling_lower_bound` of the bound);
+    ``initial_torque_Nm`` (the designed law's torque at rest at theta_tilde - margin_deg);
+    ``holding_torque_Nm`` (static torque at that tilt); ``reference_torque_Nm`` (the designed
+    law's torque at rest at ``reference_pitch_deg``, NaN where that is not certified).
+    """
+    from .controllers.lfb import LFBController
+    from .model import holding_torque
+
+    tt = np.asarray(theta_tilde_deg, dtype=float)
+    out = {k: np.empty_like(tt) for k in ("k1", "rate_bound_per_s", "rate_paper_scaling_per_s",
+                                          "settling_bound_s", "initial_torque_Nm",
+                                          "holding_torque_Nm", "reference_torque_Nm")}
+    for i, deg in enumerate(tt):
+        rad = math.radians(deg)
+        designed = design_lfb(params, rad)
+        out["k1"][i] = designed.k1
+        out["rate_bound_per_s"][i] = slowest_rate_bound(params, designed.k1)
+        out["rate_paper_scaling_per_s"][i] = slowest_rate(params, paper_scaling_gains(params, rad))
+        out["settling_bound_s"][i] = settling_lower_bound(out["rate_bound_per_s"][i])
+        theta0 = math.radians(max(deg - margin_deg, 0.5 * deg))
+        ctrl = LFBController(params, designed)
+        out["initial_torque_Nm"][i] = float(ctrl([0.0, 0.0, theta0, 0.0]).torque)
+        out["holding_torque_Nm"][i] = float(holding_torque(params, theta0))
+        ref = math.radians(reference_pitch_deg)
+        out["reference_torque_Nm"][i] = (
+            float(ctrl([0.0, 0.0, ref, 0.0]).torque) if ref < theta0 else math.nan)
+    out["theta_tilde_deg"] = tt
+    out["theta0_deg"] = np.maximum(tt - margin_deg, 0.5 * tt)
+    return out

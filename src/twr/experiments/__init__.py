@@ -1,0 +1,186 @@
+"""The paper's experiments as data plus small registered functions.
+
+Each experiment has a scenario file ``scenarios/<name>.toml`` (robot, gains, initial state,
+horizon, grids; a ``[quick]`` table overrides any entry for a short CI run) and a function
+registered with :func:`register` that turns the scenario into an :class:`ExperimentResult`
+(JSON-able metrics and named arrays). Figures are drawn from saved results by the
+experiment's plot function, never during the computation.
+
+Results are cached under ``<out>/cache`` by a hash of the scenario, the package's source code
+and the quick flag: a rerun with the same inputs reuses them, and each finished experiment is
+written at once, so a later failure loses nothing.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import importlib
+import json
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "ExperimentResult",
+    "Experiment",
+    "EXPERIMENTS",
+    "ORDER",
+    "register",
+    "load_scenario",
+    "code_version",
+    "cache_key",
+    "run_experiment",
+    "load_result",
+]
+
+#: Experiment names in report order (paper figure order).
+ORDER = ("E1", "C1", "C2", "C3")
+_MODULES = {"E1": "e1", "C1": "comparisons", "C2": "comparisons", "C3": "comparisons"}
+
+
+@dataclass
+class ExperimentResult:
+    """What one experiment measured: ``metrics`` (JSON-able, every number the report uses),
+    ``arrays`` (named numpy arrays for the figures) and ``meta`` (scenario, timing, key)."""
+
+    name: str
+    metrics: dict
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def save(self, stem: Path) -> None:
+        """Write ``stem.json`` and ``stem.npz`` (the JSON last: its presence marks done)."""
+        from ..cli.common import jsonable
+
+        np.savez_compressed(stem.with_suffix(".npz"), **self.arrays)
+        payload = {"name": self.name, "metrics": self.metrics, "meta": self.meta}
+        tmp = stem.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(jsonable(payload), indent=1, allow_nan=False))
+        tmp.replace(stem.with_suffix(".json"))
+
+
+def load_result(stem: Path) -> ExperimentResult:
+    payload = json.loads(stem.with_suffix(".json").read_text())
+    with np.load(stem.with_suffix(".npz")) as data:
+        arrays = {k: data[k] for k in data.files}
+    return ExperimentResult(payload["name"], payload["metrics"], arrays, payload["meta"])
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A registered experiment: its scenario name, what it reproduces, its compute function
+    ``run(scenario, quick) -> ExperimentResult`` and
+    ``plot(result) -> [(file, Figure, caption)]``."""
+
+    name: str
+    title: str
+    paper: str
+    run: Callable
+    plot: Callable
+
+
+EXPERIMENTS: dict[str, Experiment] = {}
+
+
+def register(name: str, title: str, paper: str, plot: Callable):
+    """Decorator registering ``run`` as the experiment ``name``."""
+
+    def wrap(run):
+        EXPERIMENTS[name] = Experiment(name, title, paper, run, plot)
+        return run
+
+    return wrap
+
+
+def _ensure_loaded() -> None:
+    for module in sorted(set(_MODULES.values())):
+        importlib.import_module(f"{__name__}.{module}")
+
+
+def get(name: str) -> Experiment:
+    _ensure_loaded()
+    key = name.upper()
+    if key not in EXPERIMENTS:
+        raise ValueError(f"experiment must be one of {list(ORDER)}; got {name!r}")
+    return EXPERIMENTS[key]
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def load_scenario(name: str, quick: bool = False) -> dict:
+    """The scenario of experiment ``name`` (package data), with ``[quick]`` applied if asked."""
+    text = resources.files(__package__).joinpath("scenarios", f"{name.upper()}.toml").read_text()
+    data = tomllib.loads(text)
+    quick_over = data.pop("quick", {})
+    return _merge(data, quick_over) if quick else data
+
+
+def code_version() -> str:
+    """Hash of every source file of the package (a code change invalidates the cache)."""
+    from .. import __version__
+
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256(__version__.encode())
+    for path in sorted(root.rglob("*")):
+        if path.suffix in (".py", ".toml") and "__pycache__" not in path.parts:
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_key(name: str, scenario: dict, quick: bool, version: str | None = None) -> str:
+    text = json.dumps(
+        {"name": name, "scenario": scenario, "quick": quick, "code": version or code_version()},
+        sort_keys=True,
+    )
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def run_experiment(
+    name: str,
+    *,
+    quick: bool = False,
+    out: Path | None = None,
+    use_cache: bool = True,
+    version: str | None = None,
+) -> ExperimentResult:
+    """Run experiment ``name`` (or reuse its cached result under ``out/cache``)."""
+    exp = get(name)
+    scenario = load_scenario(exp.name, quick)
+    key = cache_key(exp.name, scenario, quick, version)
+    stem = None
+    if out is not None:
+        cache = Path(out) / "cache"
+        cache.mkdir(parents=True, exist_ok=True)
+        stem = cache / f"{exp.name}-{key}"
+        if use_cache and stem.with_suffix(".json").exists() and stem.with_suffix(".npz").exists():
+            result = load_result(stem)
+            result.meta["cached"] = True
+            return result
+    start = time.perf_counter()
+    result = exp.run(scenario, quick)
+    result.meta.update(
+        {
+            "scenario": scenario,
+            "quick": quick,
+            "key": key,
+            "cached": False,
+            "seconds": time.perf_counter() - start,
+            "title": exp.title,
+            "paper": exp.paper,
+        }
+    )
+    if stem is not None:
+        result.save(stem)
+    return result

@@ -1,0 +1,136 @@
+"""Helpers shared by the experiments: scenario -> robot and controllers, trajectory ->
+saved arrays and metrics, and the comparison figure."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+
+from ..controllers import LFBController
+from ..design import design_lfb, paper_scaling_gains, slowest_rate, slowest_rate_bound
+from ..metrics import summary
+from ..params import RobotParams, preset
+from ..simulate import Trajectory
+
+__all__ = [
+    "robot",
+    "lfb_gain_sets",
+    "lfb_controller",
+    "rest_state",
+    "traj_arrays",
+    "traj_metrics",
+    "oscillations",
+    "gains_dict",
+]
+
+GAIN_SETS = ("designed", "paper")
+
+
+def robot(scenario: dict) -> RobotParams:
+    """The robot of a scenario: ``[robot] preset`` with optional overrides."""
+    spec = dict(scenario.get("robot", {}))
+    params = preset(spec.pop("preset", "paper"))
+    return params.replace(**spec) if spec else params
+
+
+def lfb_controller(params: RobotParams, theta_tilde_deg: float, which: str) -> LFBController:
+    """``designed``: :func:`twr.design.design_lfb` (triple pole at the rate bound);
+    ``paper``: the paper's scaling kv = 1, kw = 1/(1+a)^2 with its best kd."""
+    tt = math.radians(theta_tilde_deg)
+    if which == "designed":
+        gains = design_lfb(params, tt)
+    elif which == "paper":
+        gains = paper_scaling_gains(params, tt)
+    else:
+        raise ValueError(f"LFB gain set must be one of {GAIN_SETS}; got {which!r}")
+    ctrl = LFBController(params, gains)
+    ctrl.name = f"LFB ({which} gains)"
+    return ctrl
+
+
+def lfb_gain_sets(params: RobotParams, theta_tilde_deg: float) -> dict[str, LFBController]:
+    return {w: lfb_controller(params, theta_tilde_deg, w) for w in GAIN_SETS}
+
+
+def gains_dict(params: RobotParams, ctrl) -> dict:
+    """Gains and linear decay rates of a controller, for the metrics."""
+    from ..cli.simulate_cmd import controller_description
+
+    if isinstance(ctrl, LFBController):
+        return {
+            **controller_description(ctrl),
+            "slowest_rate_per_s": slowest_rate(params, ctrl.gains),
+            "rate_bound_per_s": slowest_rate_bound(params, ctrl.gains.k1),
+        }
+    eig = ctrl.closed_loop_eigenvalues()
+    d = {"K": [float(k) for k in ctrl.K], "slowest_rate_per_s": float(-np.max(eig.real))}
+    if hasattr(ctrl, "weights"):
+        d["weights"] = dict(ctrl.weights)
+    return d
+
+
+def rest_state(pitch_deg: float, speed: float = 0.0) -> np.ndarray:
+    """At rest (zero pitch rate) at the given pitch, wheel speed ``speed`` m/s."""
+    return np.array([0.0, speed, math.radians(pitch_deg), 0.0])
+
+
+def traj_arrays(traj: Trajectory, prefix: str) -> dict[str, np.ndarray]:
+    """The signals the comparison figures need, under ``prefix_``: t (s), pitch (deg), pitch
+    rate (deg/s), speed (m/s), torque (N m) and the running ISE of pitch (rad^2 s)."""
+    th = traj.theta
+    ok = np.isfinite(th)
+    ise = np.full(th.shape, np.nan)
+    if ok.sum() > 1:
+        ise[ok] = cumulative_trapezoid(th[ok] ** 2, traj.t[ok], initial=0.0)
+    return {
+        f"{prefix}_t": traj.t,
+        f"{prefix}_pitch_deg": np.degrees(th),
+        f"{prefix}_rate_deg_s": np.degrees(traj.thetadot),
+        f"{prefix}_speed_m_s": traj.xdot,
+        f"{prefix}_torque_Nm": traj.torque,
+        f"{prefix}_ise_rad2s": ise,
+    }
+
+
+def oscillations(y, threshold: float) -> int:
+    """Number of sign changes of ``y`` with hysteresis: a change counts when ``y`` has gone
+    from beyond +threshold to beyond -threshold or back."""
+    y = np.asarray(y, dtype=float)
+    y = y[np.isfinite(y)]
+    sign, count = 0, 0
+    for v in y:
+        s = 1 if v > threshold else (-1 if v < -threshold else 0)
+        if s and sign and s != sign:
+            count += 1
+        if s:
+            sign = s
+    return count
+
+
+def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
+    """:func:`twr.metrics.summary` plus the peak speed, the total variation of the torque (N m,
+    a smoothness measure), the torque's and pitch's oscillation counts, and the loop settling
+    time (the later of pitch and speed)."""
+    from ..matching import loop_settling_time
+
+    m = {k: v for k, v in summary(traj).items() if k != "message"}
+    torque = traj.torque[np.isfinite(traj.torque)]
+    peak_t = float(np.max(np.abs(torque))) if torque.size else math.nan
+    m.update(
+        {
+            "peak_speed_m_s": float(np.nanmax(np.abs(traj.xdot))),
+            "peak_speed_error_m_s": float(np.nanmax(np.abs(traj.xdot - speed_ref))),
+            "torque_total_variation_Nm": float(np.sum(np.abs(np.diff(torque)))),
+            "torque_oscillations": oscillations(torque, 0.02 * peak_t) if torque.size else 0,
+            "pitch_oscillations": oscillations(np.degrees(traj.theta), 0.5),
+            "loop_settling_time_s": loop_settling_time(traj),
+            "final_pitch_rate_deg_s": float(
+                np.degrees(traj.thetadot[np.isfinite(traj.thetadot)][-1])
+            )
+            if np.isfinite(traj.thetadot).any()
+            else math.nan,
+        }
+    )
+    return m

@@ -1,0 +1,98 @@
+"""E1: upright stabilisation and speed tracking from 85 degrees (paper Fig. 3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..batching import Group, simulate_groups
+from ..design import settling_lower_bound, slowest_rate_bound
+from ..model import holding_torque
+from . import ExperimentResult, register
+from .common import gains_dict, lfb_gain_sets, rest_state, robot, traj_arrays, traj_metrics
+from .figures import comparison_figure, info_panel
+
+
+def plot(result: ExperimentResult):
+    m, a = result.metrics, result.arrays
+    ref = m["speed_ref_m_s"]
+    fig = comparison_figure(
+        a,
+        ["designed", "paper"],
+        ["LFB, designed gains", "LFB, paper scaling"],
+        f"E1 (Fig. 3): LFB from {m['pitch0_deg']:g}° with a {ref:g} m/s speed reference",
+        speed_ref=ref,
+    )
+    d, p = m["designed"], m["paper"]
+    info_panel(
+        fig,
+        [
+            f"certified tilt θ̃ = {d['theta_tilde_deg']:.1f}°, k1 = {d['k1']:.1f}",
+            f"slowest linear rate: designed {d['slowest_rate_per_s']:.3f} /s,",
+            f"   paper scaling {p['slowest_rate_per_s']:.4f} /s "
+            f"(bound {m['rate_bound_per_s']:.3f} /s)",
+            f"2 % settling needs ≥ {m['settling_lower_bound_s']:.1f} s at the bound",
+            f"loop settling: designed {d['loop_settling_time_s']:.1f} s, "
+            f"paper {p['loop_settling_time_s']:.1f} s",
+            f"torque at t = 0: {d['initial_torque_Nm']:.0f} N m",
+            f"(holding torque at 85°: {m['holding_torque_Nm']:.0f} N m)",
+            f"peak speed: {d['peak_speed_m_s']:.1f} / {p['peak_speed_m_s']:.1f} m/s",
+        ],
+        fontsize=8.5,
+    )
+    caption = (
+        "Both certified LFB designs recover from 85°, but slowly: the paper's scaling leaves a "
+        "mode at 0.008 /s (the pitch is still far from upright at the end), the designed gains "
+        "reach the rate bound and settle in about 40 s, not 10 s. The torque at t = 0 is about "
+        "3 kN m (symlog axis) and the speed overshoots the 0.5 m/s reference by tens of m/s."
+    )
+    return [("e1_transient.png", fig, caption)]
+
+
+@register("E1", "Upright stabilisation and speed tracking from 85°", "Fig. 3", plot)
+def run(scenario: dict, quick: bool) -> ExperimentResult:
+    params = robot(scenario)
+    run_ = scenario["run"]
+    tt = scenario["lfb"]["theta_tilde_deg"]
+    ctrls = lfb_gain_sets(params, tt)
+    names = list(ctrls)
+    ref = run_["speed_ref_m_s"]
+    x0 = rest_state(run_["pitch0_deg"])
+    runs = simulate_groups(
+        params,
+        [Group(c, x0) for c in ctrls.values()],
+        t_final=run_["t_final_s"],
+        dt=run_["dt_s"],
+        record_every=run_["record_every"],
+        speed_ref=ref,
+    )
+    metrics = {
+        "pitch0_deg": run_["pitch0_deg"],
+        "speed_ref_m_s": ref,
+        "t_final_s": run_["t_final_s"],
+        "claim_horizon_s": run_["claim_horizon_s"],
+    }
+    arrays = {}
+    horizon = run_["claim_horizon_s"]
+    for i, name in enumerate(names):
+        tr = runs[i][0]
+        m = traj_metrics(tr, ref)
+        m.update(gains_dict(params, ctrls[name]))
+        k = int(np.searchsorted(tr.t, horizon))
+        if k < len(tr.t):
+            m["pitch_at_claim_horizon_deg"] = float(np.degrees(tr.theta[k]))
+            m["speed_at_claim_horizon_m_s"] = float(tr.xdot[k])
+        m["converged"] = bool(
+            tr.status == 0
+            and abs(m["final_pitch_error_deg"]) < 1.0
+            and abs(m["final_speed_error_m_s"]) < 0.05
+        )
+        m["fell"] = bool(tr.status != 0)
+        metrics[name] = m
+        arrays.update(traj_arrays(tr, name))
+    bound = slowest_rate_bound(params, ctrls["designed"].gains.k1)
+    metrics["rate_bound_per_s"] = bound
+    metrics["settling_lower_bound_s"] = settling_lower_bound(bound)
+    metrics["holding_torque_Nm"] = float(holding_torque(params, math.radians(run_["pitch0_deg"])))
+    return ExperimentResult("E1", metrics, arrays)

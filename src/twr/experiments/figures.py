@@ -1,0 +1,100 @@
+"""Figures of the experiments, drawn from saved result arrays (never during computation).
+Every function returns a matplotlib Figure with labelled axes and units."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+__all__ = ["comparison_figure", "symlog_if_wide", "pair_rows", "info_panel"]
+
+
+def symlog_if_wide(ax, values, decades: float = 1.5) -> None:
+    """Use a symlog y axis when the nonzero |values| span more than ``decades`` decades."""
+    v = np.abs(np.asarray(values, dtype=float))
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size and np.log10(v.max() / max(np.percentile(v, 10), 1e-12)) > decades:
+        ax.set_yscale("symlog", linthresh=max(float(v.max()) / 1e3, 1e-6))
+
+
+def comparison_figure(
+    arrays: dict,
+    prefixes: list[str],
+    labels: list[str],
+    title: str,
+    *,
+    speed_ref: float | None = None,
+    torque_limit: float | None = None,
+    t_max: float | None = None,
+) -> Figure:
+    """Pitch, pitch rate, running ISE of pitch, wheel torque and speed against time for each
+    run (``prefix`` names its arrays, see :func:`twr.experiments.common.traj_arrays`), all
+    runs in each panel; the torque (and the speed, when it spans decades) on symlog axes."""
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.8), constrained_layout=True)
+    panels = [
+        ("pitch_deg", "pitch θ (deg)"),
+        ("rate_deg_s", "pitch rate θ̇ (deg/s)"),
+        ("ise_rad2s", "ISE of pitch ∫θ² dt (rad² s)"),
+        ("torque_Nm", "wheel torque T (N m)"),
+        ("speed_m_s", "speed ẋ (m/s)"),
+    ]
+    styles = ["-", "--", "-.", ":"]
+    for ax, (key, ylabel) in zip(axes.flat, panels, strict=False):
+        every = []
+        for i, (prefix, label) in enumerate(zip(prefixes, labels, strict=True)):
+            t, y = arrays[f"{prefix}_t"], arrays[f"{prefix}_{key}"]
+            ax.plot(t, y, styles[i % 4], lw=1.4, label=label)
+            every.append(y)
+        if key in ("torque_Nm", "speed_m_s"):
+            symlog_if_wide(ax, np.concatenate(every))
+        if key == "speed_m_s" and speed_ref is not None:
+            ax.axhline(speed_ref, color="0.3", lw=0.8, ls=":", label=f"reference {speed_ref:g} m/s")
+        if key == "torque_Nm" and torque_limit is not None:
+            for s in (-1, 1):
+                ax.axhline(s * torque_limit, color="0.3", lw=0.8, ls=":")
+        if key == "pitch_deg":
+            ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        if t_max is not None:
+            ax.set_xlim(0, t_max)
+    for ax in list(axes.flat)[:5]:
+        ax.set_xlabel("time t (s)")
+    axes[0, 0].legend(loc="best", fontsize="small")
+    axes[1, 1].legend(loc="best", fontsize="small")
+    info = axes[1, 2]
+    info.axis("off")
+    fig.suptitle(title)
+    return fig
+
+
+def pair_rows(lf: dict, lq: dict, rows, width: int = 22, col: int = 9) -> list[str]:
+    """Monospace table lines ``label  LFB  LQR`` for ``rows`` of (label, metric key, format,
+    scale) taken from the two metric dicts."""
+    lines = [f"{'':{width}}{'LFB':>{col}}{'LQR':>{col}}"]
+    for label, key, spec, scale in rows:
+        a, b = lf[key], lq[key]
+        if scale != 1:
+            a, b = a * scale, b * scale
+        lines.append(f"{label:{width}}{a:{col}{spec}}{b:{col}{spec}}")
+    return lines
+
+
+def info_panel(fig: Figure, lines: list[str], fontsize: float = 8.5) -> None:
+    """Write the numbers of a comparison in the spare (sixth) panel of
+    :func:`comparison_figure`."""
+    ax = fig.axes[5]
+    ax.text(
+        0.0,
+        1.0,
+        "\n".join(lines),
+        va="top",
+        family="monospace",
+        fontsize=fontsize,
+        transform=ax.transAxes,
+    )

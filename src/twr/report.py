@@ -1,0 +1,451 @@
+"""The reproduction report: every experiment run (or reused from the cache), its figures,
+the claims table derived from the metrics by :mod:`twr.claims`, the errata table of
+docs/errata.md, written as ``report.html`` (self-contained: figures embedded as base64 PNG,
+no network), ``report.md``, ``metrics.json`` and ``figures/*.png``."""
+
+from __future__ import annotations
+
+import base64
+import datetime
+import html
+import json
+import math
+import os
+import platform
+import re
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+from .claims import CLAIMS, judge_all
+from .experiments import ORDER, ExperimentResult, code_version, get, run_experiment
+
+__all__ = [
+    "reproduce",
+    "Progress",
+    "CHOICES",
+    "web_link",
+    "WEB_PARAMETERS",
+    "errata_markdown",
+    "write_report",
+]
+
+#: The choices the paper leaves open, stated in the report.
+CHOICES = (
+    (
+        "Speed reference (E1)",
+        "0.5 m/s (the paper gives no value); the comparisons use 0 m/s, as "
+        "the paper starts every state but the pitch at zero.",
+    ),
+    (
+        "LFB gains",
+        "Two sets, both certifying the initial pitch (θ̃ = 86° for 85°, 87° for 86°): "
+        "'designed' = twr.design.design_lfb, a triple linear pole at the rate bound "
+        "√(g/l)/(√(3(1+a)) tan θ̃); 'paper' = the paper's scaling kv = 1, kw = 1/(1+a)², "
+        "with the kd "
+        "that makes its slowest mode fastest.",
+    ),
+    (
+        "LQR weights",
+        "Q = diag(q_speed, q_pitch, q_rate) on (ẋ − ẋref, θ, θ̇), R = r on the torque; "
+        "baseline (1 (m/s)⁻², 10⁴ rad⁻², 1 (rad/s)⁻², 10⁻² (N m)⁻²) by Bryson's rule "
+        "(1 m/s, 0.01 rad, "
+        "1 rad/s, 10 N m). C1 tunes q_speed, C3 tunes r.",
+    ),
+    (
+        "Settling time",
+        "2 % band: of the initial distance for the pitch, of the peak excursion for "
+        "a signal that starts on its target (the speed). 'Loop settling time' = the later of pitch "
+        "and speed (every state settled); C1 matches that, and also reports the pitch-only times.",
+    ),
+    (
+        "Converged",
+        "At the horizon inside |θ| < 2°, |θ̇| < 10°/s, |ẋ − ẋref| < 0.5 m/s; 'in "
+        "transit' = did not fall but not yet inside; 'failed' = fell (|θ| ≥ 90°), reached the LFB "
+        "singularity guard or became non-finite.",
+    ),
+    (
+        "Integration",
+        "Fixed-step RK4 at dt = 2 ms (4–5 ms in --quick), the law evaluated at every "
+        "stage (continuous control), no torque limit unless stated.",
+    ),
+)
+
+#: Query parameters of the links to the interactive page (web/index.html), to be aligned with
+#: the page: name -> meaning.
+WEB_PARAMETERS = {
+    "robot": "preset name (paper)",
+    "controller": "lfb or lqr",
+    "gains": "LFB gain set: designed or paper",
+    "theta_tilde": "certified tilt of the LFB gains, deg",
+    "q": "LQR Q diagonal q_speed,q_pitch,q_rate",
+    "r": "LQR torque weight",
+    "pitch0": "initial pitch, deg",
+    "rate0": "initial pitch rate, deg/s",
+    "speed_ref": "speed reference, m/s",
+    "torque_limit": "wheel torque limit, N m (absent: none)",
+    "t_final": "horizon, s",
+}
+
+
+def web_link(**query) -> str:
+    """A link ``web/index.html?name=value&...`` to the interactive page (names of
+    :data:`WEB_PARAMETERS`)."""
+    unknown = set(query) - set(WEB_PARAMETERS)
+    if unknown:
+        raise ValueError(f"unknown page parameters {sorted(unknown)}")
+    parts = []
+    for k, v in query.items():
+        if isinstance(v, list | tuple):
+            v = ",".join(f"{x:g}" for x in v)
+        elif isinstance(v, float):
+            v = f"{v:g}"
+        parts.append(f"{k}={v}")
+    return "web/index.html?" + "&".join(parts)
+
+
+class Progress:
+    """A small progress bar on stderr: ``update(label)`` advances by one step."""
+
+    def __init__(self, total: int, enabled: bool = True, width: int = 28) -> None:
+        self.total, self.done, self.enabled, self.width = total, 0, enabled, width
+        self.start = time.perf_counter()
+        self._draw("starting")
+
+    def _draw(self, label: str) -> None:
+        if not self.enabled:
+            return
+        filled = int(self.width * self.done / max(self.total, 1))
+        bar = "#" * filled + "-" * (self.width - filled)
+        elapsed = time.perf_counter() - self.start
+        sys.stderr.write(f"\r[{bar}] {self.done}/{self.total} {elapsed:6.1f} s  {label:<34}")
+        sys.stderr.flush()
+
+    def update(self, label: str) -> None:
+        self.done += 1
+        self._draw(label)
+
+    def note(self, label: str) -> None:
+        self._draw(label)
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _errata_source() -> str:
+    """docs/errata.md of the source tree, or the copy shipped in the package."""
+    root = Path(__file__).resolve().parents[2]
+    doc = root / "docs" / "errata.md"
+    if doc.is_file():
+        return doc.read_text()
+    try:
+        return resources.files("twr").joinpath("errata.md").read_text()
+    except (FileNotFoundError, ModuleNotFoundError):
+        return "# Errata\n\n(docs/errata.md not found)\n"
+
+
+def errata_markdown() -> str:
+    return _errata_source()
+
+
+# --- markdown to HTML (the small subset the report and the errata use) ---------------------
+
+
+def _inline(text: str) -> str:
+    text = html.escape(text, quote=False)
+    text = re.sub(r"`([^`]+)`", r"<code>\1</code>", text)
+    text = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", text)
+    text = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', text)
+    return text
+
+
+def markdown_to_html(md: str) -> str:
+    """Headings, paragraphs, bullet lists, pipe tables and images (data URIs are kept)."""
+    out, para, lines = [], [], md.splitlines()
+    i = 0
+
+    def flush():
+        if para:
+            out.append(f"<p>{_inline(' '.join(para))}</p>")
+            para.clear()
+
+    while i < len(lines):
+        line = lines[i]
+        if (
+            line.startswith("|")
+            and i + 1 < len(lines)
+            and re.match(r"^\|[\s:|-]+\|$", lines[i + 1])
+        ):
+            flush()
+            head = [c.strip() for c in line.strip("|").split("|")]
+            rows = []
+            i += 2
+            while i < len(lines) and lines[i].startswith("|"):
+                rows.append([c.strip() for c in lines[i].strip("|").split("|")])
+                i += 1
+            cells = "".join(f"<th>{_inline(h)}</th>" for h in head)
+            body = "".join(
+                "<tr>" + "".join(f"<td class='{_cls(c)}'>{_inline(c)}</td>" for c in r) + "</tr>"
+                for r in rows
+            )
+            out.append(f"<table><thead><tr>{cells}</tr></thead><tbody>{body}</tbody></table>")
+            continue
+        m = re.match(r"^(#{1,4}) (.*)", line)
+        img = re.match(r"^!\[([^\]]*)\]\(([^)]+)\)$", line.strip())
+        if m:
+            flush()
+            level = len(m.group(1))
+            anchor = re.sub(r"[^a-z0-9]+", "-", m.group(2).lower()).strip("-")
+            out.append(f"<h{level} id='{anchor}'>{_inline(m.group(2))}</h{level}>")
+        elif img:
+            flush()
+            out.append(
+                f"<figure><img alt='{html.escape(img.group(1))}' src='{img.group(2)}'></figure>"
+            )
+        elif line.startswith("- "):
+            flush()
+            items = []
+            while i < len(lines) and lines[i].startswith("- "):
+                items.append(f"<li>{_inline(lines[i][2:])}</li>")
+                i += 1
+            out.append("<ul>" + "".join(items) + "</ul>")
+            continue
+        elif not line.strip():
+            flush()
+        else:
+            para.append(line.strip())
+        i += 1
+    flush()
+    return "\n".join(out)
+
+
+def _cls(cell: str) -> str:
+    return {"holds": "v-holds", "partly": "v-partly", "does not hold": "v-fails"}.get(cell, "")
+
+
+CSS = """body{font-family:system-ui,sans-serif;max-width:1180px;margin:2em auto;padding:0 1em;
+line-height:1.45;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:.9em}
+td,th{border:1px solid #ccc;padding:.3em .5em;vertical-align:top;text-align:left}
+th{background:#f0f0f0}img{max-width:100%}figure{margin:1em 0}code{background:#f4f4f4;
+padding:0 .2em}.v-holds{background:#d9f2d9}.v-partly{background:#fff2cc}
+.v-fails{background:#f8d0d0}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:2em}"""
+
+
+# --- the report ------------------------------------------------------------------------------
+
+
+def _fmt(x) -> str:
+    if isinstance(x, bool):
+        return str(x)
+    if isinstance(x, float):
+        return "n/a" if not math.isfinite(x) else f"{x:.4g}"
+    return str(x)
+
+
+def _flat(d: dict, prefix: str = "") -> list[tuple[str, str]]:
+    rows = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            rows += _flat(v, key + ".")
+        elif isinstance(v, list):
+            if len(v) <= 6 and all(isinstance(x, int | float | str) for x in v):
+                rows.append((key, ", ".join(_fmt(x) for x in v)))
+        else:
+            rows.append((key, _fmt(v)))
+    return rows
+
+
+def _section_links(name: str, scenario: dict) -> list[str]:
+    run = scenario.get("run", {})
+    tt = scenario.get("lfb", {}).get("theta_tilde_deg", 86.0)
+    base = dict(
+        robot=scenario.get("robot", {}).get("preset", "paper"),
+        theta_tilde=float(tt),
+        pitch0=float(run.get("pitch0_deg", 28.0)),
+        speed_ref=float(run.get("speed_ref_m_s", 0.0)),
+        t_final=float(run.get("t_final_s", 20.0)),
+    )
+    links = [web_link(controller="lfb", gains="designed", **base)]
+    if name in ("E1", "C2"):
+        links.append(web_link(controller="lfb", gains="paper", **base))
+    if name in ("C1", "C3", "S"):
+        links.append(web_link(controller="lqr", q=(1.0, 1e4, 1.0), r=1e-2, **base))
+    return links
+
+
+def write_report(
+    results: dict[str, ExperimentResult],
+    out: Path,
+    *,
+    quick: bool,
+    runtime_s: float,
+    errors: dict[str, str] | None = None,
+    progress: Progress | None = None,
+) -> dict:
+    """Draw the figures and write report.md, report.html and metrics.json; return the
+    metrics document."""
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    figdir = out / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    errors = errors or {}
+    metrics = {name: r.metrics for name, r in results.items()}
+    claims = judge_all(metrics)
+    doc = {
+        "generated": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "quick": quick,
+        "runtime_s": runtime_s,
+        "code_version": code_version(),
+        "python": platform.python_version(),
+        "errors": errors,
+        "experiments": {
+            n: {
+                "metrics": r.metrics,
+                "meta": {k: v for k, v in r.meta.items() if k != "scenario"},
+                "scenario": r.meta.get("scenario"),
+            }
+            for n, r in results.items()
+        },
+        "claims": [
+            {k: c[k] for k in ("id", "claim", "measured", "verdict", "rule", "source")}
+            for c in claims
+        ],
+    }
+    from .cli.common import jsonable
+
+    (out / "metrics.json").write_text(json.dumps(jsonable(doc), indent=1, allow_nan=False) + "\n")
+
+    md = [
+        f"# Reproduction of “Nonlinear Control Design Using Lyapunov Function for Two-Wheeled "
+        f"Mobile Robots”{' (quick mode)' if quick else ''}",
+        "",
+        f"Generated {doc['generated']} by `twr reproduce{' --quick' if quick else ''}` in "
+        f"{runtime_s:.1f} s (code version {doc['code_version']}). Every number below is in "
+        "`metrics.json`; every verdict follows from those numbers by the rule shown next to "
+        "it (`twr.claims`).",
+        "",
+    ]
+    if quick:
+        md += [
+            "**Quick mode**: grids and horizons are shrunk so that CI runs every experiment; "
+            "the numbers are not the reproduction. Run `make reproduce` for the full one.",
+            "",
+        ]
+    if errors:
+        md += (
+            ["## Experiments that failed", ""] + [f"- {n}: `{e}`" for n, e in errors.items()] + [""]
+        )
+    md += [
+        "## Claims",
+        "",
+        "| id | the paper's claim | source | measured | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    md += [
+        f"| `{c['id']}` | “{c['claim']}” | {c['source']} | {c['measured']} | {c['verdict']} |"
+        for c in claims
+    ]
+    md += ["", "### Verdict rules", "", "| id | rule |", "|---|---|"]
+    md += [f"| `{r.id}` | {r.rule} |" for r in CLAIMS]
+    md += ["", "## Choices where the paper is vague", "", "| what | choice |", "|---|---|"]
+    md += [f"| {a} | {b} |" for a, b in CHOICES]
+    errata = errata_markdown().splitlines()
+    md += ["", "## Errata", ""] + [
+        ("###" + ln[1:] if ln.startswith("# ") else ln) for ln in errata[1:]
+    ]
+    html_md = list(md)
+    for name in ORDER:
+        if name not in results:
+            continue
+        r = results[name]
+        exp = get(name)
+        section = [f"## {name}: {exp.title} (paper {exp.paper})", ""]
+        if progress:
+            progress.note(f"figures of {name}")
+        figs = exp.plot(r)
+        md_sec, html_sec = list(section), list(section)
+        for fname, fig, caption in figs:
+            path = figdir / fname
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+            data = base64.b64encode(path.read_bytes()).decode()
+            md_sec += [f"![{name}](figures/{fname})", "", f"*{caption}*", ""]
+            html_sec += [f"![{name}](data:image/png;base64,{data})", "", caption, ""]
+        links = _section_links(name, r.meta.get("scenario", {}))
+        tail = [
+            "Open in the interactive page: "
+            + " · ".join(f"[{ln.split('?')[1]}]({ln})" for ln in links),
+            "",
+            f"Computed in {r.meta.get('seconds', float('nan')):.1f} s"
+            f"{' (reused from the cache)' if r.meta.get('cached') else ''}.",
+            "",
+            "| metric | value |",
+            "|---|---|",
+        ]
+        tail += [f"| `{k}` | {v} |" for k, v in _flat(r.metrics)]
+        md += md_sec + tail + [""]
+        html_md += html_sec + tail + [""]
+    md += [
+        "## Links to the interactive page",
+        "",
+        "Parameters of the `web/index.html?...` links (to be aligned with the page):",
+        "",
+        "| parameter | meaning |",
+        "|---|---|",
+    ]
+    md += [f"| `{k}` | {v} |" for k, v in WEB_PARAMETERS.items()]
+    html_md += md[len(md) - len(WEB_PARAMETERS) - 6 :]
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    body = markdown_to_html("\n".join(html_md))
+    page = (
+        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>twr reproduction"
+        f"</title><style>{CSS}</style></head><body>{body}</body></html>\n"
+    )
+    (out / "report.html").write_text(page)
+    return doc
+
+
+def reproduce(
+    out: str | Path = "results",
+    *,
+    quick: bool = False,
+    use_cache: bool = True,
+    names=ORDER,
+    progress: bool = True,
+) -> dict:
+    """Run (or reuse) every experiment, then write the report under ``out``. A failing
+    experiment is recorded in ``errors`` and the others still run and are reported."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    bar = Progress(len(names) + 1, enabled=progress)
+    version = code_version()
+    results, errors = {}, {}
+    for name in names:
+        bar.note(f"running {name}")
+        try:
+            results[name] = run_experiment(
+                name, quick=quick, out=out, use_cache=use_cache, version=version
+            )
+        except Exception as exc:  # reported, and the other experiments still run
+            errors[name] = f"{type(exc).__name__}: {exc}"
+        bar.update(
+            f"{name} {'cached' if name in results and results[name].meta.get('cached') else 'done'}"
+        )
+    doc = write_report(
+        results,
+        out,
+        quick=quick,
+        runtime_s=time.perf_counter() - start,
+        errors=errors,
+        progress=bar,
+    )
+    bar.update("report written")
+    bar.close()
+    doc["out"] = os.fspath(out)
+    return doc
