@@ -129,8 +129,9 @@ def trajectory_entries(p: RobotParams) -> list:
     ]
     out = []
     for name, ctrl, x0, kw in cases:
+        # engine="numpy": the readable reference, not the C engine the page also runs
         tr = simulate(params=p, controller=ctrl, initial_state=x0, t_final=1.5, dt=1e-3,
-                      record_every=10, **kw)
+                      record_every=10, engine="numpy", **kw)
         rows = [floats(s) if np.all(np.isfinite(s)) else None for s in tr.state]
         out.append({
             "name": name, "controller": "lfb" if ctrl is lfb70 else "lqr",

@@ -1,0 +1,410 @@
+// The page: settings form, URL state, the animation loop and the status of each robot.
+
+import { FIELDS, PRESETS, ROBOT_FIELDS, PLAY_SPEEDS, defaults, formatValue, parseQuery, rangeText, toQuery, validateField } from './spec.js';
+import { buildScenario } from './scenario.js';
+import { createEngine, SIM } from './engine.js';
+import { Simulation } from './sim.js';
+import { derived, slowestRateBound } from './model.js';
+import { drawPhase, drawPlots, drawRobot, NAMES } from './draw.js';
+
+const DEG = 180 / Math.PI;
+/** Settings that change the running simulation without restarting it. */
+const LIVE = new Set(['speed_ref', 'push', 'play_speed', 'paused']);
+/** Longest stretch of real time one frame may simulate (a tab in the background, a slow
+ * machine): beyond it the simulation runs slower than real time instead of stalling. */
+const MAX_FRAME_S = 0.1;
+/** Width of the time plots, s. */
+const PLOT_WINDOW_S = 10;
+
+const GROUPS = [
+  { id: 'start', title: 'Start and drive', fields: ['ctrl', 'pitch0', 'pitch_rate0', 'speed_ref', 'push'] },
+  { id: 'robot', title: 'Robot', fields: ['preset', ...ROBOT_FIELDS] },
+  { id: 'lfb', title: 'LFB gains', fields: ['theta_tilde', 'k1', 'kv', 'kd', 'kw'] },
+  { id: 'lqr', title: 'LQR weights', fields: ['q_speed', 'q_pitch', 'q_rate', 'lqr_r'] },
+  { id: 'act', title: 'Actuator and sampling', fields: ['torque_limit', 'control_rate'] },
+];
+
+const CHOICE_TEXT = {
+  ctrl: { both: 'LFB and LQR', lfb: 'LFB only', lqr: 'LQR only' },
+  preset: { paper: 'paper (Table I)', custom: 'custom' },
+  control_rate: { cont: 'continuous', 1000: '1000 Hz', 500: '500 Hz', 200: '200 Hz', 100: '100 Hz', 50: '50 Hz', 20: '20 Hz', 10: '10 Hz' },
+};
+
+const $ = (sel) => document.querySelector(sel);
+
+const page = {
+  values: null,
+  scenario: null,
+  sim: null,
+  engine: null,
+  target: 0,
+  last: null,
+  ranges: {},
+  cards: [],
+  frames: 0,
+  stepsThisSecond: 0,
+  fps: 0,
+  stepsPerFrame: 0,
+  perfSince: 0,
+  pendingApply: null,
+};
+
+function fieldLabel(name) {
+  const f = FIELDS[name];
+  return f.unit ? `${f.label} <span class="unit">${f.unit}</span>` : f.label;
+}
+
+function buildForm() {
+  const form = $('#settings');
+  form.innerHTML = '';
+  for (const g of GROUPS) {
+    const fs = document.createElement('fieldset');
+    fs.id = `g-${g.id}`;
+    fs.innerHTML = `<legend>${g.title}</legend>`;
+    for (const name of g.fields) {
+      const f = FIELDS[name];
+      const row = document.createElement('div');
+      row.className = 'field';
+      const id = `f-${name}`;
+      let control;
+      if (f.type === 'choice') {
+        const opts = f.choices.map((c) => `<option value="${c}">${CHOICE_TEXT[name]?.[c] ?? c}</option>`).join('');
+        control = `<select id="${id}" name="${name}">${opts}</select>`;
+      } else {
+        control = `<input id="${id}" name="${name}" type="text" inputmode="decimal" spellcheck="false" aria-describedby="e-${name} h-${name}">`;
+      }
+      const hint = f.type === 'number' ? `<small class="hint" id="h-${name}">${f.doc}; ${rangeText(name)}${f.optional ? ', or empty' : ''}</small>` : '';
+      row.innerHTML = `<label for="${id}" title="${f.doc ?? ''}">${fieldLabel(name)}</label>${control}${hint}<div class="error" id="e-${name}" role="alert"></div>`;
+      fs.appendChild(row);
+    }
+    const extra = document.createElement('div');
+    extra.className = 'derived';
+    extra.id = `d-${g.id}`;
+    fs.appendChild(extra);
+    const err = document.createElement('div');
+    err.className = 'group-error';
+    err.id = `ge-${g.id}`;
+    err.setAttribute('role', 'alert');
+    fs.appendChild(err);
+    form.appendChild(fs);
+  }
+  const ps = $('#play_speed');
+  ps.innerHTML = PLAY_SPEEDS.map((s) => `<option value="${s}">${s}×</option>`).join('');
+  form.addEventListener('input', onInput);
+  form.addEventListener('change', onInput);
+  form.addEventListener('submit', (e) => e.preventDefault());
+  ps.addEventListener('change', () => setValue('play_speed', ps.value));
+}
+
+function fillForm() {
+  for (const name of Object.keys(FIELDS)) {
+    const el = document.getElementById(`f-${name}`);
+    if (!el) continue;
+    el.value = formatValue(name, page.values[name]);
+    el.removeAttribute('aria-invalid');
+    document.getElementById(`e-${name}`).textContent = '';
+  }
+  $('#play_speed').value = page.values.play_speed;
+  updatePlaceholders();
+}
+
+function updatePlaceholders() {
+  const sc = page.scenario;
+  if (!sc) return;
+  const g = sc.lfb;
+  $('#f-kd').placeholder = `designed: ${g.designed.kd.toPrecision(4)}`;
+  $('#f-kw').placeholder = `designed: ${g.designed.kw.toPrecision(4)}`;
+  $('#f-k1').placeholder = `from θ̃: ${g.gains.k1.toPrecision(5)}`;
+  $('#f-torque_limit').placeholder = 'none';
+  const tt = $('#f-theta_tilde');
+  tt.disabled = page.values.k1 !== null;
+  if (page.values.k1 !== null) tt.value = (g.thetaTilde * DEG).toFixed(2);
+}
+
+function onInput(ev) {
+  const el = ev.target;
+  const name = el.name;
+  if (!(name in FIELDS)) return;
+  const res = validateField(name, el.value);
+  const err = document.getElementById(`e-${name}`);
+  if (!res.ok) {
+    el.setAttribute('aria-invalid', 'true');
+    err.textContent = res.error;
+    return;
+  }
+  el.removeAttribute('aria-invalid');
+  err.textContent = '';
+  if (res.value === page.values[name] && ev.type === 'input') return;
+  if (ev.type === 'input' && el.tagName === 'INPUT') {
+    clearTimeout(page.pendingApply);
+    page.pendingApply = setTimeout(() => setValue(name, res.value), 300);
+  } else {
+    clearTimeout(page.pendingApply);
+    setValue(name, res.value);
+  }
+}
+
+function setValue(name, value) {
+  const next = { ...page.values, [name]: value };
+  if (name === 'preset' && value === 'paper') Object.assign(next, PRESETS.paper);
+  if (ROBOT_FIELDS.includes(name)) next.preset = 'custom';
+  if (name === 'theta_tilde') next.k1 = null;
+  apply(next, name);
+}
+
+function showGroupErrors(errors) {
+  for (const g of GROUPS) $(`#ge-${g.id}`).textContent = errors[g.id] ?? '';
+  if (errors.k1) $('#e-k1').textContent = errors.k1;
+}
+
+/** Take new settings: live ones change the running simulation, the others restart it. */
+function apply(next, changed) {
+  if (LIVE.has(changed)) {
+    page.values = next;
+    if (changed === 'speed_ref') page.sim.setSpeedRef(next.speed_ref);
+    if (changed === 'push') page.scenario.push = next.push;
+    if (changed === 'paused') updatePlayButton();
+    $('#play_speed').value = next.play_speed;
+    writeUrl();
+    return;
+  }
+  const built = buildScenario(next);
+  showGroupErrors(built.errors);
+  if (!built.ok) return;
+  page.values = next;
+  startScenario(built.scenario);
+  if (changed === 'preset' || ROBOT_FIELDS.includes(changed) || changed === 'k1' || changed === 'theta_tilde') fillFormKeepFocus();
+  writeUrl();
+}
+
+function fillFormKeepFocus() {
+  const active = document.activeElement;
+  for (const name of ['preset', ...ROBOT_FIELDS]) {
+    const el = document.getElementById(`f-${name}`);
+    if (el !== active) el.value = formatValue(name, page.values[name]);
+  }
+  updatePlaceholders();
+}
+
+function writeUrl() {
+  const q = toQuery(page.values);
+  history.replaceState(null, '', q ? `?${q}` : location.pathname);
+}
+
+function startScenario(scenario) {
+  page.scenario = scenario;
+  page.sim = new Simulation(page.engine, scenario);
+  page.target = 0;
+  page.ranges = {};
+  buildCards();
+  updateDerived();
+  updatePlaceholders();
+}
+
+function updateDerived() {
+  const sc = page.scenario;
+  const d = derived(sc.params);
+  $('#d-robot').innerHTML = `a = ${d.a.toPrecision(3)}, δ = ${d.delta.toPrecision(3)}, b = ${d.b.toPrecision(3)};
+    √(l/g) = ${(d.timeScale * 1e3).toPrecision(3)} ms, Mgr = ${d.torqueScale.toPrecision(3)} N m`;
+  const g = sc.lfb.gains;
+  const rate = slowestRateBound(sc.params, g.k1);
+  $('#d-lfb').innerHTML = `k1 = ${g.k1.toPrecision(5)}, kd = ${g.kd.toPrecision(4)}, kv = ${g.kv}, kw = ${g.kw.toPrecision(4)};
+    θ̃ = ${(sc.lfb.thetaTilde * DEG).toFixed(2)}°, Ω1: V1 &lt; ${sc.lfb.omega1Level.toPrecision(4)};
+    no LFB gains with this θ̃ decay faster than ${rate.toPrecision(3)} s⁻¹`;
+  const K = sc.lqr.K;
+  const slow = Math.max(...sc.lqr.eig.map((e) => e.re));
+  $('#d-lqr').innerHTML = `K = [${K.map((k) => k.toPrecision(4)).join(', ')}] on (ẋ − ẋref, θ, θ̇);
+    slowest pole ${slow.toPrecision(3)} s⁻¹`;
+  $('#d-act').textContent = sc.holdSteps ? `torque held ${sc.holdSteps} ms between updates` : 'law evaluated at every RK4 stage (1 ms step)';
+}
+
+function buildCards() {
+  const box = $('#robots');
+  box.innerHTML = '';
+  page.cards = page.sim.runs.map((run) => {
+    const el = document.createElement('article');
+    el.className = `robot ${run.name}`;
+    el.dataset.robot = run.name;
+    el.innerHTML = `<header><h2>${NAMES[run.name]} <small>${run.name === 'lfb' ? 'Lyapunov-function-based' : 'linear quadratic regulator'}</small></h2>
+      <span class="badge" data-status="">…</span><span class="chip" data-on="0">torque saturated</span></header>
+      <canvas></canvas>
+      <div class="metrics">
+        <div>back within 1° at<b class="m-settle">–</b></div>
+        <div>peak |torque|<b class="m-torque">–</b></div>
+        <div>peak speed<b class="m-speed">–</b></div>
+        <div class="m-extra-label">${run.name === 'lfb' ? 'V1 / K (certified &lt; 1)' : 'pitch now'}<b class="m-extra">–</b></div>
+      </div>`;
+    box.appendChild(el);
+    return {
+      run, el, canvas: el.querySelector('canvas'), badge: el.querySelector('.badge'), chip: el.querySelector('.chip'),
+      settle: el.querySelector('.m-settle'), torque: el.querySelector('.m-torque'), speed: el.querySelector('.m-speed'),
+      extra: el.querySelector('.m-extra'),
+    };
+  });
+}
+
+/** The indicator of a robot: fallen, singular, numerical failure, or for a running LFB
+ * certified / not certified (LQR: no certificate). */
+export function badgeOf(run) {
+  if (run.status === SIM.FELL) return ['fallen', 'fallen'];
+  if (run.status === SIM.SINGULAR) return ['singular', 'singular: γ = 0 at |θ| = θ̃'];
+  if (run.status === SIM.NONFINITE) return ['nonfinite', 'numerical failure'];
+  if (run.name === 'lqr') return ['no-certificate', 'no certificate'];
+  return run.certified ? ['certified', 'certified (in Ω1)'] : ['not-certified', 'not certified'];
+}
+
+function updateCards() {
+  const sc = page.scenario;
+  for (const c of page.cards) {
+    const run = c.run;
+    const [status, text] = badgeOf(run);
+    if (c.badge.dataset.status !== status) {
+      c.badge.dataset.status = status;
+      c.badge.textContent = text;
+    }
+    c.chip.dataset.on = run.saturatedNow ? '1' : '0';
+    const st = run.settleTime;
+    c.settle.textContent = !run.running ? `${text} at ${run.endTime.toFixed(2)} s` : st === null ? 'not yet' : `${st.toFixed(2)} s`;
+    c.settle.dataset.value = st === null || !run.running ? '' : String(st);
+    c.torque.textContent = `${run.peakTorque.toPrecision(3)} N m`;
+    c.speed.textContent = `${run.peakSpeed.toPrecision(3)} m/s`;
+    if (run.name === 'lfb') {
+      const ratio = run.V1 === null ? null : run.V1 / sc.lfb.omega1Level;
+      c.extra.textContent = ratio === null || !Number.isFinite(ratio) ? '–' : ratio.toPrecision(3);
+    } else if (run.state) {
+      c.extra.textContent = `${(run.state[2] * DEG).toFixed(1)}°`;
+    }
+  }
+}
+
+function robotScale() {
+  const c = page.cards[0]?.canvas;
+  if (!c) return 100;
+  const p = page.scenario.params;
+  const hgt = c.clientHeight - 34 - 14;
+  return Math.min((0.88 * hgt) / (2 * p.l + 2 * p.r), (0.3 * c.clientWidth) / (2 * p.l));
+}
+
+let pushFlash = null;
+
+function draw() {
+  const sc = page.scenario;
+  const sim = page.sim;
+  const scale = robotScale();
+  for (const c of page.cards) {
+    const run = c.run;
+    const [status] = badgeOf(run);
+    const torque = run.torque.length ? run.torque[run.torque.length - 1] : 0;
+    const flash = pushFlash && sim.time - pushFlash.t < 0.4 ? { direction: pushFlash.direction, alpha: 1 - (sim.time - pushFlash.t) / 0.4 } : null;
+    drawRobot(c.canvas, {
+      name: run.name, state: run.state, params: sc.params,
+      thetaTilde: run.name === 'lfb' ? sc.lfb.thetaTilde : null,
+      torque: run.running ? torque : 0, torqueLimit: sc.torqueLimit,
+      view: { scale, camX: run.state ? run.state[0] : 0 }, pushFlash: run.running ? flash : null, status,
+    });
+  }
+  drawPlots($('#plots'), {
+    runs: sim.runs, time: sim.time, window: PLOT_WINDOW_S, speedRef: sim.speedRef,
+    torqueLimit: sc.torqueLimit, ranges: page.ranges, pushes: sim.pushes,
+  });
+  drawPhase($('#phase'), {
+    runs: sim.runs, params: sc.params, lfb: sc.lfb, showRegion: sc.controllers.includes('lfb'),
+    speedRef: sim.speedRef, ranges: page.ranges,
+  });
+  $('#clock').textContent = sim.time.toFixed(2);
+}
+
+function frame(now) {
+  const paused = page.values.paused === '1';
+  if (page.last !== null && !paused) {
+    const real = Math.min((now - page.last) / 1000, MAX_FRAME_S);
+    page.target += real * Number(page.values.play_speed);
+    const before = page.sim.steps;
+    page.sim.advanceTo(page.target);
+    page.stepsThisSecond += page.sim.steps - before;
+  }
+  page.last = now;
+  page.frames += 1;
+  if (now - page.perfSince >= 1000) {
+    const secs = (now - page.perfSince) / 1000;
+    page.fps = page.frames / secs;
+    page.stepsPerFrame = page.frames ? page.stepsThisSecond / page.frames : 0;
+    $('#perf').textContent = `${page.fps.toFixed(0)} fps · ${page.stepsPerFrame.toFixed(1)} physics steps/frame per robot`;
+    page.frames = 0;
+    page.stepsThisSecond = 0;
+    page.perfSince = now;
+  }
+  updateCards();
+  draw();
+  requestAnimationFrame(frame);
+}
+
+function updatePlayButton() {
+  $('#play').textContent = page.values.paused === '1' ? '▶ Play' : 'Pause';
+}
+
+function push(direction) {
+  page.sim.push(direction);
+  pushFlash = { t: page.sim.time, direction };
+}
+
+function bindControls() {
+  $('#play').addEventListener('click', () => setValue('paused', page.values.paused === '1' ? '0' : '1'));
+  $('#reset').addEventListener('click', () => startScenario(page.scenario));
+  $('#push-fwd').addEventListener('click', () => push(+1));
+  $('#push-back').addEventListener('click', () => push(-1));
+  document.addEventListener('keydown', (e) => {
+    if (e.target.closest && e.target.closest('input, select, textarea')) return;
+    if (e.key === ' ') { e.preventDefault(); $('#play').click(); }
+    else if (e.key === 'r') startScenario(page.scenario);
+    else if (e.key === 'ArrowRight') push(+1);
+    else if (e.key === 'ArrowLeft') push(-1);
+  });
+}
+
+async function main() {
+  const { values, warnings } = parseQuery(location.search);
+  let built = buildScenario(values);
+  page.values = values;
+  if (!built.ok) {
+    warnings.push(`the linked settings are not usable (${Object.values(built.errors).join('; ')}); the defaults are shown`);
+    page.values = defaults();
+    built = buildScenario(page.values);
+  }
+  if (warnings.length) {
+    const w = $('#warnings');
+    w.hidden = false;
+    w.textContent = warnings.join(' · ');
+  }
+  buildForm();
+  const bytes = await (await fetch(new URL('../twr.wasm', import.meta.url))).arrayBuffer();
+  page.engine = await createEngine(bytes);
+  startScenario(built.scenario);
+  fillForm();
+  updatePlayButton();
+  bindControls();
+  page.perfSince = performance.now();
+  requestAnimationFrame(frame);
+  // A small handle for the end-to-end tests and for the curious (read-only use).
+  window.twrPage = {
+    get time() { return page.sim.time; },
+    get fps() { return page.fps; },
+    get stepsPerFrame() { return page.stepsPerFrame; },
+    get values() { return { ...page.values }; },
+    runs() {
+      return page.sim.runs.map((r) => ({
+        name: r.name, status: badgeOf(r)[0], settleTime: r.settleTime, running: r.running,
+        theta: r.state ? r.state[2] : null, peakTheta: Math.max(0, ...r.theta.map(Math.abs)),
+        certified: r.certified, saturated: r.saturatedNow, peakTorque: r.peakTorque,
+      }));
+    },
+  };
+  document.body.dataset.ready = '1';
+}
+
+main().catch((err) => {
+  const w = $('#warnings');
+  w.hidden = false;
+  w.textContent = `The page could not start: ${err.message}`;
+  throw err;
+});

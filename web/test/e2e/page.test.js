@@ -1,0 +1,132 @@
+// The page in a real headless Chromium: recovery from 30 degrees in the time the Python library
+// says, a push and its recovery, a refused invalid mass, a linked scenario, a screenshot.
+import { after, before, describe, test } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdirSync } from 'node:fs';
+import path from 'node:path';
+import { ARTIFACTS, launch, librarySettleTimes, skipReason, startServer } from './harness.js';
+import { buildScenario, SAMPLE_STEPS, DT } from '../../src/js/scenario.js';
+import { defaults } from '../../src/js/spec.js';
+
+const reason = skipReason();
+if (reason) console.log(`# end-to-end tests skipped: ${reason}`);
+
+/** One recorded sample: the page and the library agree on the settle time to within it. */
+const SAMPLE_S = SAMPLE_STEPS * DT;
+
+describe('the page in headless Chromium', { skip: reason ?? false }, () => {
+  let server;
+  let browser;
+
+  before(async () => {
+    server = await startServer();
+    browser = await launch();
+    mkdirSync(ARTIFACTS, { recursive: true });
+  });
+
+  after(async () => {
+    await browser?.close();
+    server?.stop();
+  });
+
+  async function open(query) {
+    const page = await browser.context.newPage();
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(e.message));
+    page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+    await page.goto(`${server.url}${query}`);
+    await page.waitForSelector('body[data-ready="1"]', { timeout: 15000 });
+    page.errors = errors;
+    return page;
+  }
+
+  test('from 30 degrees both robots are back within 1 degree when the library says', async () => {
+    const { scenario } = buildScenario(defaults());
+    const expected = librarySettleTimes({
+      params: scenario.params, lfb: scenario.lfb.gains,
+      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: 15,
+      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1,
+    });
+    assert.ok(expected.lfb > 0 && expected.lqr > 0, `library settle times ${JSON.stringify(expected)}`);
+    const page = await open('?play_speed=8');
+    const until = Math.max(expected.lfb, expected.lqr) + 0.5;
+    await page.waitForFunction((t) => window.twrPage.time > t, until, { timeout: 60000 });
+    const runs = await page.evaluate(() => window.twrPage.runs());
+    for (const run of runs) {
+      assert.equal(run.running, true, `${run.name} still running`);
+      assert.ok(Math.abs(run.settleTime - expected[run.name]) <= SAMPLE_S + 1e-9,
+        `${run.name}: page ${run.settleTime} s, library ${expected[run.name]} s`);
+      const shown = await page.textContent(`.robot.${run.name} .m-settle`);
+      assert.equal(shown, `${run.settleTime.toFixed(2)} s`);
+    }
+    assert.equal(runs.find((r) => r.name === 'lfb').status, 'certified');
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  });
+
+  test('a push tilts both robots and they recover', async () => {
+    const page = await open('?pitch0=0&play_speed=4');
+    await page.waitForFunction(() => window.twrPage.time > 0.3);
+    await page.click('#push-fwd');
+    const pushedAt = await page.evaluate(() => window.twrPage.time);
+    await page.waitForFunction((t) => window.twrPage.time > t, pushedAt + 9, { timeout: 60000 });
+    const runs = await page.evaluate(() => window.twrPage.runs());
+    for (const run of runs) {
+      assert.equal(run.running, true, `${run.name} did not fall`);
+      assert.ok(run.peakTheta > (1.5 * Math.PI) / 180, `${run.name} tilted by ${(run.peakTheta * 180) / Math.PI} deg`);
+      assert.ok(run.settleTime !== null && run.settleTime > pushedAt, `${run.name} recovered after the push (${run.settleTime})`);
+    }
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  });
+
+  test('an invalid mass is refused next to the field with the allowed range', async () => {
+    const page = await open('');
+    const before = page.url();
+    await page.fill('#f-M', '-5');
+    await page.press('#f-M', 'Tab');
+    const error = await page.textContent('#e-M');
+    assert.match(error, /M must be in \(0, 10000\] kg; got -5/);
+    assert.equal(await page.getAttribute('#f-M', 'aria-invalid'), 'true');
+    await page.waitForTimeout(500);
+    assert.equal(page.url(), before, 'the URL keeps the last valid state');
+    const t0 = await page.evaluate(() => window.twrPage.time);
+    await page.waitForFunction((t) => window.twrPage.time > t + 0.2, t0);
+    const text = await page.textContent('body');
+    assert.doesNotMatch(text, /NaN|Infinity|undefined/);
+    // a valid value is taken and goes into the URL
+    await page.fill('#f-M', '30');
+    await page.press('#f-M', 'Tab');
+    await page.waitForFunction(() => location.search.includes('M=30'));
+    assert.equal(await page.textContent('#e-M'), '');
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  });
+
+  test('a link reproduces a scenario: 85 degrees, LFB certified and upright, LQR fallen', async () => {
+    const page = await open('?pitch0=85&theta_tilde=86&play_speed=4');
+    assert.equal(await page.inputValue('#f-pitch0'), '85');
+    assert.equal(await page.inputValue('#f-theta_tilde'), '86');
+    await page.waitForFunction(() => window.twrPage.time > 3, null, { timeout: 60000 });
+    const runs = await page.evaluate(() => window.twrPage.runs());
+    const lfb = runs.find((r) => r.name === 'lfb');
+    const lqr = runs.find((r) => r.name === 'lqr');
+    assert.equal(lfb.status, 'certified');
+    assert.equal(lqr.status, 'fallen');
+    assert.equal(await page.getAttribute('.robot.lqr .badge', 'data-status'), 'fallen');
+    await page.screenshot({ path: path.join(ARTIFACTS, 'web-85deg.png') });
+    await page.close();
+  });
+
+  test('screenshot of the default scenario (test artefact)', async () => {
+    const page = await open('?play_speed=2');
+    await page.waitForFunction(() => window.twrPage.time > 4, null, { timeout: 60000 });
+    const perf = await page.evaluate(() => ({ fps: window.twrPage.fps, steps: window.twrPage.stepsPerFrame }));
+    console.log(`frame rate ${perf.fps.toFixed(1)} fps, ${perf.steps.toFixed(1)} physics steps per frame per robot at 2x`);
+    assert.ok(perf.fps > 20, `frame rate ${perf.fps}`);
+    const file = path.join(ARTIFACTS, 'web-page.png');
+    await page.screenshot({ path: file, fullPage: true });
+    console.log(`screenshot: ${path.relative(process.cwd(), file)}`);
+    await page.close();
+  });
+});
