@@ -23,3 +23,10 @@ ENERGY_DRIFT = 1e-8
 RICCATI_RESIDUAL = 1e-9
 #: Central finite differences with h = 1e-6: truncation ~h^2, rounding ~eps/h = 1e-10.
 FINITE_DIFFERENCE = 1e-6
+#: Float build of libtwr: cases whose condition estimate (tests/vectors, cond column) exceeds
+#: this are checked in double only, since float rounding (6e-8) times cond would exceed
+#: FLOAT_BUILD (near the singular guard the law amplifies input rounding by 1e5 and more).
+FLOAT_BUILD_MAX_COND = 1e2
+#: Final states of the rollout vectors (0.5 s of closed loop) in C against Python: the
+#: ulp-level differences of one step grow along the trajectory by up to ~1e3.
+ROLLOUT_GROWTH = 1e3

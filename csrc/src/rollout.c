@@ -348,6 +348,11 @@ static void lane_load(lanes *ln, int l, const sink *s, const twr_controller *c, 
     for (q = 0; q < 4; q++) ln->x[q][l] = 0; /* a harmless state for the idle lane */
     ln->T[l] = 0;
     ln->sat[l] = 0;
+    ln->cs[l] = 0;
+    ln->k[l] = 0;
+    ln->hold_left[l] = s->hold;
+    ln->rec_left[l] = s->rec;
+    ln->member[l] = 0;
     ln->active[l] = 0;
 }
 
@@ -379,9 +384,9 @@ int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
         lanes_step(&ln, plant, ctrl, &kk, cfg->dt, ref, qp_ref, s.limit, s.hold == 0, s.fall);
         for (l = 0; l < L; l++) {
             int due;
-            ln.k[l] += 1;
-            ln.rec_left[l] -= 1;
-            ln.hold_left[l] -= 1;
+            ln.k[l] += ln.active[l];
+            ln.rec_left[l] -= ln.active[l];
+            if (s.hold) ln.hold_left[l] -= ln.active[l];
             due = s.hold == 0 || ln.hold_left[l] == 0;
             if (due) {
                 ln.T[l] = ln.Tn[l];

@@ -1,0 +1,70 @@
+# libtwr: build the static library (double and float) and run its tests against the
+# shared vectors (tests/vectors), under AddressSanitizer and UndefinedBehaviorSanitizer too.
+#
+#   make            libraries in build/
+#   make test       double, float and sanitizer builds of the tests, run on the vectors
+#
+# The tolerances come from tests/tolerances.py (one file for every test of the project).
+CC      ?= cc
+PYTHON  ?= python3
+BUILD   := build
+WARN    := -std=c99 -Wall -Wextra -Werror -pedantic
+# No fused multiply-add: the operation order of the Python reference.
+OPT     := -O2 -ffp-contract=off -fno-trapping-math
+CFLAGS  ?=
+CORE    := params.c status.c lfb.c lqr.c dynamics.c rollout.c
+SRCS    := $(addprefix src/,$(CORE) rollout_threads.c)
+HDRS    := include/twr/twr.h src/twr_internal.h
+VECTORS := ../tests/vectors
+TOLS    := ../tests/tolerances.py
+tol      = $(shell sed -n 's/^$(1) *= *\([^ #]*\).*/\1/p' $(TOLS))
+SAN     := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g
+
+.PHONY: all test test-double test-float test-sanitize clean
+
+all: $(BUILD)/libtwr.a $(BUILD)/libtwr_float.a
+
+$(BUILD):
+	mkdir -p $@
+
+$(BUILD)/libtwr.a: $(SRCS) $(HDRS) | $(BUILD)
+	rm -f $@ && for s in $(SRCS); do \
+	  $(CC) $(WARN) $(OPT) $(CFLAGS) -Iinclude -c $$s -o $(BUILD)/$$(basename $$s .c).o || exit 1; \
+	  ar rcs $@ $(BUILD)/$$(basename $$s .c).o; done
+
+$(BUILD)/libtwr_float.a: $(SRCS) $(HDRS) | $(BUILD)
+	rm -f $@ && for s in $(SRCS); do \
+	  $(CC) $(WARN) $(OPT) $(CFLAGS) -DTWR_USE_FLOAT -Iinclude -c $$s -o $(BUILD)/f_$$(basename $$s .c).o || exit 1; \
+	  ar rcs $@ $(BUILD)/f_$$(basename $$s .c).o; done
+
+$(BUILD)/test_double: tests/test_libtwr.c $(BUILD)/libtwr.a
+	$(CC) $(WARN) $(OPT) -DTWR_EXPECT_BITS=64 -Iinclude $< $(BUILD)/libtwr.a -lm -lpthread -o $@
+
+$(BUILD)/test_float: tests/test_libtwr.c $(BUILD)/libtwr_float.a
+	$(CC) $(WARN) $(OPT) -DTWR_USE_FLOAT -DTWR_EXPECT_BITS=32 -Iinclude $< $(BUILD)/libtwr_float.a -lm -lpthread -o $@
+
+$(BUILD)/test_sanitize: tests/test_libtwr.c $(SRCS) $(HDRS) | $(BUILD)
+	$(CC) $(WARN) -O1 -ffp-contract=off $(SAN) -DTWR_EXPECT_BITS=64 -DTWR_TEST_NAME='"sanitized"' -Iinclude tests/test_libtwr.c $(SRCS) -lm -lpthread -o $@
+
+test: test-double test-float test-sanitize
+
+test-double: $(BUILD)/test_double
+	./$< $(VECTORS) $(call tol,C_VS_PYTHON) 1e300 $(call tol,ROLLOUT_GROWTH)
+
+test-float: $(BUILD)/test_float
+	./$< $(VECTORS) $(call tol,FLOAT_BUILD) $(call tol,FLOAT_BUILD_MAX_COND)
+
+# The sanitizer runtime may be missing (libasan/libubsan): skip with the install command,
+# except under CI (CI=true), where a skip is a failure.
+test-sanitize:
+	@if echo 'int main(void){return 0;}' | $(CC) $(SAN) -x c - -o $(BUILD)/.san_probe 2>/dev/null; then \
+	  $(MAKE) --no-print-directory $(BUILD)/test_sanitize && \
+	  ./$(BUILD)/test_sanitize $(VECTORS) $(call tol,C_VS_PYTHON) 1e300 $(call tol,ROLLOUT_GROWTH); \
+	elif [ "$$CI" = "true" ]; then \
+	  echo "FAIL: the sanitizer runtime is missing (apt-get install gcc) and CI=true"; exit 1; \
+	else \
+	  echo "SKIP sanitizers: no ASan/UBSan runtime for $(CC) (install: apt-get install gcc)"; \
+	fi
+
+clean:
+	rm -rf $(BUILD)

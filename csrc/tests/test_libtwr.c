@@ -1,0 +1,457 @@
+/*
+ * Tests of libtwr: the shared vectors of tests/vectors (written by tools/gen_vectors.py
+ * from the Python reference), the precision of the build, the batch kernel against the
+ * plain scalar loop and the threaded driver, error codes, and a randomised property test
+ * that feeds the laws arbitrary doubles (NaN, +-inf, huge, subnormal).
+ *
+ * Usage: test_libtwr VECTOR_DIR TOL MAX_COND GROWTH
+ *   TOL       relative tolerance against Python (scaled by max(1, cond) of each case)
+ *   MAX_COND  cases whose condition estimate exceeds this are checked in double only
+ *   GROWTH    factor on TOL for the final states of the rollout vectors
+ * Compile with -DTWR_EXPECT_BITS=64 (or 32 with -DTWR_USE_FLOAT).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "twr/twr.h"
+
+#ifndef TWR_EXPECT_BITS
+#error "compile with -DTWR_EXPECT_BITS=64 or 32"
+#endif
+
+#define MAXV 40
+
+static int n_pass, n_fail;
+static double tol = 1e-12, max_cond = 1e300, growth = 1e3;
+static int is_float;
+static int setup_ok = 1; /* see compared() */
+
+static void check(int ok, const char *what, const char *file, int line) {
+    if (ok) {
+        n_pass++;
+    } else {
+        n_fail++;
+        if (n_fail <= 40) fprintf(stderr, "FAIL %s (%s line %d)\n", what, file, line);
+    }
+}
+
+/* |got - want| <= tol * max(1, cond) * max(1, |want|); NaN matches NaN, inf matches inf. */
+static int close_to(double got, double want, double cond) {
+    double scale = fabs(want) > 1.0 ? fabs(want) : 1.0;
+    double c = cond > 1.0 ? cond : 1.0;
+    if (isnan(want)) return isnan(got);
+    if (isinf(want)) return got == want;
+    return fabs(got - want) <= tol * c * scale;
+}
+
+typedef struct reader {
+    FILE *f;
+    const char *name;
+    int line;
+    char key[16];
+    double v[MAXV];
+    int n;
+} reader;
+
+static int open_vectors(reader *r, const char *dir, const char *name) {
+    char path[1024];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    r->f = fopen(path, "r");
+    r->name = name;
+    r->line = 0;
+    if (!r->f) fprintf(stderr, "cannot open %s\n", path);
+    check(r->f != NULL, "vector file exists", name, 0);
+    return r->f != NULL;
+}
+
+/* Next record: keyword in r->key, numbers in r->v[0..n). Returns 0 at the end. */
+static int next_record(reader *r) {
+    char buf[4096];
+    while (fgets(buf, sizeof buf, r->f)) {
+        char *tok = strtok(buf, " \t\r\n");
+        r->line++;
+        if (!tok || tok[0] == '#') continue;
+        strncpy(r->key, tok, sizeof r->key - 1);
+        r->key[sizeof r->key - 1] = '\0';
+        r->n = 0;
+        while ((tok = strtok(NULL, " \t\r\n")) && r->n < MAXV) r->v[r->n++] = strtod(tok, NULL);
+        return 1;
+    }
+    fclose(r->f);
+    return 0;
+}
+
+static void to_real(const double *in, twr_real *out, int n) {
+    int i;
+    for (i = 0; i < n; i++) out[i] = (twr_real)in[i];
+}
+
+static int robot_from(const reader *r, twr_params *p) {
+    int err = twr_params_init(p, (twr_real)r->v[0], (twr_real)r->v[1], (twr_real)r->v[2],
+                              (twr_real)r->v[3], (twr_real)r->v[4], (twr_real)r->v[5],
+                              (twr_real)r->v[6]);
+    check(err == TWR_OK, "robot parameters accepted", r->name, r->line);
+    return err;
+}
+
+static void lfb_from(const reader *r, const twr_params *p, twr_lfb *c) {
+    twr_lfb_gains g;
+    g.k1 = (twr_real)r->v[0];
+    g.kd = (twr_real)r->v[1];
+    g.kv = (twr_real)r->v[2];
+    g.kw = (twr_real)r->v[3];
+    check(twr_lfb_init(c, p, &g, (int)r->v[4], (twr_real)r->v[5]) == TWR_OK, "lfb init",
+          r->name, r->line);
+    setup_ok = fabs((double)g.k1 - r->v[0]) <= tol * (r->v[0] - 1.0);
+}
+
+static void lqr_from(const reader *r, twr_lqr *c) {
+    twr_real K[4];
+    to_real(r->v, K, 4);
+    check(twr_lqr_init(c, K, (int)r->v[4]) == TWR_OK, "lqr init", r->name, r->line);
+}
+
+/* In the float build a case is compared only if it is well conditioned, its numbers fit
+ * a float and its law's k1 - 1 survives rounding k1 to float (setup_ok). */
+static int compared(double cond, const double *v, int n) {
+    int i;
+    if (!is_float) return 1;
+    for (i = 0; i < n; i++)
+        if (isfinite(v[i]) && fabs(v[i]) > 3.0e38) return 0;
+    return setup_ok && cond <= max_cond;
+}
+
+static void test_lfb_vectors(const char *dir) {
+    reader r;
+    twr_params p;
+    twr_lfb c;
+    int skipped = 0;
+    if (!open_vectors(&r, dir, "lfb.txt")) return;
+    while (next_record(&r)) {
+        if (!strcmp(r.key, "robot")) robot_from(&r, &p);
+        else if (!strcmp(r.key, "lfb")) lfb_from(&r, &p, &c);
+        else if (!strcmp(r.key, "case")) {
+            twr_real s[4], torque, n[4];
+            double cond = r.v[10];
+            int status;
+            to_real(r.v, s, 4);
+            if (!compared(cond, r.v, 10)) {
+                skipped++;
+                continue;
+            }
+            status = twr_lfb_control(&c, s, (twr_real)r.v[4], &torque);
+            check(status == (int)r.v[6], "lfb status", r.name, r.line);
+            check(close_to(torque, r.v[5], cond), "lfb torque", r.name, r.line);
+            check(isfinite(torque), "lfb torque finite", r.name, r.line);
+            if ((int)r.v[6] == TWR_CTRL_OK) { /* inside the guard v is rounding noise */
+                twr_to_normalised_state(&c.params, s, n);
+                check(close_to(twr_lfb_v(&c, n, (twr_real)r.v[4] / c.params.speed_scale),
+                               r.v[7], cond), "lfb v", r.name, r.line);
+            }
+            check(close_to(twr_lfb_v1(&c, s, (twr_real)r.v[4]), r.v[8], cond), "V1", r.name,
+                  r.line);
+            check(twr_lfb_in_region(&c, s, (twr_real)r.v[4]) == (int)r.v[9], "in_region",
+                  r.name, r.line);
+        }
+    }
+    if (skipped) printf("lfb.txt: %d ill-conditioned cases checked in double only\n", skipped);
+}
+
+static void test_lqr_vectors(const char *dir) {
+    reader r;
+    twr_params p;
+    twr_lqr c;
+    if (!open_vectors(&r, dir, "lqr.txt")) return;
+    while (next_record(&r)) {
+        if (!strcmp(r.key, "robot")) robot_from(&r, &p);
+        else if (!strcmp(r.key, "lqr")) {
+            lqr_from(&r, &c);
+            setup_ok = 1;
+        }
+        else if (!strcmp(r.key, "case")) {
+            twr_real s[4], torque;
+            int status;
+            if (!compared(r.v[7], r.v, 7)) continue;
+            to_real(r.v, s, 4);
+            status = twr_lqr_control(&c, s, (twr_real)r.v[4], &torque);
+            check(status == (int)r.v[6], "lqr status", r.name, r.line);
+            check(close_to(torque, r.v[5], r.v[7]), "lqr torque", r.name, r.line);
+        }
+    }
+}
+
+static void test_dynamics_vectors(const char *dir) {
+    reader r;
+    twr_params p;
+    if (!open_vectors(&r, dir, "dynamics.txt")) return;
+    while (next_record(&r)) {
+        if (!strcmp(r.key, "robot")) robot_from(&r, &p);
+        else if (!strcmp(r.key, "case")) {
+            twr_real s[4], d[4], x1[4];
+            double cond = r.v[14];
+            int i;
+            if (!compared(cond, r.v, 14)) continue;
+            to_real(r.v, s, 4);
+            twr_dynamics(&p, s, (twr_real)r.v[4], d);
+            twr_rk4_step(&p, s, (twr_real)r.v[4], (twr_real)r.v[5], x1);
+            for (i = 0; i < 4; i++) {
+                check(close_to(d[i], r.v[6 + i], cond), "dynamics", r.name, r.line);
+                check(close_to(x1[i], r.v[10 + i], cond), "rk4 step", r.name, r.line);
+            }
+        }
+    }
+}
+
+/* Rollout vectors: in double every member (status, end step, final state to tol times
+ * growth over the horizon); in float the converging members only. */
+static void test_rollout_vectors(const char *dir) {
+    enum { NMAX = 64 };
+    reader r;
+    twr_params p;
+    twr_controller ctrl;
+    twr_lfb lfb;
+    twr_lqr lqr;
+    twr_rollout_config cfg;
+    twr_real x0[NMAX * 4], fin[NMAX * 4];
+    double want[NMAX][7];
+    int status[NMAX], n = 0, have_cfg = 0, i, q;
+    long end[NMAX];
+    if (!open_vectors(&r, dir, "rollout.txt")) return;
+    for (;;) {
+        int more = next_record(&r);
+        if (have_cfg && n > 0 && (!more || strcmp(r.key, "case"))) {
+            twr_rollout_output out;
+            memset(&out, 0, sizeof out);
+            out.status = status;
+            out.end_step = end;
+            out.final_state = fin;
+            check(twr_rollout(&p, &ctrl, &cfg, (size_t)n, x0, &out) == TWR_OK, "rollout runs",
+                  r.name, r.line);
+            for (i = 0; i < n; i++) {
+                int converging = (int)want[i][0] == TWR_SIM_COMPLETED;
+                if (is_float && !converging) continue;
+                if (!is_float) {
+                    check(status[i] == (int)want[i][0], "rollout status", r.name, r.line);
+                    check(end[i] == (long)want[i][1], "rollout end step", r.name, r.line);
+                }
+                for (q = 0; q < 4; q++)
+                    check(close_to(fin[i * 4 + q], want[i][2 + q], is_float ? max_cond : growth),
+                          "rollout final state", r.name, r.line);
+            }
+            n = 0;
+        }
+        if (!more) break;
+        if (!strcmp(r.key, "robot")) robot_from(&r, &p);
+        else if (!strcmp(r.key, "lfb")) {
+            lfb_from(&r, &p, &lfb);
+            twr_controller_lfb(&ctrl, &lfb);
+        } else if (!strcmp(r.key, "lqr")) {
+            lqr_from(&r, &lqr);
+            twr_controller_lqr(&ctrl, &lqr);
+        } else if (!strcmp(r.key, "config")) {
+            cfg.dt = (twr_real)r.v[0];
+            cfg.n_steps = (long)r.v[1];
+            cfg.speed_ref = (twr_real)r.v[2];
+            cfg.torque_limit = (twr_real)r.v[3];
+            cfg.hold_steps = (long)r.v[4];
+            cfg.record_every = (long)r.v[5];
+            cfg.fall_angle = (twr_real)r.v[6];
+            have_cfg = 1;
+        } else if (!strcmp(r.key, "case") && n < NMAX) {
+            to_real(r.v, &x0[n * 4], 4);
+            for (q = 0; q < 6; q++) want[n][q] = r.v[4 + q];
+            n++;
+        }
+    }
+}
+
+static void test_precision(void) {
+    check(twr_precision_bits() == TWR_EXPECT_BITS, "precision of the build", "build", 0);
+    check(sizeof(twr_real) * 8 == TWR_EXPECT_BITS, "sizeof twr_real", "build", 0);
+    printf("libtwr built in %s precision (%d bits)\n", TWR_EXPECT_BITS == 64 ? "double" : "float",
+           twr_precision_bits());
+}
+
+static void paper_setup(twr_params *p, twr_lfb *lfb, twr_lqr *lqr) {
+    twr_lfb_gains g = {205.50905538585954, 61.031585221225896, 1.0, 0.29618353426345456};
+    twr_real K[3] = {-10.0, -400.0, -60.0};
+    twr_params_init(p, 43.0, 2.8, 0.09, 1.3, 0.19, 0.2, 9.81);
+    twr_lfb_init(lfb, p, &g, TWR_LFB_CORRECTED, (twr_real)1e-3);
+    twr_lqr_init(lqr, K, 0);
+}
+
+/* The lane kernel, the scalar loop and the threaded driver agree bit for bit. */
+static void test_rollout_consistency(void) {
+    enum { N = 61, REC = 3, STEPS = 400 };
+    static twr_real x0[N * 4], sa[3][N * (STEPS / REC + 1) * 4], ta[3][N * (STEPS / REC + 1)];
+    static unsigned char sat[3][N * (STEPS / REC + 1)];
+    int st[3][N], i, k, c, variant;
+    long end[3][N];
+    twr_params p;
+    twr_lfb lfb;
+    twr_lqr lqr;
+    twr_controller ctrl;
+    twr_rollout_config cfg = {(twr_real)1e-3, STEPS, (twr_real)0.1, 0, 0, REC,
+                              (twr_real)1.5707963267948966};
+    paper_setup(&p, &lfb, &lqr);
+    for (i = 0; i < N; i++) {
+        x0[i * 4 + 0] = 0;
+        x0[i * 4 + 1] = (twr_real)(0.05 * (i % 7) - 0.15);
+        x0[i * 4 + 2] = (twr_real)(-1.55 + 3.1 * i / (N - 1));
+        x0[i * 4 + 3] = (twr_real)(0.4 * (i % 5) - 0.8);
+    }
+    x0[5 * 4 + 3] = (twr_real)NAN;
+    for (variant = 0; variant < 6; variant++) {
+        int same = 1;
+        size_t n_rec = (size_t)twr_rollout_n_records(&cfg);
+        if (variant % 2) twr_controller_lqr(&ctrl, &lqr);
+        else twr_controller_lfb(&ctrl, &lfb);
+        cfg.torque_limit = variant >= 2 ? (twr_real)150 : 0;
+        cfg.hold_steps = variant >= 4 ? 4 : 0;
+        for (c = 0; c < 3; c++) {
+            twr_rollout_output out = {sa[c], ta[c], sat[c], st[c], end[c], NULL};
+            int err = c == 0   ? twr_rollout(&p, &ctrl, &cfg, N, x0, &out)
+                      : c == 1 ? twr_rollout_scalar(&p, &ctrl, &cfg, N, x0, &out)
+                               : twr_rollout_parallel(&p, &ctrl, &cfg, N, x0, &out, 3);
+            check(err == TWR_OK, "rollout returns OK", "consistency", variant);
+        }
+        for (c = 1; c < 3; c++) {
+            same &= !memcmp(st[0], st[c], sizeof st[0]) && !memcmp(end[0], end[c], sizeof end[0]);
+            same &= !memcmp(sat[0], sat[c], N * n_rec);
+            for (k = 0; k < (int)(N * n_rec * 4); k++)
+                same &= (sa[0][k] == sa[c][k]) || (isnan(sa[0][k]) && isnan(sa[c][k]));
+            for (k = 0; k < (int)(N * n_rec); k++)
+                same &= (ta[0][k] == ta[c][k]) || (isnan(ta[0][k]) && isnan(ta[c][k]));
+        }
+        check(same, "lane kernel = scalar loop = threads, bit for bit", "consistency", variant);
+        check(st[0][5] == TWR_SIM_NONFINITE && end[0][5] == 0, "NaN start ends at step 0",
+              "consistency", variant);
+    }
+}
+
+static void test_errors(void) {
+    twr_params p;
+    twr_lfb lfb;
+    twr_lqr lqr;
+    twr_controller ctrl;
+    twr_lfb_gains g = {2.0, 1.0, 1.0, 1.0};
+    twr_real K[3] = {1, (twr_real)INFINITY, 1}, x0[4] = {0, 0, 0, 0};
+    twr_rollout_config cfg = {(twr_real)1e-3, 10, 0, 0, 0, 1, 1};
+    twr_rollout_output out = {NULL, NULL, NULL, NULL, NULL, NULL};
+    check(twr_params_init(&p, -1, 1, 1, 1, 1, 1, 1) == TWR_ERR_PARAM, "negative mass", "err", 0);
+    check(twr_params_init(&p, 1, 1, 1, 1, 1, 1, (twr_real)NAN) == TWR_ERR_PARAM, "NaN g", "err", 0);
+    check(twr_params_init(NULL, 1, 1, 1, 1, 1, 1, 1) == TWR_ERR_NULL, "NULL params", "err", 0);
+    paper_setup(&p, &lfb, &lqr);
+    check(twr_lfb_init(&lfb, &p, &g, 0, (twr_real)1.5) == TWR_ERR_GUARD, "guard >= k1-1", "err", 0);
+    g.k1 = 1;
+    check(twr_lfb_init(&lfb, &p, &g, 0, (twr_real)1e-3) == TWR_ERR_GAIN, "k1 = 1", "err", 0);
+    g.k1 = 2;
+    check(twr_lfb_init(&lfb, &p, &g, 7, (twr_real)1e-3) == TWR_ERR_VARIANT, "variant", "err", 0);
+    check(twr_lqr_init(&lqr, K, 0) == TWR_ERR_GAIN, "infinite gain", "err", 0);
+    twr_controller_lfb(&ctrl, &lfb);
+    cfg.dt = 0;
+    check(twr_rollout(&p, &ctrl, &cfg, 1, x0, &out) == TWR_ERR_CONFIG, "dt = 0", "err", 0);
+    cfg.dt = (twr_real)1e-3;
+    cfg.record_every = 0;
+    check(twr_rollout(&p, &ctrl, &cfg, 1, x0, &out) == TWR_ERR_CONFIG, "record 0", "err", 0);
+    check(twr_rollout_n_records(&cfg) == 0, "n_records of a bad config", "err", 0);
+    cfg.record_every = 1;
+    check(twr_rollout_parallel(&p, &ctrl, &cfg, 1, x0, &out, 0) == TWR_ERR_CONFIG, "0 threads",
+          "err", 0);
+    check(strcmp(twr_error_message(TWR_ERR_GUARD), "unknown error code") != 0, "messages", "err", 0);
+    check(strcmp(twr_error_message(99), "unknown error code") == 0, "unknown code", "err", 0);
+    check(strcmp(twr_sim_status_message(TWR_SIM_FELL), twr_sim_status_message(9)) != 0,
+          "sim messages", "err", 0);
+    check(strcmp(twr_ctrl_status_message(TWR_CTRL_OK), twr_ctrl_status_message(5)) != 0,
+          "ctrl messages", "err", 0);
+}
+
+/* xorshift64*: the fuzz input, seeded, reproducible. */
+static unsigned long long rng_state = 0x9E3779B97F4A7C15ULL;
+static unsigned long long next_u64(void) {
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return rng_state * 2685821657736338717ULL;
+}
+
+/* An arbitrary double: raw bit patterns (NaN, inf, subnormal, huge) or interesting values. */
+static double any_double(void) {
+    static const double special[] = {0.0, -0.0, 1e-320, 1e300, -1e300, 1.5707963267948966,
+                                     1.5009831567151235, 3.141592653589793, 1e16, -7.0};
+    unsigned long long u = next_u64();
+    double d;
+    switch (u % 4) {
+    case 0: memcpy(&d, &u, sizeof d); return d;
+    case 1: return special[(u >> 8) % (sizeof special / sizeof special[0])] * ((u >> 40) % 2 ? -1 : 1);
+    case 2: return ((double)(u >> 11) / 9007199254740992.0 - 0.5) * 6.0;
+    default: return (u >> 20) % 3 == 0 ? NAN : ((u >> 20) % 3 == 1 ? INFINITY : -INFINITY);
+    }
+}
+
+/* Every law returns a status in range and a finite torque (0 unless OK), whatever the
+ * input; the plant and the rollout never crash (the sanitizers watch for UB). */
+static void test_fuzz(int rounds) {
+    twr_params p;
+    twr_lfb lfb;
+    twr_lqr lqr;
+    twr_controller ctrl;
+    int i, q, ok_status = 1, ok_torque = 1, ok_roll = 1;
+    paper_setup(&p, &lfb, &lqr);
+    for (i = 0; i < rounds; i++) {
+        twr_real s[4], d[4], torque = 1, ref = (twr_real)(i % 3 ? any_double() : 0.0);
+        int st;
+        for (q = 0; q < 4; q++) s[q] = (twr_real)any_double();
+        st = twr_lfb_control(&lfb, s, ref, &torque);
+        ok_status &= st >= 0 && st <= 2;
+        ok_torque &= isfinite(torque) && (st == TWR_CTRL_OK || torque == 0);
+        st = twr_lqr_control(&lqr, s, ref, &torque);
+        ok_status &= st == 0 || st == 2;
+        ok_torque &= isfinite(torque) && (st == TWR_CTRL_OK || torque == 0);
+        (void)twr_lfb_v1(&lfb, s, ref);
+        st = twr_lfb_in_region(&lfb, s, ref);
+        ok_status &= st == 0 || st == 1;
+        twr_dynamics(&p, s, (twr_real)any_double(), d);
+        twr_rk4_step(&p, s, (twr_real)any_double(), (twr_real)1e-3, d);
+        if (i % 64 == 0) {
+            int status[3];
+            long end[3];
+            twr_real x0[12], fin[12];
+            twr_rollout_config cfg = {(twr_real)1e-3, 50, 0, 0, 0, 1, (twr_real)1.5707963267948966};
+            twr_rollout_output out = {NULL, NULL, NULL, status, end, fin};
+            for (q = 0; q < 12; q++) x0[q] = (twr_real)any_double();
+            cfg.torque_limit = (twr_real)(i % 128 ? 0.0 : 50.0);
+            cfg.hold_steps = i % 192 ? 0 : 3;
+            twr_controller_lfb(&ctrl, &lfb);
+            ok_roll &= twr_rollout(&p, &ctrl, &cfg, 3, x0, &out) == TWR_OK;
+            for (q = 0; q < 3; q++) ok_roll &= status[q] >= 0 && status[q] <= 3;
+        }
+    }
+    check(ok_status, "fuzz: statuses in range", "fuzz", rounds);
+    check(ok_torque, "fuzz: finite torque, 0 unless OK", "fuzz", rounds);
+    check(ok_roll, "fuzz: rollouts end with a status", "fuzz", rounds);
+}
+
+int main(int argc, char **argv) {
+    const char *dir = argc > 1 ? argv[1] : "../tests/vectors";
+    if (argc > 2) tol = strtod(argv[2], NULL);
+    if (argc > 3) max_cond = strtod(argv[3], NULL);
+    if (argc > 4) growth = strtod(argv[4], NULL);
+    is_float = TWR_EXPECT_BITS == 32;
+    test_precision();
+    test_lfb_vectors(dir);
+    test_lqr_vectors(dir);
+    test_dynamics_vectors(dir);
+    test_rollout_vectors(dir);
+    test_rollout_consistency();
+    test_errors();
+    test_fuzz(200000);
+#ifndef TWR_TEST_NAME
+#define TWR_TEST_NAME "double"
+#endif
+    printf("libtwr-%s: %d passed, %d failed\n", is_float ? "float" : TWR_TEST_NAME, n_pass,
+           n_fail);
+    return n_fail ? 1 : 0;
+}

@@ -1,0 +1,143 @@
+"""The shared test vectors (tests/vectors): the Python reference still produces them (a
+fresh regeneration does not drift), and the C library, through its binding, matches them.
+The C tests (csrc/tests) read the same files."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tolerances import C_VS_PYTHON, SAME_FORMULA
+from twr import LFBController, LFBGains, LQRController, RobotParams, cengine
+
+ROOT = Path(__file__).resolve().parents[1]
+VECTORS = ROOT / "tests" / "vectors"
+FILES = ("lfb.txt", "lqr.txt", "dynamics.txt", "rollout.txt")
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("gen_vectors", ROOT / "tools" / "gen_vectors.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def parse(text: str) -> list[tuple[str, list[float]]]:
+    """Records (keyword, numbers) of a vector file, comments dropped."""
+    records = []
+    for line in text.splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        key, *values = line.split()
+        records.append((key, [float(v) for v in values]))
+    return records
+
+
+def close(got, want, cond, tol) -> bool:
+    got, want = float(got), float(want)
+    if math.isnan(want):
+        return math.isnan(got)
+    if math.isinf(want):
+        return got == want
+    return abs(got - want) <= tol * max(1.0, cond) * max(1.0, abs(want))
+
+
+@pytest.fixture(scope="module")
+def fresh():
+    return _generator().build()
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_fresh_regeneration_does_not_drift(name, fresh):
+    committed = parse((VECTORS / name).read_text())
+    regenerated = parse(fresh[name])
+    assert len(committed) == len(regenerated), f"{name}: number of records changed"
+    for (k1, v1), (k2, v2) in zip(committed, regenerated, strict=True):
+        assert k1 == k2 and len(v1) == len(v2)
+        cond = v1[-1] if k1 == "case" and name != "rollout.txt" else 1.0
+        bad = [
+            i
+            for i, (a, b) in enumerate(zip(v1, v2, strict=True))
+            if not close(b, a, cond, SAME_FORMULA)
+        ]
+        assert not bad, f"{name}: {k1} {v1} drifted at columns {bad}: {v2}"
+
+
+def _setups(name):
+    """Yield (robot, setup record, case values) of a vector file."""
+    robot = setup = None
+    for key, values in parse((VECTORS / name).read_text()):
+        if key == "robot":
+            robot = RobotParams(*values)
+        elif key == "case":
+            yield robot, setup, values
+        else:
+            setup = (key, values)
+
+
+def _controller(robot, setup):
+    key, v = setup
+    if key == "lfb":
+        gains = LFBGains(k1=v[0], kd=v[1], kv=v[2], kw=v[3])
+        return LFBController(
+            robot, gains, variant=("corrected", "printed")[int(v[4])], singular_guard=v[5]
+        )
+    include_position = bool(v[4])
+    return LQRController(
+        robot, v[:4] if include_position else v[:3], include_position=include_position
+    )
+
+
+def test_c_laws_match_the_lfb_and_lqr_vectors():
+    checked = 0
+    for name in ("lfb.txt", "lqr.txt"):
+        for robot, setup, v in _setups(name):
+            ctrl = _controller(robot, setup)
+            state, ref, cond = v[:4], v[4], v[-1]
+            torque, status = cengine.control(ctrl, [state], ref)
+            assert status[0] == int(v[6]), (name, v)
+            assert close(torque[0], v[5], cond, C_VS_PYTHON), (name, v, torque[0])
+            if name == "lfb.txt":
+                assert close(cengine.lfb_v1(ctrl, [state], ref)[0], v[8], cond, C_VS_PYTHON)
+                assert cengine.lfb_in_region(ctrl, [state], ref)[0] == bool(v[9])
+            checked += 1
+    assert checked > 300
+
+
+def test_c_plant_matches_the_dynamics_vectors():
+    for robot, _, v in _setups("dynamics.txt"):
+        state, torque, dt, cond = v[:4], v[4], v[5], v[-1]
+        d = cengine.dynamics(robot, [state], torque)[0]
+        x1 = cengine.rk4_step(robot, [state], torque, dt)[0]
+        assert all(close(a, b, cond, C_VS_PYTHON) for a, b in zip(d, v[6:10], strict=True))
+        assert all(close(a, b, cond, C_VS_PYTHON) for a, b in zip(x1, v[10:14], strict=True))
+
+
+def test_python_reference_reproduces_the_lfb_vectors_exactly():
+    """The committed numbers are the reference's own: evaluating it again gives them."""
+    gen = _generator()
+    for robot, setup, v in _setups("lfb.txt"):
+        outs = gen.lfb_outputs(_controller(robot, setup), v[:4], v[4])
+        assert outs[1] == int(v[6]) and outs[4] == bool(v[9])
+        assert close(outs[0], v[5], v[-1], SAME_FORMULA)
+
+
+def test_precision_of_the_built_extension_is_double():
+    assert cengine.precision_bits() == 64
+
+
+def test_vectors_cover_the_edge_cases():
+    lfb = [(s, v) for _, s, v in _setups("lfb.txt")]
+    statuses = {int(v[6]) for _, v in lfb}
+    assert statuses == {0, 1, 2}, "OK, SINGULAR and NONFINITE cases"
+    k1s = {s[1][0] for s, _ in lfb}
+    assert min(k1s) - 1.0 < 1e-5, "a law with k1 near 1"
+    assert max(abs(v[2]) for _, v in lfb if np.isfinite(v[2])) > math.pi, "large angles"
+    rollout = [v for *_, v in _setups("rollout.txt")]
+    assert {int(v[4]) for v in rollout} >= {0, 1, 3}
+    configs = [v for k, v in parse((VECTORS / "rollout.txt").read_text()) if k == "config"]
+    assert any(c[3] > 0 for c in configs) and any(c[4] > 0 for c in configs)

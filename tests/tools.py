@@ -1,0 +1,28 @@
+"""Helpers for tests that need a system tool: skip with the reason and the install command
+when the tool is missing, but fail under CI (CI=true), where every tool must be present."""
+
+from __future__ import annotations
+
+import os
+import shutil
+
+import pytest
+
+__all__ = ["require_tool", "in_ci"]
+
+
+def in_ci() -> bool:
+    """Whether the tests run under CI (the environment variable CI is "true")."""
+    return os.environ.get("CI", "").lower() == "true"
+
+
+def require_tool(name: str, install: str) -> str:
+    """The path of the executable ``name``; skips the test (one line: what is missing and
+    the command that installs it) when it is absent, and fails instead under CI."""
+    path = shutil.which(name)
+    if path:
+        return path
+    message = f"{name} not found (install: {install})"
+    if in_ci():
+        pytest.fail(f"{message}; CI=true requires it")
+    pytest.skip(message)

@@ -1,0 +1,394 @@
+"""Write the test vectors of libtwr from the Python reference (tests/vectors/*.txt).
+
+The C tests (csrc/tests) and the Python tests (tests/test_vectors.py) read the same files;
+``--check`` regenerates them in memory and fails when the committed files drift from the
+reference.
+
+Format: plain text, one record per line, ``#`` starts a comment. A line starts with a
+keyword and continues with numbers written by ``repr`` (shortest round-trip decimal; nan,
+inf, -inf as such):
+
+- ``robot M m I Ip l r g`` (SI) sets the robot of the following lines;
+- ``lfb k1 kd kv kw variant guard`` (variant 0 corrected, 1 printed) sets the LFB law;
+- ``lqr K0 K1 K2 K3 include_position`` sets the linear law;
+- ``config dt n_steps speed_ref torque_limit hold_steps record_every fall_angle`` sets the
+  rollout settings (torque_limit 0: none; hold_steps 0: continuous);
+- ``case ...`` is one evaluation; its columns are listed in the file's header.
+
+Every case ends with ``cond``: a finite-difference estimate of the relative condition
+number of its outputs with respect to its inputs. An implementation that differs from the
+reference by an ulp in sin/cos behaves like an input perturbed by an ulp, so comparisons
+scale their tolerance by ``max(1, cond)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from twr.controllers import ControlOutput, ControlStatus, LFBController, LFBGains, LQRController
+from twr.controllers.lfb import law_v
+from twr.design import paper_scaling_gains
+from twr.model import THETA, XDOT, to_normalised_speed, to_normalised_state
+from twr.params import RobotParams, preset
+from twr.simulate import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "tests" / "vectors"
+SEED = 20240614
+#: Relative step of the finite differences behind ``cond``.
+FD_STEP = 1e-7
+
+HEADER = (
+    "# libtwr test vectors: {what}\n"
+    "# Written by tools/gen_vectors.py from the Python reference; do not edit, regenerate.\n"
+    "# Columns of 'case': {columns}\n"
+)
+
+
+def fmt(values) -> str:
+    """Numbers as shortest round-trip decimals (repr), space separated."""
+    return " ".join(
+        repr(float(v)) if not isinstance(v, int | bool) else str(int(v)) for v in values
+    )
+
+
+def robot_line(p: RobotParams) -> str:
+    return "robot " + fmt([p.M, p.m, p.I, p.Ip, p.l, p.r, p.g])
+
+
+def condition(fn, inputs) -> float:
+    """max over inputs j and outputs i of |f_i(s + h_j e_j) - f_i(s)| / (FD_STEP max(1, |f_i|))
+    with h_j = FD_STEP max(1, |s_j|): how much a relative perturbation of the inputs moves
+    the outputs, relative to their size (inf where an output flips status or overflows)."""
+    inputs = np.asarray(inputs, dtype=float)
+    base = np.asarray(fn(inputs), dtype=float)
+    if not np.all(np.isfinite(inputs)):
+        return 0.0
+    worst = 0.0
+    with np.errstate(all="ignore"):
+        for j in range(inputs.size):
+            step = inputs.copy()
+            step[j] += FD_STEP * max(1.0, abs(inputs[j]))
+            moved = np.asarray(fn(step), dtype=float)
+            both_nan = np.isnan(base) & np.isnan(moved)
+            same = (base == moved) | both_nan
+            diff = np.where(same, 0.0, np.abs(moved - base))
+            rel = diff / (FD_STEP * np.maximum(1.0, np.abs(base)))
+            rel = np.where(np.isnan(rel), np.inf, rel)
+            worst = max(worst, float(np.max(rel)))
+    return float(f"{worst:.3g}") if math.isfinite(worst) else math.inf
+
+
+def special_states(theta_tilde: float, k1: float, guard: float) -> list[list[float]]:
+    """Edge cases: upright, both sides of the singular guard, large angles, non-finite and
+    huge entries."""
+    c_edge_in = math.sqrt((1.0 - guard * 1.001) / k1)  # |1 - k1 c^2| just above the guard
+    c_edge_out = math.sqrt((1.0 - guard * 0.999) / k1)  # just inside the guard: SINGULAR
+    states = [
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 1e-9, 0.0],
+        [0.5, -0.3, 0.2, -0.4],
+        [0.0, 0.0, math.acos(c_edge_in), 0.0],
+        [0.0, 0.2, -math.acos(c_edge_in), 0.3],
+        [0.0, 0.0, math.acos(c_edge_out), 0.0],
+        [0.0, 0.0, theta_tilde, 0.0],
+        [0.0, 0.0, theta_tilde * 0.999, 0.1],
+        [0.0, 0.0, math.radians(85.0), 0.0],
+        [0.0, 0.0, math.radians(89.0), 1.0],
+        [0.0, 0.0, math.radians(135.0), -2.0],
+        [0.0, 0.0, math.radians(179.0), 0.5],
+        [0.0, 0.0, -3.0, 0.0],
+        [0.0, 1.0, 10.0, 0.0],
+        [0.0, 0.0, 100.0, 0.2],
+        [0.0, 0.0, 1.0e4, 0.0],
+        [0.0, 0.0, 0.3, 1e200],
+        [0.0, 1e300, 0.1, 0.0],
+        [math.nan, 0.0, 0.0, 0.0],
+        [0.0, math.nan, 0.0, 0.0],
+        [0.0, 0.0, math.nan, 0.0],
+        [0.0, 0.0, 0.0, math.nan],
+        [math.inf, 0.0, 0.0, 0.0],
+        [0.0, -math.inf, 0.0, 0.0],
+        [0.0, 0.0, math.inf, 0.0],
+        [0.0, 0.0, 0.0, -math.inf],
+    ]
+    return states
+
+
+def random_states(rng, n: int, theta_max: float) -> list[list[float]]:
+    x = rng.uniform(-2.0, 2.0, n)
+    xdot = rng.uniform(-2.0, 2.0, n)
+    theta = rng.uniform(-theta_max, theta_max, n)
+    thetadot = rng.uniform(-3.0, 3.0, n)
+    return np.column_stack([x, xdot, theta, thetadot]).tolist()
+
+
+def lfb_setups(p: RobotParams):
+    """(controller, speed_ref) pairs: the paper's scaling at theta_tilde = 86 deg, a
+    designed-looking set at 60 deg with a speed reference, the printed variant, and k1
+    just above 1 (theta_tilde ~ 0.06 deg)."""
+    paper = paper_scaling_gains(p, None)
+    return [
+        (LFBController(p, paper), 0.0),
+        (LFBController(p, LFBGains(k1=4.0, kd=2.5, kv=1.7, kw=0.6)), 0.4),
+        (LFBController(p, paper, variant="printed"), -0.25),
+        (
+            LFBController(p, LFBGains(k1=1.0 + 1e-6, kd=1.0, kv=1.0, kw=1.0), singular_guard=1e-7),
+            0.0,
+        ),
+    ]
+
+
+def lfb_outputs(ctrl: LFBController, state, speed_ref: float):
+    """torque, status, v (unguarded, normalised), V1, in_region at one physical state."""
+    state = np.asarray(state, dtype=float)
+    out = ctrl(state[None, :], speed_ref)
+    n = to_normalised_state(ctrl.params, state)
+    qp_ref = to_normalised_speed(ctrl.params, speed_ref)
+    with np.errstate(all="ignore"):
+        v = law_v(n[XDOT], n[THETA], n[3], ctrl.gains, ctrl.params.a, qp_ref, ctrl.variant)
+        v1 = ctrl.lyapunov(state, speed_ref)
+        inside = ctrl.in_region(state, speed_ref)
+    return [float(out.torque[0]), int(out.status[0]), float(v), float(v1), bool(inside)]
+
+
+def lfb_file(rng) -> str:
+    p = preset("paper")
+    cols = "x xdot theta thetadot speed_ref torque status v V1 in_region cond"
+    lines = [
+        HEADER.format(
+            what="the LFB law (torque, status), v of eq. 16, V1 and the Omega_1 monitor",
+            columns=cols,
+        ).rstrip("\n")
+    ]
+    lines.append(robot_line(p))
+    for ctrl, ref in lfb_setups(p):
+        g = ctrl.gains
+        lines.append(
+            "lfb "
+            + fmt([g.k1, g.kd, g.kv, g.kw])
+            + " "
+            + str(0 if ctrl.variant == "corrected" else 1)
+            + " "
+            + fmt([ctrl.singular_guard])
+        )
+        states = special_states(ctrl.theta_tilde, g.k1, ctrl.singular_guard)
+        states += random_states(rng, 40, min(1.5, ctrl.theta_tilde * 1.2))
+        for s in states:
+            outs = lfb_outputs(ctrl, s, ref)
+
+            def f(inputs, ctrl=ctrl, ref=ref):
+                o = lfb_outputs(ctrl, inputs, ref)
+                return [o[0], o[1], o[2], o[3], o[4]]
+
+            lines.append("case " + fmt([*s, ref]) + " " + fmt(outs) + " " + fmt([condition(f, s)]))
+    return "\n".join(lines) + "\n"
+
+
+def lqr_file(rng) -> str:
+    p = preset("paper")
+    cols = "x xdot theta thetadot speed_ref torque status cond"
+    lines = [HEADER.format(what="the linear law T = -K z", columns=cols).rstrip("\n")]
+    lines.append(robot_line(p))
+    ctrls = [
+        (LQRController.lqr(p), 0.3),
+        (LQRController.lqr(p, q=(1.0, 1.0, 10.0, 1.0), r=1e-3, include_position=True), 0.0),
+    ]
+    for ctrl, ref in ctrls:
+        K = list(ctrl.K) + [0.0] * (4 - len(ctrl.K))
+        lines.append("lqr " + fmt(K) + " " + str(int(ctrl.include_position)))
+        states = special_states(1.5, 2.0, 1e-3) + random_states(rng, 20, 1.5)
+        states.append([0.0, 0.0, 1e308, 1e308])
+        for s in states:
+
+            def f(inputs, ctrl=ctrl, ref=ref):
+                out = ctrl(np.asarray(inputs, dtype=float)[None, :], ref)
+                return [float(out.torque[0]), int(out.status[0])]
+
+            outs = f(s)
+            lines.append("case " + fmt([*s, ref]) + " " + fmt(outs) + " " + fmt([condition(f, s)]))
+    return "\n".join(lines) + "\n"
+
+
+class _HeldTorque:
+    """A 'controller' that returns a fixed torque: lets the RK4 vectors come from the
+    numpy engine of simulate itself (sampled control held over one step)."""
+
+    name = "held torque"
+
+    def __init__(self, torque: float):
+        self.torque = torque
+
+    def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
+        shape = np.shape(state)[:-1]
+        return ControlOutput(
+            torque=np.full(shape, self.torque),
+            status=np.full(shape, ControlStatus.OK, dtype=np.int8),
+        )
+
+    def lyapunov(self, state, speed_ref: float = 0.0):
+        return np.zeros(np.shape(state)[:-1])
+
+
+def plant_outputs(p: RobotParams, state, torque: float, dt: float):
+    from twr.model import dynamics
+
+    state = np.asarray(state, dtype=float)
+    with np.errstate(all="ignore"):
+        d = dynamics(p, state, torque)
+        traj = simulate(
+            params=p,
+            controller=_HeldTorque(torque),
+            initial_state=state,
+            t_final=dt,
+            dt=dt,
+            control_period=dt,
+            engine="numpy",
+            fall_angle=1e300,
+        )
+    return [*d.tolist(), *traj.state[1].tolist()]
+
+
+def dynamics_file(rng) -> str:
+    cols = (
+        "x xdot theta thetadot torque dt | dx dxdot dtheta dthetadot | "
+        "x1 xdot1 theta1 thetadot1 (one RK4 step, torque held) | cond"
+    )
+    lines = [
+        HEADER.format(
+            what="eqs. 1-2 (twr_dynamics) and one RK4 step (twr_rk4_step)", columns=cols
+        ).rstrip("\n")
+    ]
+    robots = [preset("paper"), RobotParams(M=1.2, m=0.3, I=2e-4, Ip=0.01, l=0.08, r=0.04, g=9.81)]
+    for p in robots:
+        lines.append(robot_line(p))
+        states = [
+            s
+            for s in special_states(1.5, 2.0, 1e-3)
+            if np.all(np.isfinite(s)) and max(abs(v) for v in s) < 1e100
+        ]
+        states += random_states(rng, 25, 1.5)
+        torques = [0.0, 5.0, -80.0, 1000.0] + list(rng.uniform(-100, 100, len(states)))
+        for i, s in enumerate(states):
+            torque = float(torques[i % len(torques)])
+            dt = [1e-3, 5e-3, 1e-4][i % 3]
+
+            def f(inputs, p=p, torque=torque, dt=dt):
+                return plant_outputs(p, inputs, torque, dt)
+
+            outs = f(s)
+            lines.append(
+                "case " + fmt([*s, torque, dt]) + " " + fmt(outs) + " " + fmt([condition(f, s)])
+            )
+    return "\n".join(lines) + "\n"
+
+
+def rollout_file(rng) -> str:
+    """Short closed-loop rollouts of the numpy engine: end status, end step, final state."""
+    cols = "x0 xdot0 theta0 thetadot0 | status end_step | x xdot theta thetadot (at the end)"
+    lines = [
+        HEADER.format(what="batch rollouts (twr_rollout) of the numpy engine", columns=cols).rstrip(
+            "\n"
+        )
+    ]
+    p = preset("paper")
+    lines.append(robot_line(p))
+    lfb, _ = lfb_setups(p)[0]
+    lqr = LQRController.lqr(p)
+    x0 = [
+        [0.0, 0.0, math.radians(d), w]
+        for d in (-80.0, -30.0, 0.0, 10.0, 60.0, 85.0)
+        for w in (-1.0, 0.0, 1.5)
+    ]
+    x0 += [[0.0, 0.0, 1.6, 0.0], [math.nan, 0.0, 0.0, 0.0], [0.0, 0.0, lfb.theta_tilde, 0.0]]
+    configs = [  # (controller, dt, t_final, speed_ref, torque_limit, control_period)
+        (lfb, 1e-3, 0.6, 0.0, None, None),
+        (lfb, 1e-3, 0.6, 0.5, 120.0, None),
+        (lfb, 1e-3, 0.6, 0.0, 300.0, 5e-3),
+        (lqr, 2e-3, 0.8, 0.0, 60.0, None),
+        (lqr, 1e-3, 0.5, 0.2, None, 4e-3),
+    ]
+    for ctrl, dt, t_final, ref, limit, period in configs:
+        if isinstance(ctrl, LFBController):
+            g = ctrl.gains
+            lines.append(
+                "lfb " + fmt([g.k1, g.kd, g.kv, g.kw]) + " 0 " + fmt([ctrl.singular_guard])
+            )
+        else:
+            lines.append("lqr " + fmt(list(ctrl.K) + [0.0]) + " 0")
+        n_steps = int(round(t_final / dt))
+        hold = 0 if period is None else int(round(period / dt))
+        lines.append(
+            "config "
+            + fmt([dt])
+            + f" {n_steps} "
+            + fmt([ref, limit or 0.0])
+            + f" {hold} 1 "
+            + fmt([math.pi / 2])
+        )
+        traj = simulate(
+            params=p,
+            controller=ctrl,
+            initial_state=np.array(x0),
+            t_final=t_final,
+            dt=dt,
+            speed_ref=ref,
+            torque_limit=limit,
+            control_period=period,
+            engine="numpy",
+        )
+        for i, s in enumerate(x0):
+            end = int(round(traj.end_time[i] / dt))
+            lines.append(
+                "case " + fmt(s) + f" {int(traj.status[i])} {end} " + fmt(traj.state[i, end])
+            )
+    return "\n".join(lines) + "\n"
+
+
+def build() -> dict[str, str]:
+    """File name -> text of every vector file (deterministic: seeded)."""
+    rng = np.random.default_rng(SEED)
+    return {
+        "lfb.txt": lfb_file(rng),
+        "lqr.txt": lqr_file(rng),
+        "dynamics.txt": dynamics_file(rng),
+        "rollout.txt": rollout_file(rng),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--check", action="store_true", help="compare a fresh regeneration with the committed files"
+    )
+    parser.add_argument("--out", type=Path, default=OUT, help="folder (default tests/vectors)")
+    args = parser.parse_args(argv)
+    files = build()
+    if args.check:
+        stale = [
+            name
+            for name, text in files.items()
+            if not (args.out / name).is_file() or (args.out / name).read_text() != text
+        ]
+        if stale:
+            print(
+                f"vectors differ from a fresh regeneration: {stale}; run tools/gen_vectors.py",
+                file=sys.stderr,
+            )
+            return 1
+        print(f"vectors up to date ({len(files)} files)")
+        return 0
+    args.out.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (args.out / name).write_text(text)
+        print(f"wrote {args.out / name} ({text.count(chr(10) + 'case')} cases)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
