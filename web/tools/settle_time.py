@@ -43,9 +43,15 @@ def main(argv: list[str]) -> int:
     band = math.radians(spec.get("band_deg", 1.0))
     out = {}
     for name, ctrl in controllers.items():
-        traj = simulate(params=params, controller=ctrl, initial_state=spec["x0"],
-                        t_final=spec["t_final"], dt=spec.get("dt", 1e-3),
-                        record_every=spec.get("record_every", 10), engine="numpy")
+        traj = simulate(
+            params=params,
+            controller=ctrl,
+            initial_state=spec["x0"],
+            t_final=spec["t_final"],
+            dt=spec.get("dt", 1e-3),
+            record_every=spec.get("record_every", 10),
+            engine="numpy",
+        )
         ok = traj.status == SimStatus.COMPLETED
         out[name] = settle_time(traj.t, traj.theta, band) if ok else None
     json.dump(out, sys.stdout)

@@ -25,6 +25,8 @@ def default_dist() -> Path:
 
 
 class _Handler(http.server.SimpleHTTPRequestHandler):
+    """Static files with the MIME types a module page and WebAssembly need."""
+
     extensions_map = {
         **http.server.SimpleHTTPRequestHandler.extensions_map,
         ".wasm": "application/wasm",
@@ -35,29 +37,44 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
     }
 
     def end_headers(self) -> None:
+        """Ask browsers to revalidate, so a rebuilt page is picked up on reload."""
         self.send_header("Cache-Control", "no-cache")
         super().end_headers()
 
     def log_message(self, format: str, *args) -> None:  # noqa: A002 (http.server API)
+        """Log requests only with --verbose."""
         if getattr(self.server, "verbose", False):
             super().log_message(format, *args)
 
 
 def register(sub) -> None:
-    p = sub.add_parser("web", help="serve the interactive page on 127.0.0.1",
-                       description="Serve the interactive balancing-robot page (LFB and LQR "
-                       "side by side, live certified region) on 127.0.0.1. Build it first "
-                       "with `make web`.")
-    p.add_argument("--port", type=number(0, 65535, unit="", low_open=False, high_open=False,
-                                         integer=True),
-                   default=8000, metavar="N", help="TCP port (default 8000; 0 picks a free one)")
-    p.add_argument("--dir", default=None, metavar="DIR",
-                   help="directory of the built page (default: web/dist of this source tree)")
+    """Add the ``web`` command to the subparsers ``sub``."""
+    p = sub.add_parser(
+        "web",
+        help="serve the interactive page on 127.0.0.1",
+        description="Serve the interactive balancing-robot page (LFB and LQR "
+        "side by side, live certified region) on 127.0.0.1. Build it first "
+        "with `make web`.",
+    )
+    p.add_argument(
+        "--port",
+        type=number(0, 65535, unit="", low_open=False, high_open=False, integer=True),
+        default=8000,
+        metavar="N",
+        help="TCP port (default 8000; 0 picks a free one)",
+    )
+    p.add_argument(
+        "--dir",
+        default=None,
+        metavar="DIR",
+        help="directory of the built page (default: web/dist of this source tree)",
+    )
     p.add_argument("--verbose", action="store_true", help="log every request on stderr")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    """Serve the built page until interrupted; returns the exit code."""
     root = Path(args.dir) if args.dir else default_dist()
     missing = [name for name in REQUIRED if not (root / name).is_file()]
     if missing:
