@@ -21,7 +21,6 @@ from enum import IntEnum
 from pathlib import Path
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .controllers.base import Controller, ControlStatus
 from .model import STATE_SIZE, THETA, THETADOT, XDOT, X, dynamics
@@ -483,6 +482,8 @@ def _reference_batch(
     rtol,
     atol,
 ):
+    from scipy.integrate import solve_ivp  # only the reference needs scipy
+
     n_rec = n_steps // record_every + 1
     t_rec = np.arange(n_rec) * (dt * record_every)
     t_final = n_steps * dt

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 
 from ..model import THETA, THETADOT, XDOT, X, linearise
@@ -46,6 +45,8 @@ def lqr_gain(params: RobotParams, q, r, include_position: bool = False):
     Minimises the integral of z' Q z + R T^2 on the linearisation. ``q`` is the diagonal of
     Q (or the full matrix) in the units of z, ``r`` weights torque in 1/(N m)^2.
     """
+    import control  # imported here: it costs about a second at start-up of every command
+
     A, B = reduced_linearisation(params, include_position)
     Q, R = _weights(q, r, A.shape[0])
     K, P, E = control.lqr(A, B, Q, R)
@@ -63,6 +64,8 @@ def gain_for_polynomial(params: RobotParams, coefficients, include_position: boo
     if coefficients.shape != (A.shape[0] + 1,) or coefficients[0] == 0:
         raise ValueError(f"need {A.shape[0] + 1} polynomial coefficients with a nonzero lead")
     poles = np.roots(coefficients / coefficients[0])
+    import control
+
     return np.asarray(control.acker(A, B, poles)).reshape(1, -1)
 
 
