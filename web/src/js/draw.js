@@ -339,7 +339,7 @@ export function drawPlots(canvas, { runs, time, window: span, speedRef, torqueLi
     ctx.textBaseline = 'top';
     ctx.fillStyle = COLORS.ink;
     ctx.font = '600 11.5px system-ui, sans-serif';
-    ctx.fillText(st.label, left + 6, top + 3);
+    ctx.fillText(st.label, left + 30, top + 3);
   });
   // time axis
   ctx.font = '11px system-ui, sans-serif';
@@ -430,7 +430,7 @@ export function drawPhase(canvas, { runs, params, lfb, showRegion, speedRef, ran
       yPeak = Math.max(yPeak, Math.abs(run.thetadot[j] * DEG) * 1.05);
     }
   }
-  ranges.phaseX = stableRange(ranges.phaseX, Math.min(xPeak, 100));
+  ranges.phaseX = Math.min(stableRange(ranges.phaseX, Math.min(xPeak, 100)), 100);
   ranges.phaseY = stableRange(ranges.phaseY, yPeak);
   const RX = ranges.phaseX;
   const RY = ranges.phaseY;

@@ -13,7 +13,8 @@ export const ARTIFACTS = path.join(ROOT, 'test-artifacts');
 export const PYTHON = process.env.PYTHON || 'python3';
 export const INSTALL_HINT = 'apt-get install chromium';
 
-const CANDIDATES = [process.env.CHROMIUM, '/usr/bin/chromium', '/usr/bin/chromium-browser'].filter(Boolean);
+// $CHROMIUM, when set, is the only candidate (to point at another build, or to check the skip).
+const CANDIDATES = process.env.CHROMIUM ? [process.env.CHROMIUM] : ['/usr/bin/chromium', '/usr/bin/chromium-browser'];
 
 export const LAUNCH_ARGS = [
   '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',

@@ -9,12 +9,15 @@ import { buildScenario, SAMPLE_STEPS, DT } from '../../src/js/scenario.js';
 import { defaults } from '../../src/js/spec.js';
 
 const reason = skipReason();
-if (reason) console.log(`# end-to-end tests skipped: ${reason}`);
+if (reason) {
+  console.log(`end-to-end tests skipped: ${reason}`);
+  test(`end-to-end tests (skipped: ${reason})`, { skip: reason }, () => {});
+}
 
 /** One recorded sample: the page and the library agree on the settle time to within it. */
 const SAMPLE_S = SAMPLE_STEPS * DT;
 
-describe('the page in headless Chromium', { skip: reason ?? false }, () => {
+describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
   let server;
   let browser;
 
