@@ -8,7 +8,7 @@ static int positive(twr_real v) { return twr__finite(v) && v > 0; }
 
 twr_real twr_lfb_theta_tilde(twr_real k1) {
     if (!(twr__finite(k1) && k1 > TWR_R(1.0))) return (twr_real)NAN;
-    return acos(TWR_R(1.0) / sqrt(k1));
+    return TWR_ACOS(TWR_R(1.0) / TWR_SQRT(k1));
 }
 
 int twr_lfb_init(twr_lfb *c, const twr_params *p, const twr_lfb_gains *gains, int variant,
@@ -27,7 +27,7 @@ int twr_lfb_init(twr_lfb *c, const twr_params *p, const twr_lfb_gains *gains, in
     c->variant = variant;
     c->singular_guard = singular_guard;
     c->theta_tilde = tt;
-    c->omega1_level = gains->kd * ((TWR_R(1.0) - cos(tt)) / (TWR_R(1.0) + p->a));
+    c->omega1_level = gains->kd * ((TWR_R(1.0) - TWR_COS(tt)) / (TWR_R(1.0) + p->a));
     return TWR_OK;
 }
 
@@ -68,5 +68,5 @@ twr_real twr_lfb_v1(const twr_lfb *c, const twr_real state[4], twr_real speed_re
 
 int twr_lfb_in_region(const twr_lfb *c, const twr_real state[4], twr_real speed_ref) {
     twr_real v1 = twr_lfb_v1(c, state, speed_ref);
-    return fabs(state[TWR_THETA]) < c->theta_tilde && v1 < c->omega1_level;
+    return TWR_FABS(state[TWR_THETA]) < c->theta_tilde && v1 < c->omega1_level;
 }

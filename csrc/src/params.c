@@ -22,8 +22,8 @@ int twr_params_init(twr_params *p, twr_real M, twr_real m, twr_real I, twr_real 
     p->a = Ip / (M * (l * l));
     p->delta = m / M;
     p->b = I / (M * (r * r));
-    p->time_scale = sqrt(l / g);
-    p->speed_scale = sqrt(g * l);
+    p->time_scale = TWR_SQRT(l / g);
+    p->speed_scale = TWR_SQRT(g * l);
     p->torque_scale = M * g * r;
     p->Ml = M * l;
     p->Ml2_Ip = M * l * l + Ip;

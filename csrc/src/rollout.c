@@ -110,7 +110,7 @@ static void member_end(const sink *s, size_t i, int status, long end_step, const
 static int terminal(const twr_real x[4], twr_real fall) {
     int finite = twr__finite(x[0]) & twr__finite(x[1]) & twr__finite(x[2]) & twr__finite(x[3]);
     if (!finite) return TWR_SIM_NONFINITE;
-    return fabs(x[TWR_THETA]) >= fall ? TWR_SIM_FELL : 0;
+    return TWR_FABS(x[TWR_THETA]) >= fall ? TWR_SIM_FELL : 0;
 }
 
 static int sim_code(twr_real ctrl_status) {
@@ -315,7 +315,7 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
     for (l = 0; l < L; l++) {
         int finite = twr__finite(ln->x[0][l]) & twr__finite(ln->x[1][l]) &
                      twr__finite(ln->x[2][l]) & twr__finite(ln->x[3][l]);
-        twr_real fell = fabs(ln->x[2][l]) >= fall ? TWR_R(1.0) : TWR_R(0.0);
+        twr_real fell = TWR_FABS(ln->x[2][l]) >= fall ? TWR_R(1.0) : TWR_R(0.0);
         ln->term[l] = finite ? fell : TWR_R(3.0);
     }
     /* the law at the new states (used where the lane evaluates it at this step) */

@@ -17,16 +17,27 @@
 
 #include "twr/twr.h"
 
+/* Math of twr_real: float functions in the float build, so that a single-precision FPU
+ * never falls back to software double (the export's cross-compile checks this with
+ * -Wdouble-promotion). */
 #ifdef TWR_USE_FLOAT
 #define TWR_REAL_MAX FLT_MAX
 #define TWR_R(x) x##f
+#define TWR_FABS fabsf
+#define TWR_SQRT sqrtf
+#define TWR_ACOS acosf
+#define TWR_COS cosf
 #else
 #define TWR_REAL_MAX DBL_MAX
 #define TWR_R(x) x
+#define TWR_FABS fabs
+#define TWR_SQRT sqrt
+#define TWR_ACOS acos
+#define TWR_COS cos
 #endif
 
 /** 1 when v is finite (false for NaN and +-inf), without a libm call. */
-static inline int twr__finite(twr_real v) { return fabs(v) <= TWR_REAL_MAX; }
+static inline int twr__finite(twr_real v) { return TWR_FABS(v) <= TWR_REAL_MAX; }
 
 #ifdef TWR_USE_FLOAT
 static inline void twr__sincos(twr_real x, twr_real *s, twr_real *c) {
@@ -134,7 +145,7 @@ static inline twr_real twr__lfb_eval(const twr__lfb_k *k, twr_real xdot, twr_rea
     twr_real v = -(k->kv * zz + k->k1 * beta) / gamma;
     twr_real u = (k->one_db - c * c * k->inv1a) * v + s * c * k->inv1a - thp2 * s;
     twr_real torque = u * k->torque_scale;
-    int singular = fabs(one_k1c2) < k->guard;
+    int singular = TWR_FABS(one_k1c2) < k->guard;
     int bad = !(twr__finite(xdot) & twr__finite(theta) & twr__finite(thetadot) &
                 twr__finite(x));
     torque = singular ? TWR_R(0.0) : torque;
@@ -164,7 +175,7 @@ static inline twr_real twr__lqr_eval(const twr_lqr *c, twr_real x, twr_real xdot
 /* np.clip semantics: NaN passes through; returns the clipped torque, sets *sat. */
 static inline twr_real twr__saturate(twr_real torque, twr_real limit, twr_real *sat) {
     int on = limit > TWR_R(0.0);
-    *sat = (on & (fabs(torque) > limit)) ? TWR_R(1.0) : TWR_R(0.0);
+    *sat = (on & (TWR_FABS(torque) > limit)) ? TWR_R(1.0) : TWR_R(0.0);
     torque = (on & (torque > limit)) ? limit : torque;
     return (on & (torque < -limit)) ? -limit : torque;
 }
