@@ -30,3 +30,12 @@ FLOAT_BUILD_MAX_COND = 1e2
 #: Final states of the rollout vectors (0.5 s of closed loop) in C against Python: the
 #: ulp-level differences of one step grow along the trajectory by up to ~1e3.
 ROLLOUT_GROWTH = 1e3
+#: Settling-time matching: the settling time is read on the output grid, so two output samples
+#: (or 1 % of the target) is as close as a bracketing search on sampled signals can get.
+SETTLING_MATCH_SAMPLES = 2
+#: Pole placement reproduces a polynomial to rounding of Ackermann's formula on a 3x3 system.
+POLYNOMIAL_MATCH = 1e-8
+#: Central differences (step 1e-6) of the closed loop against the symbolic polynomial.
+NUMERIC_LINEARISATION = 1e-6
+#: Brent's method on the LQR torque weight, relative to the matched torque.
+TORQUE_MATCH = 1e-6

@@ -40,8 +40,16 @@ __all__ = [
 ]
 
 #: Experiment names in report order (paper figure order).
-ORDER = ("E1", "C1", "C2", "C3")
-_MODULES = {"E1": "e1", "C1": "comparisons", "C2": "comparisons", "C3": "comparisons"}
+ORDER = ("E1", "C1", "C2", "C3", "R", "T", "S")
+_MODULES = {
+    "E1": "e1",
+    "C1": "comparisons",
+    "C2": "comparisons",
+    "C3": "comparisons",
+    "R": "robustness",
+    "T": "torque",
+    "S": "stability",
+}
 
 
 @dataclass

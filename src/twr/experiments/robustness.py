@@ -1,0 +1,181 @@
+"""R: robustness of the nominal LFB design to the plant's mass, inertia and centre-of-mass
+height over the paper's ranges (Sec. IV)."""
+
+from __future__ import annotations
+
+import itertools
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..batching import Group, simulate_groups
+from ..matching import numerical_closed_loop_polynomial
+from ..region import Outcome, classify
+from . import ExperimentResult, register
+from .common import lfb_controller, rest_state, robot
+
+LABELS = {
+    "M": ("body mass M", "kg"),
+    "Ip": ("body inertia Ip", "kg m²"),
+    "l": ("centre-of-mass height l", "m"),
+}
+
+
+def _slowest_rate(plant, ctrl) -> float:
+    """-max Re of the closed-loop poles of ``ctrl`` on ``plant`` (negative: unstable), 1/s."""
+    return float(-np.max(np.roots(numerical_closed_loop_polynomial(plant, ctrl)).real))
+
+
+def _plot(result: ExperimentResult):
+    m, a = result.metrics, result.arrays
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True)
+    pitches = m["pitches_deg"]
+    for j, name in enumerate(LABELS):
+        label, unit = LABELS[name]
+        vals = a[f"sweep_{name}_values"]
+        ax = axes[0, j]
+        ax.plot(vals, a[f"sweep_{name}_rate"], "o-")
+        ax.axhline(0, color="0.4", lw=0.8)
+        ax.axvline(m["nominal"][name], color="0.5", ls=":", lw=0.8, label="nominal")
+        ax.set_xlabel(f"{label} ({unit})")
+        ax.set_ylabel("slowest closed-loop decay rate (1/s)")
+        ax.set_yscale("symlog", linthresh=1e-3)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+        ax = axes[1, j]
+        out = a[f"sweep_{name}_outcome"]
+        for k, p in enumerate(pitches):
+            ax.plot(vals, out[:, k] + 0.06 * (k - 1), "o-", ms=4, label=f"from {p:g}°")
+        ax.set_yticks([0, 1, 2], Outcome.NAMES)
+        ax.set_xlabel(f"{label} ({unit})")
+        ax.set_ylabel(f"outcome at {m['t_final_s']:g} s")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.suptitle("R: the nominal LFB design on plants varied one parameter at a time")
+    figs = [
+        (
+            "r_sweeps.png",
+            fig,
+            "Top: the slowest decay rate of the linearised loop (above 0 = locally stable, "
+            "symlog). Bottom: the outcome of the nonlinear runs from rest at each pitch. The "
+            "controller is always the nominal design; only the plant changes.",
+        )
+    ]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6), constrained_layout=True)
+    for ax, (xk, yk) in zip(axes, (("M", "l"), ("Ip", "l")), strict=True):
+        rate = a[f"map_{xk}_{yk}_rate"]
+        x, y = a[f"map_{xk}_{yk}_x"], a[f"map_{xk}_{yk}_y"]
+        im = ax.pcolormesh(
+            x,
+            y,
+            rate.T,
+            shading="auto",
+            cmap="RdYlGn",
+            norm=plt.matplotlib.colors.SymLogNorm(1e-3, vmin=-1, vmax=1),
+        )
+        ax.contour(x, y, rate.T, levels=[0.0], colors="k", linewidths=1.2)
+        ax.plot(m["nominal"][xk], m["nominal"][yk], "k*", ms=10, label="nominal")
+        ax.set_xlabel(f"{LABELS[xk][0]} ({LABELS[xk][1]})")
+        ax.set_ylabel(f"{LABELS[yk][0]} ({LABELS[yk][1]})")
+        ax.legend(fontsize="small")
+        fig.colorbar(im, ax=ax, label="slowest decay rate (1/s)")
+    fig.suptitle("R: where the nominal LFB design is locally stable (other parameters nominal)")
+    figs.append(
+        (
+            "r_map.png",
+            fig,
+            "Map of the slowest closed-loop decay rate; the black contour is the stability "
+            "boundary (rate 0), red = unstable.",
+        )
+    )
+    return figs
+
+
+@register("R", "Robustness to M, Ip and l over the paper's ranges", "Sec. IV (text)", _plot)
+def run(scenario: dict, quick: bool) -> ExperimentResult:
+    params = robot(scenario)
+    rn, rg = scenario["run"], scenario["ranges"]
+    ctrl = lfb_controller(params, scenario["lfb"]["theta_tilde_deg"], scenario["lfb"]["gains"])
+    pitches = rn["pitches_deg"]
+    starts = np.array([rest_state(p) for p in pitches])
+    sim = dict(
+        t_final=rn["t_final_s"],
+        dt=rn["dt_s"],
+        record_every=rn["record_every"],
+        speed_ref=rn["speed_ref_m_s"],
+    )
+    plants_sweep = {
+        name: [params.replace(**{name: float(v)}) for v in np.linspace(*rg[name], rg["n_sweep"])]
+        for name in LABELS
+    }
+    grid_vals = [np.linspace(*rg[name], rg["n_grid"]) for name in LABELS]
+    plants_grid = [
+        params.replace(M=float(M), Ip=float(Ip), l=float(l))
+        for M, Ip, l in itertools.product(*grid_vals)
+    ]
+    all_plants = [p for ps in plants_sweep.values() for p in ps] + plants_grid
+    runs = simulate_groups(params, [Group(ctrl, starts, plant=p) for p in all_plants], **sim)
+    outcomes = [classify(tr) for tr in runs]
+    metrics = {
+        "pitches_deg": pitches,
+        "t_final_s": rn["t_final_s"],
+        "nominal": {k: getattr(params, k) for k in LABELS},
+        "sweeps": {},
+    }
+    arrays = {}
+    i = 0
+    for name, plants in plants_sweep.items():
+        out = np.array(outcomes[i : i + len(plants)])
+        i += len(plants)
+        rates = np.array([_slowest_rate(p, ctrl) for p in plants])
+        vals = np.array([getattr(p, name) for p in plants])
+        arrays.update(
+            {
+                f"sweep_{name}_values": vals,
+                f"sweep_{name}_rate": rates,
+                f"sweep_{name}_outcome": out,
+            }
+        )
+        metrics["sweeps"][name] = {
+            "label": LABELS[name][0],
+            "range": f"{rg[name][0]:g}-{rg[name][1]:g} {LABELS[name][1]}",
+            "values": vals.tolist(),
+            "n_plants": len(plants),
+            "locally_stable_fraction": float(np.mean(rates > 0)),
+            "min_rate_per_s": float(rates.min()),
+            "not_failed_fraction": float(np.mean(out != Outcome.FAILED)),
+            "converged_fraction": float(np.mean(out == Outcome.CONVERGED)),
+            "failed_runs": [
+                [float(vals[a_]), pitches[b_]]
+                for a_, b_ in zip(*np.nonzero(out == Outcome.FAILED), strict=True)
+            ],
+        }
+    out = np.array(outcomes[i:])
+    rates = np.array([_slowest_rate(p, ctrl) for p in plants_grid])
+    metrics["grid"] = {
+        "n_plants": len(plants_grid),
+        "values_per_parameter": rg["n_grid"],
+        "locally_stable_fraction": float(np.mean(rates > 0)),
+        "not_failed_fraction": float(np.mean(out != Outcome.FAILED)),
+        "converged_fraction": float(np.mean(out == Outcome.CONVERGED)),
+        "failed_plants": [
+            {k: getattr(p, k) for k in LABELS}
+            for p, o in zip(plants_grid, out, strict=True)
+            if np.any(o == Outcome.FAILED)
+        ],
+    }
+    arrays["grid_outcome"] = out
+    for xk, yk in (("M", "l"), ("Ip", "l")):
+        x = np.linspace(*rg[xk], rg["n_map"])
+        y = np.linspace(*rg[yk], rg["n_map"])
+        arrays[f"map_{xk}_{yk}_x"], arrays[f"map_{xk}_{yk}_y"] = x, y
+        arrays[f"map_{xk}_{yk}_rate"] = np.array(
+            [
+                [_slowest_rate(params.replace(**{xk: float(xv), yk: float(yv)}), ctrl) for yv in y]
+                for xv in x
+            ]
+        )
+        metrics[f"map_{xk}_{yk}_stable_fraction"] = float(
+            np.mean(arrays[f"map_{xk}_{yk}_rate"] > 0)
+        )
+    return ExperimentResult("R", metrics, arrays)

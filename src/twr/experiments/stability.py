@@ -1,0 +1,214 @@
+"""S: the certified stability region of the LFB law against the empirical region of
+attraction, the printed constants' counterexample and the certified-tilt trade-off."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..design import lqr_family, tradeoff_curve
+from ..region import Outcome, empirical_roa, level_set_grid, levels, search_printed_counterexample
+from . import ExperimentResult, register
+from .common import lfb_controller, robot
+
+
+def _plot(result: ExperimentResult):
+    m, a = result.metrics, result.arrays
+    th, rt = a["theta_deg"], a["rate_deg_s"]
+    figs = []
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), constrained_layout=True)
+    cmap = plt.matplotlib.colors.ListedColormap(["#8fd18f", "#f3dd8a", "#e79595"])
+    for ax, key, title in (
+        (axes[0], "lfb", "LFB (designed gains)"),
+        (axes[1], "lqr", "LQR baseline"),
+    ):
+        ax.pcolormesh(
+            th, rt, a[f"outcome_{key}"].T, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest"
+        )
+        r = m["roa"][key]
+        ax.set_title(
+            f"{title}: converged {r['converged_fraction']:.0%} "
+            f"[{r['converged_fraction_ci95'][0]:.0%}, {r['converged_fraction_ci95'][1]:.0%}]"
+        )
+        ax.set_xlabel("initial pitch θ0 (deg)")
+        ax.set_ylabel("initial pitch rate θ̇0 (deg/s)")
+    lv = m["levels"]
+    for ax in axes[:1]:
+        ax.contour(
+            a["ls_theta_deg"],
+            a["ls_rate_deg_s"],
+            a["ls_V1"].T,
+            levels=[lv["omega1_level"]],
+            colors="k",
+            linewidths=1.6,
+        )
+        ax.contour(
+            a["ls_theta_deg"],
+            a["ls_rate_deg_s"],
+            a["ls_V1"].T,
+            levels=[lv["omega1_level_printed"]],
+            colors="k",
+            linestyles="--",
+            linewidths=1.2,
+        )
+        for s in (-1, 1):
+            ax.axvline(s * lv["theta_tilde_deg"], color="k", ls=":", lw=0.8)
+        if "counterexample_state" in a:
+            ce = a["counterexample_state"]
+            ax.plot(math.degrees(ce[2]), math.degrees(ce[3]), "kx", ms=10, mew=2)
+    handles = [
+        plt.matplotlib.patches.Patch(color=cmap(i), label=n) for i, n in enumerate(Outcome.NAMES)
+    ]
+    handles += [
+        plt.matplotlib.lines.Line2D([], [], color="k", label="Ω1, corrected level"),
+        plt.matplotlib.lines.Line2D([], [], color="k", ls="--", label="Ω1, printed level"),
+        plt.matplotlib.lines.Line2D(
+            [], [], color="k", marker="x", ls="", label="printed-constant counterexample"
+        ),
+    ]
+    axes[1].legend(handles=handles, fontsize="small", loc="upper right")
+    fig.suptitle(
+        f"S: certified region and empirical region of attraction at zero speed "
+        f"({m['t_final_s']:g} s horizon)"
+    )
+    conf = m["roa"]["lfb"]["confusion"]
+    figs.append(
+        (
+            "s_region.png",
+            fig,
+            "Each cell is one initial state (zero speed), coloured by its outcome. Inside the "
+            "solid curve (corrected Ω1) every state must converge; the dashed curve is the "
+            "printed level. Confusion (certified): "
+            f"{conf['certified_converged']} converged, {conf['certified_in_transit']} in "
+            f"transit, {conf['certified_failed']} failed; not certified: "
+            f"{conf['not_certified_converged']} / {conf['not_certified_in_transit']} / "
+            f"{conf['not_certified_failed']}.",
+        )
+    )
+    if "ce_t" in a:
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
+        axes[0].plot(a["ce_t"], a["ce_pitch_deg"])
+        for s in (-1, 1):
+            axes[0].axhline(s * lv["theta_tilde_deg"], color="k", ls=":", lw=0.8)
+        axes[0].set_xlabel("time t (s)")
+        axes[0].set_ylabel("pitch θ (deg)")
+        axes[1].plot(a["ce_t"], a["ce_V1"], label="V1")
+        axes[1].axhline(lv["omega1_level"], color="k", label="corrected K")
+        axes[1].axhline(lv["omega1_level_printed"], color="k", ls="--", label="printed K")
+        axes[1].set_xlabel("time t (s)")
+        axes[1].set_ylabel("V1 (dimensionless)")
+        axes[1].legend(fontsize="small")
+        fig.suptitle("S: a state certified by the printed constants that does not converge")
+        ce = m["counterexample"]
+        figs.append(
+            (
+                "s_counterexample.png",
+                fig,
+                f"Start θ = {ce['pitch_deg']:.2f}°, θ̇ = {ce['pitch_rate_deg_s']:.1f}°/s: V1 "
+                "starts below the printed K but above the corrected one, and the pitch "
+                f"reaches θ̃ ({ce['status']}).",
+            )
+        )
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), constrained_layout=True)
+    tt = a["tradeoff_theta_tilde_deg"]
+    axes[0].semilogy(tt, a["tradeoff_rate_bound_per_s"], "o-", label="bound (designed gains)")
+    axes[0].semilogy(tt, a["tradeoff_rate_paper_scaling_per_s"], "s--", label="paper scaling")
+    axes[0].set_ylabel("slowest linear decay rate (1/s)")
+    axes[1].semilogy(tt, a["tradeoff_settling_bound_s"], "o-")
+    axes[1].axhline(10.0, color="r", ls=":", label="the paper's 10 s")
+    axes[1].set_ylabel("2 % settling time lower bound (s)")
+    axes[2].semilogy(tt, a["tradeoff_initial_torque_Nm"], "o-", label="LFB torque at θ̃ − 1°")
+    axes[2].semilogy(tt, a["tradeoff_holding_torque_Nm"], "k:", label="holding torque at θ̃ − 1°")
+    axes[2].semilogy(tt, a["tradeoff_reference_torque_Nm"], "s--", label="LFB torque at 28°")
+    axes[2].set_ylabel("torque at rest (N m)")
+    for ax in axes:
+        ax.set_xlabel("certified tilt θ̃ (deg)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="small")
+    fig.suptitle("S: what a certified tilt costs (designed gains, Table I robot)")
+    figs.append(
+        (
+            "s_tradeoff.png",
+            fig,
+            "A larger certified tilt forces slower linear modes (the s¹ coefficient of the "
+            "closed-loop polynomial is gain-free) and more torque near the boundary.",
+        )
+    )
+    return figs
+
+
+@register("S", "Stability region: certified against converged", "Sec. III-A, eqs. 17-18", _plot)
+def run(scenario: dict, quick: bool) -> ExperimentResult:
+    params = robot(scenario)
+    rn, gr, ce_s = scenario["run"], scenario["grid"], scenario["counterexample"]
+    lfb = lfb_controller(params, scenario["lfb"]["theta_tilde_deg"], scenario["lfb"]["gains"])
+    lqr = lqr_family(params)
+    th = np.linspace(-gr["pitch_max_deg"], gr["pitch_max_deg"], gr["n_pitch"])
+    rt = np.linspace(-gr["rate_max_deg_s"], gr["rate_max_deg_s"], gr["n_rate"])
+    sim = dict(
+        t_final=rn["t_final_s"],
+        dt=rn["dt_s"],
+        record_every=rn["record_every"],
+        speed_ref=rn["speed_ref_m_s"],
+    )
+    roa = {
+        "lfb": empirical_roa(params, lfb, th, rt, **sim),
+        "lqr": empirical_roa(params, lqr, th, rt, **sim),
+    }
+    ls = level_set_grid(
+        params,
+        lfb,
+        np.linspace(-89.5, 89.5, 361),
+        np.linspace(-gr["rate_max_deg_s"], gr["rate_max_deg_s"], 241),
+    )
+    ce = search_printed_counterexample(
+        params,
+        lfb,
+        n_samples=ce_s["n_samples"],
+        t_final=ce_s["t_final_s"],
+        seed=ce_s["seed"],
+        dt=2e-3,
+    )
+    trade = tradeoff_curve(params, scenario["tradeoff"]["theta_tilde_deg"])
+    metrics = {
+        "t_final_s": rn["t_final_s"],
+        "levels": levels(params, lfb),
+        "roa": {k: r.to_dict() for k, r in roa.items()},
+        "counterexample": {
+            k: v for k, v in ce.items() if isinstance(v, int | float | str) and k != "trajectory"
+        },
+        "tradeoff": {k: v.tolist() for k, v in trade.items()},
+    }
+    arrays = {
+        "theta_deg": th,
+        "rate_deg_s": rt,
+        "outcome_lfb": roa["lfb"].outcome,
+        "outcome_lqr": roa["lqr"].outcome,
+        "certified_lfb": roa["lfb"].certified,
+        "ls_theta_deg": ls["theta_deg"],
+        "ls_rate_deg_s": ls["rate_deg_s"],
+        "ls_V1": ls["V1"],
+    }
+    arrays.update({f"tradeoff_{k}": v for k, v in trade.items()})
+    if ce["state"] is not None:
+        st, tr = ce["state"], ce["trajectory"]
+        metrics["counterexample"].update(
+            {
+                "pitch_deg": math.degrees(st[2]),
+                "pitch_rate_deg_s": math.degrees(st[3]),
+                "speed_m_s": float(st[1]),
+                "certified_printed": bool(lfb.in_region(st, 0.0, "printed")),
+                "certified_corrected": bool(lfb.in_region(st, 0.0)),
+            }
+        )
+        arrays.update(
+            {
+                "counterexample_state": st,
+                "ce_t": tr.t,
+                "ce_pitch_deg": np.degrees(tr.theta),
+                "ce_V1": tr.lyapunov,
+            }
+        )
+    return ExperimentResult("S", metrics, arrays)

@@ -1,0 +1,75 @@
+"""Every experiment runs alone in quick mode, produces its metrics and figures, and caches."""
+
+import math
+
+import matplotlib.pyplot as plt
+import pytest
+
+from twr.experiments import ORDER, cache_key, get, load_scenario, run_experiment
+
+EXPECTED = {
+    "E1": ["designed", "paper", "rate_bound_per_s", "settling_lower_bound_s"],
+    "C1": ["matching", "lfb", "lqr", "ise_ratio_lfb_over_lqr"],
+    "C2": ["designed", "paper"],
+    "C3": ["matching", "lfb", "lqr"],
+    "R": ["sweeps", "grid"],
+    "T": ["max_recovered_lfb_deg", "max_recovered_lqr_deg", "holding_torque_85deg_Nm"],
+    "S": ["levels", "roa", "counterexample", "tradeoff"],
+}
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    out = tmp_path_factory.mktemp("exp")
+    return out, {name: run_experiment(name, quick=True, out=out) for name in ORDER}
+
+
+@pytest.mark.parametrize("name", ORDER)
+def test_experiment_runs_in_quick_mode_and_has_its_metrics(results, name):
+    _, res = results
+    r = res[name]
+    for key in EXPECTED[name]:
+        assert key in r.metrics, f"{name} lacks metric {key}"
+    figs = get(name).plot(r)
+    assert figs
+    for fname, fig, caption in figs:
+        assert fname.endswith(".png") and caption
+        for ax in fig.axes:
+            if ax.axison and ax.has_data() and ax.get_label() != "<colorbar>":
+                assert ax.get_xlabel() and ax.get_ylabel(), f"{name}/{fname}: unlabelled axes"
+        plt.close(fig)
+
+
+def test_matchings_of_the_comparisons_reach_their_targets(results):
+    _, res = results
+    assert res["C1"].metrics["matching"]["matched"]
+    assert res["C3"].metrics["matching"]["matched"]
+    for gs in ("designed", "paper"):
+        assert res["C2"].metrics[gs]["matching"]["matched"]
+
+
+def test_e1_reports_the_slow_certified_design(results):
+    """The central finding: with theta_tilde = 86 deg the paper's scaling has a mode near
+    0.008 /s and no gains beat the bound, so 2 % settling needs more than 10 s."""
+    m = results[1]["E1"].metrics
+    assert m["paper"]["slowest_rate_per_s"] < 0.01
+    assert m["designed"]["slowest_rate_per_s"] == pytest.approx(m["rate_bound_per_s"], rel=1e-3)
+    assert m["settling_lower_bound_s"] > 10.0
+    assert m["designed"]["initial_torque_Nm"] > 2000.0
+    assert math.isfinite(m["designed"]["peak_speed_m_s"])
+
+
+def test_rerun_reuses_the_cache_and_a_changed_scenario_does_not(results):
+    out, res = results
+    again = run_experiment("C3", quick=True, out=out)
+    assert again.meta["cached"] and again.meta["key"] == res["C3"].meta["key"]
+    assert again.metrics["matching"]["target"] == res["C3"].metrics["matching"]["target"]
+    scenario = load_scenario("C3", quick=True)
+    changed = {**scenario, "run": {**scenario["run"], "pitch0_deg": 80.0}}
+    assert cache_key("C3", changed, True) != cache_key("C3", scenario, True)
+    assert cache_key("C3", scenario, False) != cache_key("C3", scenario, True)
+
+
+def test_unknown_experiment_is_a_value_error():
+    with pytest.raises(ValueError, match="experiment must be one of"):
+        get("Z9")

@@ -1,0 +1,119 @@
+"""The three matchings reach their targets, and the batching adapters equal unbatched runs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tolerances import (
+    EQUIVALENT_FORMULATIONS,
+    NUMERIC_LINEARISATION,
+    POLYNOMIAL_MATCH,
+    SETTLING_MATCH_SAMPLES,
+    TORQUE_MATCH,
+)
+from twr import LFBController, LQRController, preset, simulate
+from twr.batching import BATCH_ENGINE, Group, LinearGainBatch, PlantBatch, simulate_groups
+from twr.controllers.lqr import reduced_linearisation
+from twr.design import design_lfb, lfb_physical_polynomial, lqr_family, paper_scaling_gains
+from twr.matching import (
+    loop_settling_time,
+    match_initial_torque,
+    match_polynomial,
+    match_settling_time,
+)
+
+PARAMS = preset("paper")
+
+
+@pytest.mark.parametrize("gain_set", ["designed", "paper"])
+def test_polynomial_matching_reproduces_the_lfb_polynomial(gain_set):
+    tt = math.radians(86)
+    gains = design_lfb(PARAMS, tt) if gain_set == "designed" else paper_scaling_gains(PARAMS, tt)
+    lfb = LFBController(PARAMS, gains)
+    result = match_polynomial(PARAMS, lfb)
+    assert result.matched and abs(result.residual) <= POLYNOMIAL_MATCH
+    A, B = reduced_linearisation(PARAMS)
+    closed = np.real(np.poly(np.linalg.eigvals(A - B @ result.controller.K.reshape(1, 3))))
+    target = lfb_physical_polynomial(PARAMS, gains)
+    assert np.allclose(closed, target, rtol=POLYNOMIAL_MATCH, atol=0)
+    # the LFB loop linearised numerically has the symbolic polynomial too
+    assert result.details["lfb_numeric_residual"] < NUMERIC_LINEARISATION
+
+
+def test_initial_torque_matching_equalises_torque_at_t0():
+    lfb = LFBController(PARAMS, design_lfb(PARAMS, math.radians(87)))
+    theta0 = math.radians(86)
+    result = match_initial_torque(PARAMS, lfb, theta0=theta0)
+    assert result.matched
+    assert abs(result.residual) <= TORQUE_MATCH * abs(result.target)
+    x0 = np.array([0.0, 0.0, theta0, 0.0])
+    assert float(result.controller(x0).torque) == pytest.approx(
+        float(lfb(x0).torque), rel=TORQUE_MATCH
+    )
+
+
+def test_settling_time_matching_reaches_the_lfb_settling_time():
+    """A short, coarse version of C1 (from 40 degrees, where the LFB settles in ~30 s)."""
+    lfb = LFBController(PARAMS, design_lfb(PARAMS, math.radians(60)))
+    dt, every = 4e-3, 10
+    result = match_settling_time(
+        PARAMS,
+        lfb,
+        theta0=math.radians(40),
+        t_final=30.0,
+        dt=dt,
+        record_every=every,
+        n_grid=8,
+        rounds=2,
+        bounds=(0.1, 100.0),
+    )
+    assert math.isfinite(result.target)
+    assert result.matched
+    assert abs(result.residual) <= max(SETTLING_MATCH_SAMPLES * dt * every, 0.01 * result.target)
+    # re-simulating the tuned LQR gives the settling time the matching reported
+    tr = simulate(
+        params=PARAMS,
+        controller=result.controller,
+        initial_state=[0.0, 0.0, math.radians(40), 0.0],
+        t_final=30.0,
+        dt=dt,
+        record_every=every,
+    )
+    assert loop_settling_time(tr) == pytest.approx(result.achieved, abs=1e-9)
+
+
+def test_simulate_groups_batch_equals_separate_runs():
+    """The numpy batch of different plants, controllers and limits equals one run per group."""
+    lfb = LFBController(PARAMS, design_lfb(PARAMS, math.radians(70)))
+    lqr = lqr_family(PARAMS)
+    heavy = PARAMS.replace(l=0.3)
+    x0 = np.array([[0.0, 0.0, math.radians(20), 0.0], [0.0, 0.3, math.radians(-10), 0.1]])
+    groups = [
+        Group(lfb, x0),
+        Group(lqr, x0, plant=heavy),
+        Group(lqr, x0, torque_limit=30.0),
+        Group(LQRController(PARAMS, lqr.K * 1.5), x0),
+    ]
+    kw = dict(t_final=1.0, dt=2e-3, record_every=5)
+    batched = simulate_groups(PARAMS, groups, force_batch=True, **kw)
+    for g, tb in zip(groups, batched, strict=True):
+        ts = simulate(
+            params=g.plant or PARAMS,
+            controller=g.controller,
+            initial_state=g.states,
+            torque_limit=g.torque_limit,
+            engine=BATCH_ENGINE,
+            **kw,
+        )
+        # same formulas in another operation order (z @ K against a row-wise sum)
+        assert np.allclose(tb.state, ts.state, rtol=0, atol=EQUIVALENT_FORMULATIONS, equal_nan=True)
+        assert np.array_equal(tb.status, ts.status)
+
+
+def test_plant_batch_and_linear_gain_batch_validate_input():
+    with pytest.raises(ValueError):
+        PlantBatch.of([])
+    with pytest.raises(ValueError):
+        LinearGainBatch(np.ones((2, 2)))
+    assert len(PlantBatch.of([PARAMS, PARAMS.replace(M=50.0)])) == 2

@@ -1,0 +1,101 @@
+"""The report: every section, no network, claims derived from the metrics by the rules."""
+
+import copy
+import json
+import re
+
+import pytest
+
+from twr.claims import CLAIMS, VERDICTS, judge_all
+from twr.cli import main
+from twr.experiments import ORDER, get
+
+REQUIRED_CLAIMS = {
+    "e1_stabilises_from_85deg",
+    "e1_settles_within_10s",
+    "e1_tracks_speed",
+    "c1_lfb_less_control_demand",
+    "c1_lfb_higher_ise",
+    "c2_linear_fails_from_28deg",
+    "c3_lfb_smoother_torque",
+    "c3_linear_oscillates",
+    "robust_mass_50_100kg",
+    "robust_inertia_0_05_1_35",
+    "robust_com_height_0_1_1m",
+    "region_computable",
+}
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    assert main(["reproduce", "--quick", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def test_reproduce_writes_every_file(report):
+    for name in ("report.html", "report.md", "metrics.json"):
+        assert (report / name).stat().st_size > 0
+    assert list((report / "figures").glob("*.png"))
+
+
+def test_metrics_json_has_every_required_claim_with_a_valid_verdict(report):
+    doc = json.loads((report / "metrics.json").read_text())
+    claims = {c["id"]: c for c in doc["claims"]}
+    assert REQUIRED_CLAIMS <= set(claims)
+    for c in claims.values():
+        assert set(c) >= {"id", "claim", "measured", "verdict"}
+        assert c["verdict"] in VERDICTS
+    assert set(doc["experiments"]) == set(ORDER)
+
+
+def test_report_has_every_section_and_opens_offline(report):
+    page = (report / "report.html").read_text()
+    for heading in ["Claims", "Verdict rules", "Errata", "Choices where the paper is vague"]:
+        assert f">{heading}</h" in page
+    for name in ORDER:
+        assert f"{name}: {get(name).title}" in page
+    # self-contained: no external scripts, styles or images; figures are data URIs
+    assert not re.search(r"""<(script|link|img)[^>]+(src|href)=['"]?https?:""", page)
+    assert "<script" not in page
+    imgs = re.findall(r"<img [^>]*src='([^']+)'", page)
+    assert imgs and all(src.startswith("data:image/png;base64,") for src in imgs)
+    md = (report / "report.md").read_text()
+    assert "| `region_computable` |" in md and "figures/" in md
+
+
+def test_claims_table_is_derived_from_the_metrics(report):
+    """Changing a metric changes the verdict its rule gives."""
+    doc = json.loads((report / "metrics.json").read_text())
+    metrics = {n: e["metrics"] for n, e in doc["experiments"].items()}
+    base = {c["id"]: c["verdict"] for c in judge_all(metrics)}
+    assert base == {c["id"]: c["verdict"] for c in doc["claims"]}
+
+    m = copy.deepcopy(metrics)
+    m["E1"]["designed"]["loop_settling_time_s"] = 5.0
+    assert {c["id"]: c["verdict"] for c in judge_all(m)}["e1_settles_within_10s"] == "holds"
+    m["E1"]["designed"]["loop_settling_time_s"] = None
+    m["E1"]["paper"]["loop_settling_time_s"] = None
+    m["E1"]["designed"]["settling_time_pitch_s"] = 50.0
+    m["E1"]["paper"]["settling_time_pitch_s"] = None
+    assert {c["id"]: c["verdict"] for c in judge_all(m)}["e1_settles_within_10s"] == "does not hold"
+
+    for ratio, verdict in ((2.0, "holds"), (1.0, "partly"), (0.5, "does not hold")):
+        m["C1"]["ise_ratio_lfb_over_lqr"] = ratio
+        assert {c["id"]: c["verdict"] for c in judge_all(m)}["c1_lfb_higher_ise"] == verdict
+
+    m["S"]["roa"]["lfb"]["certified_failed"] = 1
+    assert {c["id"]: c["verdict"] for c in judge_all(m)}["region_computable"] == "does not hold"
+
+
+def test_every_rule_states_its_threshold():
+    assert {r.id for r in CLAIMS} >= REQUIRED_CLAIMS
+    for r in CLAIMS:
+        assert r.rule and r.claim and r.needs
+
+
+def test_experiment_command_prints_metrics(capsys):
+    assert main(["experiment", "c3", "--quick"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["name"] == "C3" and out["metrics"]["matching"]["matched"]
+    assert main(["experiment", "nope"]) == 2
