@@ -64,6 +64,9 @@ def test_rerun_reuses_the_cache_and_a_changed_scenario_does_not(results):
     again = run_experiment("C3", quick=True, out=out)
     assert again.meta["cached"] and again.meta["key"] == res["C3"].meta["key"]
     assert again.metrics["matching"]["target"] == res["C3"].metrics["matching"]["target"]
+    # a cached result draws the same figures (NaN metrics survive the JSON round trip)
+    for _fname, fig, _caption in get("E1").plot(run_experiment("E1", quick=True, out=out)):
+        plt.close(fig)
     scenario = load_scenario("C3", quick=True)
     changed = {**scenario, "run": {**scenario["run"], "pitch0_deg": 80.0}}
     assert cache_key("C3", changed, True) != cache_key("C3", scenario, True)

@@ -93,7 +93,9 @@ def level_set_grid(
         "theta_deg": np.asarray(theta_deg, dtype=float),
         "rate_deg_s": np.asarray(rate_deg_s, dtype=float),
         "V0": np.where(np.abs(states[..., THETA]) < lfb.theta_tilde, v0, np.nan),
-        "V1": lfb.lyapunov(states, speed_ref),
+        "V1": np.where(
+            np.abs(states[..., THETA]) < lfb.theta_tilde, lfb.lyapunov(states, speed_ref), np.nan
+        ),
         "certified": lfb.in_region(states, speed_ref),
         "certified_printed": lfb.in_region(states, speed_ref, "printed"),
     }

@@ -17,6 +17,7 @@ import copy
 import hashlib
 import importlib
 import json
+import math
 import time
 import tomllib
 from collections.abc import Callable
@@ -73,8 +74,18 @@ class ExperimentResult:
         tmp.replace(stem.with_suffix(".json"))
 
 
+def _nan_for_null(value):
+    """JSON has no NaN: the saved ``null`` numbers come back as NaN."""
+    if isinstance(value, dict):
+        return {k: _nan_for_null(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_nan_for_null(v) for v in value]
+    return math.nan if value is None else value
+
+
 def load_result(stem: Path) -> ExperimentResult:
-    payload = json.loads(stem.with_suffix(".json").read_text())
+    """Read a result written by :meth:`ExperimentResult.save` (``null`` numbers as NaN)."""
+    payload = _nan_for_null(json.loads(stem.with_suffix(".json").read_text()))
     with np.load(stem.with_suffix(".npz")) as data:
         arrays = {k: data[k] for k in data.files}
     return ExperimentResult(payload["name"], payload["metrics"], arrays, payload["meta"])
