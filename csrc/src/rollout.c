@@ -33,6 +33,14 @@
 #define TWR_CLONES
 #endif
 
+/* The lane helpers must be inlined into each clone of lanes_step to get its instruction
+ * set (a callee is not cloned with its caller). */
+#if defined(__GNUC__)
+#define TWR_LANE_INLINE static inline __attribute__((always_inline))
+#else
+#define TWR_LANE_INLINE static inline
+#endif
+
 typedef struct sink {
     twr_rollout_output *out;
     long n_rec, rec, hold, n_steps;
@@ -221,22 +229,31 @@ typedef struct lanes {
     twr_real bad[L];   /* a stage status was not OK in the last step */
     twr_real term[L];  /* terminal status after the last step */
     twr_real Tn[L], satn[L], csn[L];
+    twr_real sx[L], cx[L]; /* sin and cos of theta of x (shared by the law and k1) */
     long k[L], hold_left[L], rec_left[L];
     size_t member[L];
     int active[L];
 } lanes;
 
-/* Torque (saturated), flag and status of the law at the lane states (xs, xds, ths, tds). */
-static void lanes_law(const twr_controller *c, const twr__lfb_k *kk, const twr_real *xs,
-                      const twr_real *xds, const twr_real *ths, const twr_real *tds,
-                      twr_real ref, twr_real qp_ref, twr_real limit, twr_real *restrict T,
-                      twr_real *restrict sat, twr_real *restrict cs) {
+/* sin and cos of the lane pitches. */
+TWR_LANE_INLINE void lanes_sincos(const twr_real *ths, twr_real *restrict sn,
+                                  twr_real *restrict cn) {
+    int l;
+    for (l = 0; l < L; l++) twr__sincos(ths[l], &sn[l], &cn[l]);
+}
+
+/* Torque (saturated), flag and status of the law at the lane states (xs, xds, ths, tds),
+ * given sin and cos of ths. */
+TWR_LANE_INLINE void lanes_law(const twr_controller *c, const twr__lfb_k *kk, const twr_real *xs,
+                               const twr_real *xds, const twr_real *ths, const twr_real *tds,
+                               const twr_real *sn, const twr_real *cn, twr_real ref,
+                               twr_real qp_ref, twr_real limit, twr_real *restrict T,
+                               twr_real *restrict sat, twr_real *restrict cs) {
     int l;
     if (c->kind == TWR_CONTROLLER_LFB) {
         for (l = 0; l < L; l++) {
-            twr_real sn, cn, raw;
-            twr__sincos(ths[l], &sn, &cn);
-            raw = twr__lfb_eval(kk, xds[l], ths[l], tds[l], xs[l], sn, cn, qp_ref, &cs[l]);
+            twr_real raw = twr__lfb_eval(kk, xds[l], ths[l], tds[l], xs[l], sn[l], cn[l], qp_ref,
+                                         &cs[l]);
             T[l] = twr__saturate(raw, limit, &sat[l]);
         }
     } else {
@@ -247,15 +264,12 @@ static void lanes_law(const twr_controller *c, const twr__lfb_k *kk, const twr_r
     }
 }
 
-/* k = f(state, T) for every lane; returns the derivative of xdot and thetadot. */
-static void lanes_accel(const twr_params *p, const twr_real *ths, const twr_real *tds,
-                        const twr_real *T, twr_real *restrict xdd, twr_real *restrict tdd) {
+/* The accelerations of every lane, given sin and cos of its pitch. */
+TWR_LANE_INLINE void lanes_accel(const twr_params *p, const twr_real *sn, const twr_real *cn,
+                                 const twr_real *tds, const twr_real *T, twr_real *restrict xdd,
+                                 twr_real *restrict tdd) {
     int l;
-    for (l = 0; l < L; l++) {
-        twr_real sn, cn;
-        twr__sincos(ths[l], &sn, &cn);
-        twr__accel(p, sn, cn, tds[l], T[l], &xdd[l], &tdd[l]);
-    }
+    for (l = 0; l < L; l++) twr__accel(p, sn[l], cn[l], tds[l], T[l], &xdd[l], &tdd[l]);
 }
 
 /* One RK4 step of every lane. */
@@ -264,47 +278,51 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
                        const twr__lfb_k *kk, twr_real dt, twr_real ref, twr_real qp_ref,
                        twr_real limit, int continuous, twr_real fall) {
     twr_real k1[4][L], k2[4][L], k3[4][L], k4[4][L], xs[4][L], Ts[L], dummy[L], ss[L];
+    twr_real sn[L], cn[L];
     twr_real h2 = TWR_R(0.5) * dt, h6 = dt / TWR_R(6.0);
     int l, q;
     for (l = 0; l < L; l++) {
         k1[0][l] = ln->x[1][l];
         k1[2][l] = ln->x[3][l];
     }
-    lanes_accel(plant, ln->x[2], ln->x[3], ln->T, k1[1], k1[3]);
+    lanes_accel(plant, ln->sx, ln->cx, ln->x[3], ln->T, k1[1], k1[3]);
     for (q = 0; q < 4; q++)
         for (l = 0; l < L; l++) xs[q][l] = ln->x[q][l] + h2 * k1[q][l];
     for (l = 0; l < L; l++) ln->bad[l] = 0;
+    lanes_sincos(xs[2], sn, cn);
     if (continuous) {
-        lanes_law(c, kk, xs[0], xs[1], xs[2], xs[3], ref, qp_ref, limit, Ts, dummy, ss);
+        lanes_law(c, kk, xs[0], xs[1], xs[2], xs[3], sn, cn, ref, qp_ref, limit, Ts, dummy, ss);
         for (l = 0; l < L; l++) ln->bad[l] = (ss[l] != 0) ? TWR_R(1.0) : ln->bad[l];
     }
     for (l = 0; l < L; l++) {
         k2[0][l] = xs[1][l];
         k2[2][l] = xs[3][l];
     }
-    lanes_accel(plant, xs[2], xs[3], continuous ? Ts : ln->T, k2[1], k2[3]);
+    lanes_accel(plant, sn, cn, xs[3], continuous ? Ts : ln->T, k2[1], k2[3]);
     for (q = 0; q < 4; q++)
         for (l = 0; l < L; l++) xs[q][l] = ln->x[q][l] + h2 * k2[q][l];
+    lanes_sincos(xs[2], sn, cn);
     if (continuous) {
-        lanes_law(c, kk, xs[0], xs[1], xs[2], xs[3], ref, qp_ref, limit, Ts, dummy, ss);
+        lanes_law(c, kk, xs[0], xs[1], xs[2], xs[3], sn, cn, ref, qp_ref, limit, Ts, dummy, ss);
         for (l = 0; l < L; l++) ln->bad[l] = (ss[l] != 0) ? TWR_R(1.0) : ln->bad[l];
     }
     for (l = 0; l < L; l++) {
         k3[0][l] = xs[1][l];
         k3[2][l] = xs[3][l];
     }
-    lanes_accel(plant, xs[2], xs[3], continuous ? Ts : ln->T, k3[1], k3[3]);
+    lanes_accel(plant, sn, cn, xs[3], continuous ? Ts : ln->T, k3[1], k3[3]);
     for (q = 0; q < 4; q++)
         for (l = 0; l < L; l++) xs[q][l] = ln->x[q][l] + dt * k3[q][l];
+    lanes_sincos(xs[2], sn, cn);
     if (continuous) {
-        lanes_law(c, kk, xs[0], xs[1], xs[2], xs[3], ref, qp_ref, limit, Ts, dummy, ss);
+        lanes_law(c, kk, xs[0], xs[1], xs[2], xs[3], sn, cn, ref, qp_ref, limit, Ts, dummy, ss);
         for (l = 0; l < L; l++) ln->bad[l] = (ss[l] != 0) ? TWR_R(1.0) : ln->bad[l];
     }
     for (l = 0; l < L; l++) {
         k4[0][l] = xs[1][l];
         k4[2][l] = xs[3][l];
     }
-    lanes_accel(plant, xs[2], xs[3], continuous ? Ts : ln->T, k4[1], k4[3]);
+    lanes_accel(plant, sn, cn, xs[3], continuous ? Ts : ln->T, k4[1], k4[3]);
     /* advance the lanes whose stages were fine, then the terminal test */
     for (q = 0; q < 4; q++)
         for (l = 0; l < L; l++) {
@@ -319,8 +337,9 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
         ln->term[l] = finite ? fell : TWR_R(3.0);
     }
     /* the law at the new states (used where the lane evaluates it at this step) */
-    lanes_law(c, kk, ln->x[0], ln->x[1], ln->x[2], ln->x[3], ref, qp_ref, limit, ln->Tn,
-              ln->satn, ln->csn);
+    lanes_sincos(ln->x[2], ln->sx, ln->cx);
+    lanes_law(c, kk, ln->x[0], ln->x[1], ln->x[2], ln->x[3], ln->sx, ln->cx, ref, qp_ref, limit,
+              ln->Tn, ln->satn, ln->csn);
 }
 
 /* Put the next runnable member into lane l (members that end at step 0 are finished on
@@ -334,6 +353,7 @@ static void lane_load(lanes *ln, int l, const sink *s, const twr_controller *c, 
         for (q = 0; q < 4; q++) x[q] = x0[i * 4 + q];
         if (member_start(s, c, ref, i, x, &torque, &sat)) {
             for (q = 0; q < 4; q++) ln->x[q][l] = x[q];
+            twr__sincos(x[TWR_THETA], &ln->sx[l], &ln->cx[l]);
             ln->T[l] = torque;
             ln->sat[l] = sat;
             ln->cs[l] = 0;
@@ -346,6 +366,8 @@ static void lane_load(lanes *ln, int l, const sink *s, const twr_controller *c, 
         }
     }
     for (q = 0; q < 4; q++) ln->x[q][l] = 0; /* a harmless state for the idle lane */
+    ln->sx[l] = 0;
+    ln->cx[l] = 1;
     ln->T[l] = 0;
     ln->sat[l] = 0;
     ln->cs[l] = 0;

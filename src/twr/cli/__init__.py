@@ -11,7 +11,16 @@ from .common import CliError, OneLineParser
 __all__ = ["main", "COMMANDS"]
 
 #: Modules of this package that define a command (``register(subparsers)``), in help order.
-COMMANDS = ("params_cmd", "simulate_cmd", "region_cmd", "experiment_cmd", "reproduce_cmd", "web_cmd", "export_cmd")
+COMMANDS = (
+    "params_cmd",
+    "simulate_cmd",
+    "region_cmd",
+    "experiment_cmd",
+    "reproduce_cmd",
+    "web_cmd",
+    "export_cmd",
+    "bench_cmd",
+)
 
 
 def build_parser() -> OneLineParser:
