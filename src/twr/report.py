@@ -72,37 +72,39 @@ CHOICES = (
     ),
 )
 
-#: Query parameters of the links to the interactive page (web/index.html), to be aligned with
-#: the page: name -> meaning.
+#: Address at which ``twr web`` serves the interactive page by default.
+WEB_ADDRESS = "http://127.0.0.1:8000/"
+
+#: Query parameters of the interactive page used by the report's links (the page's full list
+#: is in docs/web.md): name -> meaning.
 WEB_PARAMETERS = {
-    "robot": "preset name (paper)",
-    "controller": "lfb or lqr",
-    "gains": "LFB gain set: designed or paper",
-    "theta_tilde": "certified tilt of the LFB gains, deg",
-    "q": "LQR Q diagonal q_speed,q_pitch,q_rate",
-    "r": "LQR torque weight",
+    "ctrl": "robots shown: both, lfb or lqr",
     "pitch0": "initial pitch, deg",
-    "rate0": "initial pitch rate, deg/s",
     "speed_ref": "speed reference, m/s",
+    "k1": "LFB k1 (certified tilt arccos(1/sqrt(k1)))",
+    "kd": "LFB kd",
+    "kv": "LFB kv",
+    "kw": "LFB kw",
+    "lqr_q": "LQR Q diagonal on (speed error, pitch, pitch rate)",
+    "lqr_r": "LQR torque weight R, (N m)^-2",
     "torque_limit": "wheel torque limit, N m (absent: none)",
-    "t_final": "horizon, s",
 }
 
 
 def web_link(**query) -> str:
-    """A link ``web/index.html?name=value&...`` to the interactive page (names of
-    :data:`WEB_PARAMETERS`)."""
+    """A link to the interactive page served by ``twr web`` (names of
+    :data:`WEB_PARAMETERS`, values at full precision)."""
     unknown = set(query) - set(WEB_PARAMETERS)
     if unknown:
         raise ValueError(f"unknown page parameters {sorted(unknown)}")
     parts = []
     for k, v in query.items():
         if isinstance(v, list | tuple):
-            v = ",".join(f"{x:g}" for x in v)
+            v = ",".join(f"{x:.17g}" for x in v)
         elif isinstance(v, float):
-            v = f"{v:g}"
+            v = f"{v:.17g}"
         parts.append(f"{k}={v}")
-    return "web/index.html?" + "&".join(parts)
+    return WEB_ADDRESS + "?" + "&".join(parts)
 
 
 class Progress:
@@ -259,21 +261,31 @@ def _flat(d: dict, prefix: str = "") -> list[tuple[str, str]]:
     return rows
 
 
-def _section_links(name: str, scenario: dict) -> list[str]:
+def _section_links(name: str, scenario: dict) -> list[tuple[str, str]]:
+    """(label, link) pairs that open the experiment's start in the page, with the LFB gains
+    written out (so that both gain sets of the report can be shown) and the baseline LQR."""
+    from .design import design_lfb, paper_scaling_gains
+    from .params import preset
+
     run = scenario.get("run", {})
-    tt = scenario.get("lfb", {}).get("theta_tilde_deg", 86.0)
+    params = preset(scenario.get("robot", {}).get("preset", "paper"))
+    tt = math.radians(float(scenario.get("lfb", {}).get("theta_tilde_deg", 86.0)))
     base = dict(
-        robot=scenario.get("robot", {}).get("preset", "paper"),
-        theta_tilde=float(tt),
+        ctrl="both",
         pitch0=float(run.get("pitch0_deg", 28.0)),
         speed_ref=float(run.get("speed_ref_m_s", 0.0)),
-        t_final=float(run.get("t_final_s", 20.0)),
+        lqr_q=(1.0, 1e4, 1.0),
+        lqr_r=1e-2,
     )
-    links = [web_link(controller="lfb", gains="designed", **base)]
-    if name in ("E1", "C2"):
-        links.append(web_link(controller="lfb", gains="paper", **base))
-    if name in ("C1", "C3", "S"):
-        links.append(web_link(controller="lqr", q=(1.0, 1e4, 1.0), r=1e-2, **base))
+    links = []
+    for label, gains in (
+        ("designed LFB gains", design_lfb(params, tt)),
+        ("paper-scaling LFB gains", paper_scaling_gains(params, tt)),
+    ):
+        if label.startswith("paper") and name not in ("E1", "C2"):
+            continue
+        g = dict(k1=gains.k1, kd=gains.kd, kv=gains.kv, kw=gains.kw)
+        links.append((f"{label} vs the baseline LQR", web_link(**base, **g)))
     return links
 
 
@@ -378,8 +390,8 @@ def write_report(
             html_sec += [f"![{name}](data:image/png;base64,{data})", "", caption, ""]
         links = _section_links(name, r.meta.get("scenario", {}))
         tail = [
-            "Open in the interactive page: "
-            + " · ".join(f"[{ln.split('?')[1]}]({ln})" for ln in links),
+            "Open in the interactive page (start `twr web` first): "
+            + " · ".join(f"[{label}]({link})" for label, link in links),
             "",
             f"Computed in {r.meta.get('seconds', float('nan')):.1f} s"
             f"{' (reused from the cache)' if r.meta.get('cached') else ''}.",
@@ -393,7 +405,8 @@ def write_report(
     md += [
         "## Links to the interactive page",
         "",
-        "Parameters of the `web/index.html?...` links (to be aligned with the page):",
+        f"The links above open the page served by `twr web` at {WEB_ADDRESS} (run `make web`"
+        " once to build it). Parameters they set (all of the page's are in docs/web.md):",
         "",
         "| parameter | meaning |",
         "|---|---|",

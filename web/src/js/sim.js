@@ -98,6 +98,11 @@ export class Simulation {
       robot.setState(sc.x0);
       const run = new Run(name, robot);
       run.state = [...sc.x0];
+      if (name === 'lfb') {
+        // The indicator is right from the start, also while paused before the first step.
+        run.certified = robot.inRegion();
+        run.V1 = robot.v1();
+      }
       return run;
     });
     // The first advance also records sample 0, the start.
