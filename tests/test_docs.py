@@ -39,3 +39,14 @@ def test_readme_points_to_existing_documents():
     for doc in ("docs/architecture.md", "docs/conventions.md"):
         assert doc in readme and (ROOT / doc).is_file()
     assert "make reproduce" in readme and "make test" in readme
+
+
+def test_every_test_cited_in_the_errata_exists():
+    import re
+
+    text = (ROOT / "docs" / "errata.md").read_text()
+    cited = re.findall(r"`(tests/[\w/]+\.py)::(\w+)`", text)
+    assert len(cited) >= 8
+    for path, name in cited:
+        source = (ROOT / path).read_text()
+        assert re.search(rf"^def {name}\(", source, re.M), f"{path}::{name} does not exist"
