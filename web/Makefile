@@ -20,7 +20,7 @@ CFLAGS   := --target=wasm32-wasi --sysroot=$(WASI_SYSROOT) -std=c99 -O2 -Wall -W
             -pedantic -I$(CSRC)/include
 EXPORTS  := web_io web_states web_torques web_saturated web_max_records web_end_step \
             web_precision_bits web_setup web_set_state web_get_state web_set_speed_ref \
-            web_advance web_in_region web_v1
+            web_advance web_in_region web_v1 web_control web_lfb_v web_dynamics web_rk4_step
 LDFLAGS  := --no-entry --strip-debug $(addprefix --export=,$(EXPORTS))
 
 STATIC   := $(wildcard src/*.html src/*.css src/js/*.js)

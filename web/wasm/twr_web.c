@@ -54,7 +54,9 @@ static web_robot *slot(int i) { return (i >= 0 && i < WEB_SLOTS) ? &robots[i] : 
 /*
  * Set up slot i from io[]: 0-6 M, m, I, Ip, l, r, g (SI); 7 kind (0 LFB, 1 LQR); 8-11 k1, kd,
  * kv, kw; 12 singular guard; 13-15 K (N m per m/s, rad, rad/s); 16 dt (s); 17 torque limit
- * (N m, 0 none); 18 hold steps (0 continuous); 19 fall angle (rad); 20 speed reference (m/s).
+ * (N m, 0 none); 18 hold steps (0 continuous); 19 fall angle (rad); 20 speed reference (m/s);
+ * 21 LFB variant (a twr_lfb_variant, 0 corrected); 22 LQR on the position too (0: K is 13-15 on
+ * xdot - xdot_ref, theta, thetadot; 1: K is 23-26 on x, xdot, theta, thetadot).
  * The state is set to zero. Returns TWR_OK or the library's negative error code.
  */
 int web_setup(int i) {
@@ -70,11 +72,12 @@ int web_setup(int i) {
         g.kd = io[9];
         g.kv = io[10];
         g.kw = io[11];
-        err = twr_lfb_init(&lfb, &tmp.plant, &g, TWR_LFB_CORRECTED, io[12]);
+        err = twr_lfb_init(&lfb, &tmp.plant, &g, (int)io[21], io[12]);
         if (!err) err = twr_controller_lfb(&tmp.ctrl, &lfb);
     } else {
         twr_lqr lqr;
-        err = twr_lqr_init(&lqr, &io[13], 0);
+        int position = io[22] != 0;
+        err = twr_lqr_init(&lqr, position ? &io[23] : &io[13], position);
         if (!err) err = twr_controller_lqr(&tmp.ctrl, &lqr);
     }
     if (err) return err;
@@ -158,4 +161,43 @@ twr_real web_v1(int i) {
     web_robot *w = slot(i);
     if (!w || !w->ready || w->ctrl.kind != TWR_CONTROLLER_LFB) return 0;
     return twr_lfb_v1(&w->ctrl.lfb, w->state, w->cfg.speed_ref);
+}
+
+/*
+ * The library's functions at slot i's state, for the tests on the shared vectors
+ * (tests/vectors): the same calls as csrc/tests/test_libtwr.c makes.
+ */
+
+/** Slot i's law at its state and speed reference (twr_control): returns the twr_ctrl_status
+ *  and writes the torque (N m) to io[0]. */
+int web_control(int i) {
+    web_robot *w = slot(i);
+    if (!w || !w->ready) return TWR_ERR_NULL;
+    return twr_control(&w->ctrl, w->state, w->cfg.speed_ref, &io[0]);
+}
+
+/** v of eq. 16 at slot i's state (twr_lfb_v, no guard; LFB only, 0 for LQR). */
+twr_real web_lfb_v(int i) {
+    web_robot *w = slot(i);
+    twr_real n[4];
+    if (!w || !w->ready || w->ctrl.kind != TWR_CONTROLLER_LFB) return 0;
+    twr_to_normalised_state(&w->ctrl.lfb.params, w->state, n);
+    return twr_lfb_v(&w->ctrl.lfb, n, w->cfg.speed_ref / w->ctrl.lfb.params.speed_scale);
+}
+
+/** Time derivative of slot i's state under a torque (N m), to io[0..3] (twr_dynamics). */
+int web_dynamics(int i, twr_real torque) {
+    web_robot *w = slot(i);
+    if (!w || !w->ready) return TWR_ERR_NULL;
+    twr_dynamics(&w->plant, w->state, torque, io);
+    return TWR_OK;
+}
+
+/** Slot i's state after one RK4 step of dt (s) with the torque (N m) held, to io[0..3]
+ *  (twr_rk4_step); the slot's state is unchanged. */
+int web_rk4_step(int i, twr_real torque, twr_real dt) {
+    web_robot *w = slot(i);
+    if (!w || !w->ready) return TWR_ERR_NULL;
+    twr_rk4_step(&w->plant, w->state, torque, dt, io);
+    return TWR_OK;
 }

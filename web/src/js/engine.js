@@ -45,8 +45,9 @@ export class Robot {
   }
 
   /**
-   * Configure: params {M, m, I, Ip, l, r, g}; controller {kind: 'lfb', gains, guard} or
-   * {kind: 'lqr', K}; dt (s), torqueLimit (N m, 0 none), holdSteps (0 continuous), fallAngle
+   * Configure: params {M, m, I, Ip, l, r, g}; controller {kind: 'lfb', gains, guard, variant
+   * (0 corrected, the default; 1 as printed)} or {kind: 'lqr', K (3 gains on xdot - xdot_ref,
+   * theta, thetadot, or 4 with the position first)}; dt (s), torqueLimit (N m, 0 none), holdSteps (0 continuous), fallAngle
    * (rad), speedRef (m/s). Throws an Error with the library's message when it refuses.
    */
   configure({ params, controller, dt, torqueLimit, holdSteps, fallAngle, speedRef }) {
@@ -58,9 +59,12 @@ export class Robot {
       const g = controller.gains;
       io[8] = g.k1; io[9] = g.kd; io[10] = g.kv; io[11] = g.kw;
       io[12] = controller.guard;
+      io[21] = controller.variant ?? 0;
     } else {
       io[7] = 1;
-      controller.K.forEach((k, i) => { io[13 + i] = k; });
+      const position = controller.K.length === 4;
+      io[22] = position ? 1 : 0;
+      controller.K.forEach((k, i) => { io[(position ? 23 : 13) + i] = k; });
     }
     io[16] = dt; io[17] = torqueLimit; io[18] = holdSteps; io[19] = fallAngle; io[20] = speedRef;
     const err = this.engine.x.web_setup(this.slot);
@@ -110,5 +114,28 @@ export class Robot {
   /** V1 at the current state (LFB). */
   v1() {
     return this.engine.x.web_v1(this.slot);
+  }
+
+  /** The law at the current state: {status (twr_ctrl_status), torque (N m)}. */
+  control() {
+    const status = this.engine.x.web_control(this.slot);
+    return { status, torque: this.engine.io()[0] };
+  }
+
+  /** v of eq. 16 at the current state (LFB; unguarded, it overflows at theta_tilde). */
+  lfbV() {
+    return this.engine.x.web_lfb_v(this.slot);
+  }
+
+  /** Time derivative of the current state under a torque (N m). */
+  dynamics(torque) {
+    this.engine.x.web_dynamics(this.slot, torque);
+    return Array.from(this.engine.io().subarray(0, 4));
+  }
+
+  /** The current state after one RK4 step of dt (s) with the torque held (state unchanged). */
+  rk4Step(torque, dt) {
+    this.engine.x.web_rk4_step(this.slot, torque, dt);
+    return Array.from(this.engine.io().subarray(0, 4));
   }
 }

@@ -12,3 +12,10 @@ export const ROOTS = 1e-9;
  * differently by an ulp; over 1500 steps of a stable loop the difference stays near 1e-12
  * relative to the state's size, and near the fall (unstable) it grows, hence 1e-9. */
 export const SIM_VS_PYTHON = 1e-9;
+/** The shared vectors (tests/vectors) in the WebAssembly double build, as C_VS_PYTHON of
+ * tests/tolerances.py for the native one: same algorithm and operation order as Python, libm
+ * (wasi-libc here) may differ by an ulp. Relative, times max(1, cond) of each case. */
+export const C_VS_PYTHON = 1e-12;
+/** Final states of the rollout vectors (0.5 s of closed loop), as ROLLOUT_GROWTH of
+ * tests/tolerances.py: ulp-level differences of one step grow along the trajectory by ~1e3. */
+export const ROLLOUT_GROWTH = 1e3;
