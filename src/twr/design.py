@@ -63,8 +63,13 @@ def slowest_rate_bound(params: RobotParams, k1: float) -> float:
     return 1.0 / math.sqrt(3.0 * (1.0 + params.a) * (k1 - 1.0)) / params.time_scale
 
 
-def design_lfb(params: RobotParams, theta_tilde: float | None = None, *, k1: float | None = None,
-               kv: float = 1.0) -> LFBGains:
+def design_lfb(
+    params: RobotParams,
+    theta_tilde: float | None = None,
+    *,
+    k1: float | None = None,
+    kv: float = 1.0,
+) -> LFBGains:
     """Gains that certify |theta| < theta_tilde (rad) and put the linearised closed loop at a
     triple pole -sigma, the fastest the structure allows (:func:`slowest_rate_bound`).
 
@@ -92,8 +97,9 @@ def paper_scaling_gains(params: RobotParams, theta_tilde: float | None = None) -
         gains = LFBGains.paper_scaling(params, k1, math.exp(log_kd))
         return float(np.max(np.roots(lfb_characteristic_polynomial(params, gains)).real))
 
-    best = minimize_scalar(slowest, bounds=(math.log(1e-4), math.log(1e5)), method="bounded",
-                           options={"xatol": 1e-10})
+    best = minimize_scalar(
+        slowest, bounds=(math.log(1e-4), math.log(1e5)), method="bounded", options={"xatol": 1e-10}
+    )
     return LFBGains.paper_scaling(params, k1, math.exp(best.x))
 
 
@@ -138,8 +144,13 @@ def slowest_rate(params: RobotParams, gains: LFBGains) -> float:
     return float(-np.max(lfb_poles(params, gains).real))
 
 
-def tradeoff_curve(params: RobotParams, theta_tilde_deg, *, margin_deg: float = 1.0,
-                   reference_pitch_deg: float = 28.0) -> dict:
+def tradeoff_curve(
+    params: RobotParams,
+    theta_tilde_deg,
+    *,
+    margin_deg: float = 1.0,
+    reference_pitch_deg: float = 28.0,
+) -> dict:
     """What a certified tilt costs, for each theta_tilde (degrees, in (0, 90)).
 
     Returns arrays keyed by name: ``k1``; ``rate_bound_per_s`` (:func:`slowest_rate_bound`,
@@ -153,9 +164,18 @@ def tradeoff_curve(params: RobotParams, theta_tilde_deg, *, margin_deg: float = 
     from .model import holding_torque
 
     tt = np.asarray(theta_tilde_deg, dtype=float)
-    out = {k: np.empty_like(tt) for k in ("k1", "rate_bound_per_s", "rate_paper_scaling_per_s",
-                                          "settling_bound_s", "initial_torque_Nm",
-                                          "holding_torque_Nm", "reference_torque_Nm")}
+    out = {
+        k: np.empty_like(tt)
+        for k in (
+            "k1",
+            "rate_bound_per_s",
+            "rate_paper_scaling_per_s",
+            "settling_bound_s",
+            "initial_torque_Nm",
+            "holding_torque_Nm",
+            "reference_torque_Nm",
+        )
+    }
     for i, deg in enumerate(tt):
         rad = math.radians(deg)
         designed = design_lfb(params, rad)
@@ -169,7 +189,8 @@ def tradeoff_curve(params: RobotParams, theta_tilde_deg, *, margin_deg: float = 
         out["holding_torque_Nm"][i] = float(holding_torque(params, theta0))
         ref = math.radians(reference_pitch_deg)
         out["reference_torque_Nm"][i] = (
-            float(ctrl([0.0, 0.0, ref, 0.0]).torque) if ref < theta0 else math.nan)
+            float(ctrl([0.0, 0.0, ref, 0.0]).torque) if ref < theta0 else math.nan
+        )
     out["theta_tilde_deg"] = tt
     out["theta0_deg"] = np.maximum(tt - margin_deg, 0.5 * tt)
     return out
