@@ -3,6 +3,8 @@ Every function returns a matplotlib Figure with labelled axes and units."""
 
 from __future__ import annotations
 
+import math
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -76,12 +78,19 @@ def comparison_figure(
 def pair_rows(lf: dict, lq: dict, rows, width: int = 22, col: int = 9) -> list[str]:
     """Monospace table lines ``label  LFB  LQR`` for ``rows`` of (label, metric key, format,
     scale) taken from the two metric dicts."""
-    lines = [f"{'':{width}}{'LFB':>{col}}{'LQR':>{col}}"]
+
+    def cell(value, spec: str) -> str:
+        # a space before each column keeps long words apart; n/a for "did not settle"
+        if isinstance(value, float) and math.isnan(value):
+            return f" {'n/a':>{col - 1}}"
+        return f" {value:>{col - 1}{spec}}"
+
+    lines = [f"{'':{width}}{cell('LFB', '')}{cell('LQR', '')}"]
     for label, key, spec, scale in rows:
         a, b = lf[key], lq[key]
         if scale != 1:
             a, b = a * scale, b * scale
-        lines.append(f"{label:{width}}{a:{col}{spec}}{b:{col}{spec}}")
+        lines.append(f"{label:{width}}{cell(a, spec)}{cell(b, spec)}")
     return lines
 
 
