@@ -399,7 +399,8 @@ def bench_all(quick: bool = False) -> str:
         "deg and theta' in [-2, 2] rad/s, 10 s each, RK4 at 1 ms (10 000 steps), the paper's "
         "LFB law (theta_tilde = 86 deg), no torque limit. Rate = nominal state-steps per "
         "second (trajectories x 10 000 / wall time), the same definition for every engine; "
-        "the median of the runs shown, all ratios from this one run.",
+        "the median of the runs shown, all ratios from this one run. 'Converged' = the member "
+        "completed and is inside Omega_1 at 10 s (certified to converge from there on).",
         "",
         "| engine | trajectories | runs | state-steps/s | converged | vs scalar C |",
         "| --- | ---: | ---: | ---: | ---: | ---: |",
