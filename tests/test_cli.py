@@ -150,7 +150,26 @@ def test_bad_robot_file_is_one_line(tmp_path):
     )
 
 
-@pytest.mark.parametrize("command", ["params", "simulate", "region"])
+ALL_COMMANDS = [
+    "params",
+    "simulate",
+    "region",
+    "experiment",
+    "reproduce",
+    "web",
+    "export-c",
+    "bench",
+]
+
+
+def test_the_command_list_is_complete():
+    from twr.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert sorted(sub.choices) == sorted(ALL_COMMANDS)
+
+
+@pytest.mark.parametrize("command", ALL_COMMANDS)
 def test_every_command_has_help(command):
     proc = subprocess.run(
         [sys.executable, "-m", "twr.cli", command, "--help"], capture_output=True, text=True
