@@ -18,6 +18,13 @@ MODULES = [
     "twr.simulate",
     "twr.metrics",
     "twr.design",
+    "twr.matching",
+    "twr.region",
+    "twr.claims",
+    "twr.report",
+    "twr.batching",
+    "twr.cengine",
+    "twr.experiments",
     "twr.plotting",
 ]
 

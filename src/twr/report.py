@@ -137,8 +137,9 @@ class Progress:
             sys.stderr.flush()
 
 
-def _errata_source() -> str:
-    """docs/errata.md of the source tree, or the copy shipped in the package."""
+def errata_markdown() -> str:
+    """The errata table: docs/errata.md of the source tree, or the copy shipped in the
+    package."""
     root = Path(__file__).resolve().parents[2]
     doc = root / "docs" / "errata.md"
     if doc.is_file():
@@ -147,10 +148,6 @@ def _errata_source() -> str:
         return resources.files("twr").joinpath("errata.md").read_text()
     except (FileNotFoundError, ModuleNotFoundError):
         return "# Errata\n\n(docs/errata.md not found)\n"
-
-
-def errata_markdown() -> str:
-    return _errata_source()
 
 
 # --- markdown to HTML (the small subset the report and the errata use) ---------------------

@@ -159,6 +159,8 @@ def code_version() -> str:
 
 
 def cache_key(name: str, scenario: dict, quick: bool, version: str | None = None) -> str:
+    """Hash of everything an experiment's result depends on: its name, scenario, quick flag
+    and the code version; a rerun with the same key reuses the cached result."""
     text = json.dumps(
         {"name": name, "scenario": scenario, "quick": quick, "code": version or code_version()},
         sort_keys=True,
