@@ -12,7 +12,7 @@ EXPECTED = {
     "C1": ["matching", "lfb", "lqr", "ise_ratio_lfb_over_lqr"],
     "C2": ["designed", "paper"],
     "C3": ["matching", "lfb", "lqr"],
-    "R": ["sweeps", "grid"],
+    "R": ["sweeps", "grid", "tilt_sweep"],
     "T": ["max_recovered_lfb_deg", "max_recovered_lqr_deg", "holding_torque_85deg_Nm"],
     "S": ["levels", "roa", "counterexample", "tradeoff"],
 }
@@ -57,6 +57,17 @@ def test_e1_reports_the_slow_certified_design(results):
     assert m["settling_lower_bound_s"] > 10.0
     assert m["designed"]["initial_torque_Nm"] > 2000.0
     assert math.isfinite(m["designed"]["peak_speed_m_s"])
+
+
+def test_mass_robustness_shrinks_as_the_certified_tilt_grows(results):
+    """The tilt sweep of R: the design for 30 degrees keeps the whole 50-100 kg range locally
+    stable, the one certifying the paper's 85 degree start (86) none of it."""
+    _, res = results
+    rows = {row["theta_tilde_deg"]: row for row in res["R"].metrics["tilt_sweep"]}
+    assert rows[30.0]["stable_fraction_of_range"] == 1.0
+    assert rows[86.0]["stable_fraction_of_range"] == 0.0
+    fractions = [rows[t]["stable_fraction_of_range"] for t in sorted(rows)]
+    assert fractions == sorted(fractions, reverse=True)
 
 
 def test_rerun_reuses_the_cache_and_a_changed_scenario_does_not(results):

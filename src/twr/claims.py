@@ -191,6 +191,14 @@ def _robust(param):
             f"{r['not_failed_fraction']:.0%} did not fall, {r['converged_fraction']:.0%} "
             f"converged within {m['R']['t_final_s']:g} s"
         )
+        tilts = m["R"].get("tilt_sweep", [])
+        robust = [row["theta_tilde_deg"] for row in tilts if row["stable_fraction_of_range"] == 1]
+        if param == "M" and tilts:
+            measured += (
+                f"; designs certifying θ̃ ≤ {max(robust):g}° stay stable over the whole range"
+                if robust
+                else "; no design of the tilt sweep stays stable over the whole range"
+            )
         if r["locally_stable_fraction"] == 1.0 and r["not_failed_fraction"] == 1.0:
             return measured, HOLDS
         return measured, PARTLY if r["not_failed_fraction"] >= 0.5 else FAILS

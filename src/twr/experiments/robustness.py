@@ -88,6 +88,27 @@ def _plot(result: ExperimentResult):
             "boundary (rate 0), red = unstable.",
         )
     )
+    fig, ax = plt.subplots(figsize=(7.5, 4.4), constrained_layout=True)
+    masses = a["tilt_sweep_mass"]
+    for row, rate in zip(m["tilt_sweep"], a["tilt_sweep_rate"], strict=True):
+        ax.plot(masses, rate, label=f"θ̃ = {row['theta_tilde_deg']:g}°")
+    ax.axhline(0, color="0.3", lw=0.8)
+    ax.axvspan(50, masses[-1], color="0.9", zorder=0, label="paper's range")
+    ax.set_yscale("symlog", linthresh=1e-3)
+    ax.set_xlabel("body mass M of the plant (kg)")
+    ax.set_ylabel("slowest closed-loop decay rate (1/s)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", ncol=2)
+    ax.set_title("R: mass robustness of the nominal design against its certified tilt")
+    figs.append(
+        (
+            "r_tilt_sweep.png",
+            fig,
+            "Each line is the design for one certified tilt θ̃ (designed on M = 43 kg), run on "
+            "heavier plants; below 0 the upright is unstable. A large certified tilt buys the "
+            "85° start at the price of robustness to the mass.",
+        )
+    )
     return figs
 
 
@@ -178,4 +199,32 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
         metrics[f"map_{xk}_{yk}_stable_fraction"] = float(
             np.mean(arrays[f"map_{xk}_{yk}_rate"] > 0)
         )
+    metrics["tilt_sweep"], arrays["tilt_sweep_mass"], arrays["tilt_sweep_rate"] = _tilt_sweep(
+        params, scenario["lfb"]["gains"], scenario["tilt_sweep"], rg["M"]
+    )
     return ExperimentResult("R", metrics, arrays)
+
+
+def _tilt_sweep(params, gains: str, sweep: dict, mass_range):
+    """Mass robustness against the certified tilt of the design: for each theta_tilde, the
+    slowest closed-loop rate of the nominal design on plants with M over [nominal, upper end
+    of the paper's range], the largest M up to which it stays locally stable, and the
+    fraction of the paper's range that is stable."""
+    masses = np.linspace(params.M, mass_range[1], sweep["n_mass"])
+    in_range = masses >= mass_range[0]
+    rows, rates = [], []
+    for tt in sweep["theta_tilde_deg"]:
+        ctrl = lfb_controller(params, tt, gains)
+        rate = np.array([_slowest_rate(params.replace(M=float(M)), ctrl) for M in masses])
+        unstable = np.nonzero(rate <= 0)[0]
+        # the last stable mass of the grid before the first unstable one (the grid's resolution)
+        max_stable = float(masses[unstable[0] - 1]) if unstable.size else float(masses[-1])
+        rows.append(
+            {
+                "theta_tilde_deg": float(tt),
+                "max_stable_mass_kg": max_stable if not unstable.size or unstable[0] else None,
+                "stable_fraction_of_range": float(np.mean(rate[in_range] > 0)),
+            }
+        )
+        rates.append(rate)
+    return rows, masses, np.array(rates)
