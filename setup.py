@@ -1,6 +1,28 @@
-"""Build hook of the C extension (metadata live in pyproject.toml): cffi compiles libtwr
-from csrc/ into ``twr._libtwr`` during ``pip install``."""
+"""Build hooks (metadata live in pyproject.toml): cffi compiles libtwr from csrc/ into
+``twr._libtwr`` during ``pip install``, and a wheel also carries the library's sources (for
+``twr export-c``) and the errata table (for the report) under ``twr/_shipped``."""
+
+import shutil
+from pathlib import Path
 
 from setuptools import setup
+from setuptools.command.build_py import build_py
 
-setup(cffi_modules=["tools/libtwr_cffi.py:ffibuilder"])
+ROOT = Path(__file__).resolve().parent
+
+
+class BuildPyWithShipped(build_py):
+    """build_py that copies csrc/include, csrc/src and docs/errata.md into the package."""
+
+    def run(self):
+        super().run()
+        target = Path(self.build_lib) / "twr" / "_shipped"
+        for part in ("include", "src"):
+            shutil.copytree(ROOT / "csrc" / part, target / "csrc" / part, dirs_exist_ok=True)
+        shutil.copy2(ROOT / "docs" / "errata.md", target / "errata.md")
+
+
+setup(
+    cffi_modules=["tools/libtwr_cffi.py:ffibuilder"],
+    cmdclass={"build_py": BuildPyWithShipped},
+)

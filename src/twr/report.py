@@ -145,7 +145,7 @@ def errata_markdown() -> str:
     if doc.is_file():
         return doc.read_text()
     try:
-        return resources.files("twr").joinpath("errata.md").read_text()
+        return resources.files("twr").joinpath("_shipped", "errata.md").read_text()
     except (FileNotFoundError, ModuleNotFoundError):
         return "# Errata\n\n(docs/errata.md not found)\n"
 

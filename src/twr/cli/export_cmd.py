@@ -29,14 +29,16 @@ CONTROLLER_SOURCES = ("params.c", "status.c", "lfb.c", "lqr.c", "twr_internal.h"
 
 
 def csrc_dir() -> Path:
-    """The C sources of libtwr (csrc/ of the source tree the package runs from)."""
-    here = Path(__file__).resolve().parents[3] / "csrc"
-    if not (here / "include" / "twr" / "twr.h").is_file():
-        raise CliError(
-            f"the C sources of libtwr are not at {here}; run from a source checkout "
-            "(pip install -e .)"
-        )
-    return here
+    """The C sources of libtwr: csrc/ of the source tree the package runs from (an editable
+    install), else the copy a wheel ships under twr/_shipped/csrc."""
+    package = Path(__file__).resolve().parents[1]
+    for here in (package.parents[1] / "csrc", package / "_shipped" / "csrc"):
+        if (here / "include" / "twr" / "twr.h").is_file():
+            return here
+    raise CliError(
+        "the C sources of libtwr are neither in a source checkout nor shipped with this "
+        "install; reinstall from the source tree (pip install .)"
+    )
 
 
 def _num(x: float) -> str:
