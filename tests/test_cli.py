@@ -67,6 +67,27 @@ def test_simulate_writes_trajectory_figure_and_metrics(capsys, tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "completed"
 
 
+def test_simulate_with_noise_and_delay(capsys):
+    args = [
+        "simulate",
+        "--controller",
+        "lqr",
+        "--q",
+        "1,10000,1",
+        "--pitch0",
+        "10",
+        "--control-period",
+        "0.01",
+        "--t-final",
+        "3",
+        "--json",
+    ]
+    code, out, _ = run_cli(capsys, *args, "--delay", "6")
+    assert code == 0 and json.loads(out)["status"] == "fell"
+    code, out, _ = run_cli(capsys, *args, "--noise", "0.05,0.5,5", "--seed", "3")
+    assert code == 0 and json.loads(out)["status"] == "completed"
+
+
 def test_simulate_lfb_table(capsys):
     code, out, _ = run_cli(
         capsys,
@@ -125,6 +146,14 @@ def test_region_json_certifies_85_degrees_with_the_default_gains(capsys):
         ),
         (["region", "--k1", "3", "--theta-tilde", "40"], "give --k1 or --theta-tilde, not both"),
         (["params", "--preset", "segway"], "--preset: invalid choice"),
+        (
+            ["simulate", "--controller", "lfb", "--pitch0", "5", "--delay", "2"],
+            "--noise and --delay need a sampled controller",
+        ),
+        (
+            ["simulate", "--controller", "lfb", "--pitch0", "5", "--noise", "1,2"],
+            "--noise: must be three numbers V,P,R >= 0",
+        ),
     ],
 )
 def test_bad_input_is_one_line_with_exit_code_2(args, needle):

@@ -24,6 +24,7 @@ MODULES = [
     "twr.report",
     "twr.batching",
     "twr.cengine",
+    "twr.sensing",
     "twr.experiments",
     "twr.plotting",
 ]

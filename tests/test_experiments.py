@@ -15,6 +15,7 @@ EXPECTED = {
     "R": ["sweeps", "grid", "tilt_sweep"],
     "T": ["max_recovered_lfb_deg", "max_recovered_lqr_deg", "holding_torque_85deg_Nm"],
     "S": ["levels", "roa", "counterexample", "tradeoff"],
+    "N": ["max_tolerated_delay_ms", "noise", "delay_ms"],
 }
 
 

@@ -373,7 +373,8 @@ def write_report(
             continue
         r = results[name]
         exp = get(name)
-        section = [f"## {name}: {exp.title} (paper {exp.paper})", ""]
+        where = exp.paper if exp.paper.startswith("beyond") else f"paper: {exp.paper}"
+        section = [f"## {name}: {exp.title} ({where})", ""]
         if progress:
             progress.note(f"figures of {name}")
         figs = exp.plot(r)

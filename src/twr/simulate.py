@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from enum import IntEnum
 from pathlib import Path
 
@@ -25,6 +25,7 @@ import numpy as np
 from .controllers.base import Controller, ControlStatus
 from .model import STATE_SIZE, THETA, THETADOT, XDOT, X, dynamics
 from .params import RobotParams
+from .sensing import DelayLine, SensorModel
 
 __all__ = ["SimStatus", "Trajectory", "simulate", "STATUS_MESSAGES", "load_npz", "METHODS"]
 
@@ -110,6 +111,11 @@ class Trajectory:
             end_time=float(self.end_time[i]),
             meta=self.meta,
         )
+
+    @property
+    def V1(self):
+        """The LFB's V1 along the trajectory (the same array as :attr:`lyapunov`)."""
+        return self.lyapunov
 
     # Named views of the state columns.
     @property
@@ -218,6 +224,7 @@ def simulate(
     speed_ref: float = 0.0,
     torque_limit: float | None = None,
     control_period: float | None = None,
+    sensor: SensorModel | None = None,
     method: str = "rk4",
     engine: str = "auto",
     threads: int = 1,
@@ -247,6 +254,9 @@ def simulate(
     control_period : float, optional
         Period of a sampled controller with zero-order hold, s, a multiple of ``dt``; None
         evaluates the law continuously (at every RK4 stage).
+    sensor : SensorModel, optional
+        Measurement noise and transport delay of the sampled controller
+        (:mod:`twr.sensing`); needs ``control_period``. Runs on the numpy engine.
     method : {"rk4", "reference"}
         Fixed-step RK4, or scipy DOP853 with ``rtol``/``atol`` (output on the same grid).
     engine : {"auto", "numpy", "c"}
@@ -290,6 +300,11 @@ def simulate(
                 f"control_period must be a positive multiple of dt = {dt} s; got {control_period}"
             )
 
+    if sensor is not None and hold_steps is None:
+        raise ValueError("sensor needs a sampled controller: give control_period (s)")
+    if sensor is not None and not isinstance(sensor, SensorModel):
+        raise ValueError(f"sensor must be a twr.sensing.SensorModel; got {sensor!r}")
+
     x0 = np.asarray(initial_state, dtype=float)
     single = x0.ndim == 1
     x0 = np.atleast_2d(x0)
@@ -306,16 +321,23 @@ def simulate(
         hold_steps=hold_steps,
         fall_angle=fall_angle,
     )
+    if sensor is not None:
+        n_instants = n_steps // hold_steps + 1
+        feedback = dict(noise=sensor.noise(x0.shape[0], n_instants), delay=sensor.delay_periods)
+    else:
+        feedback = None
     if method == "rk4":
-        engine = _resolve_engine(engine, controller)
+        engine = _resolve_engine(engine, controller, feedback is not None)
         if engine == "c":
             from . import cengine
 
             result = cengine.rk4_batch(x0, dt, n_steps, record_every, threads=threads, **settings)
         else:
-            result = _rk4_batch(x0, dt, n_steps, record_every, **settings)
+            result = _rk4_batch(x0, dt, n_steps, record_every, feedback=feedback, **settings)
     else:
-        result = _reference_batch(x0, dt, n_steps, record_every, rtol=rtol, atol=atol, **settings)
+        result = _reference_batch(
+            x0, dt, n_steps, record_every, rtol=rtol, atol=atol, feedback=feedback, **settings
+        )
     t, states, torques, saturated, status, end_time = result
 
     with np.errstate(invalid="ignore", over="ignore"):
@@ -334,6 +356,7 @@ def simulate(
         speed_ref=float(speed_ref),
         torque_limit=torque_limit,
         control_period=control_period,
+        sensor=None if sensor is None else asdict(sensor),
         fall_angle=fall_angle,
         params=params.to_dict(),
     )
@@ -351,12 +374,16 @@ def simulate(
     return traj[0] if single else traj
 
 
-def _resolve_engine(engine: str, controller) -> str:
-    """The fixed-step engine to run: "auto" picks C when it implements the controller."""
+def _resolve_engine(engine: str, controller, with_sensor: bool = False) -> str:
+    """The fixed-step engine to run: "auto" picks C when it implements the controller (and
+    the loop has no sensor model, which only the numpy engine implements)."""
     from . import cengine
 
     if engine == "auto":
-        return "c" if cengine.available() and cengine.supports(controller) else "numpy"
+        usable = cengine.available() and cengine.supports(controller) and not with_sensor
+        return "c" if usable else "numpy"
+    if engine == "c" and with_sensor:
+        raise ValueError("engine='c' has no sensor model (noise, delay); use engine='numpy'")
     if engine == "c" and not cengine.supports(controller):
         raise ValueError(
             f"engine='c' implements LFBController and LQRController only; got "
@@ -385,6 +412,7 @@ def _rk4_batch(
     torque_limit,
     hold_steps,
     fall_angle,
+    feedback=None,
 ):
     n = x0.shape[0]
     n_rec = n_steps // record_every + 1
@@ -406,6 +434,9 @@ def _rk4_batch(
         return dynamics(params, state, torque)
 
     held = None
+    if feedback is not None:
+        idle = (np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int8))
+        delay_line = DelayLine(feedback["delay"], idle)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         start = _terminal_status(x, fall_angle)
         for k in range(n_steps + 1):
@@ -413,8 +444,13 @@ def _rk4_batch(
                 status[start != 0] = start[start != 0]
                 end_step[start != 0] = 0
                 alive &= start == 0
-            if hold_steps is None or k % hold_steps == 0:
+            if hold_steps is None:
                 held = control(x)
+            elif k % hold_steps == 0:
+                if feedback is None:
+                    held = control(x)
+                else:  # the law sees a noisy sample; its torque arrives `delay` periods later
+                    held = delay_line.push(control(x + feedback["noise"][:, k // hold_steps]))
             torque, sat, ctrl_status = held
             singular = alive & (ctrl_status != ControlStatus.OK)
             if np.any(singular):
@@ -481,6 +517,7 @@ def _reference_batch(
     fall_angle,
     rtol,
     atol,
+    feedback=None,
 ):
     from scipy.integrate import solve_ivp  # only the reference needs scipy
 
@@ -520,6 +557,8 @@ def _reference_batch(
         code = int(_terminal_status(y[None, :], fall_angle)[0])
         t0 = 0.0
         ts, ys, held_torque, held_sat = [], [], [], []
+        if feedback is not None:
+            delay_line = DelayLine(feedback["delay"], (0.0, False, int(ControlStatus.OK)))
         for seg in range(n_segments):
             if code != SimStatus.COMPLETED:
                 break
@@ -529,7 +568,10 @@ def _reference_batch(
                 def rhs(_t, s):
                     return dynamics(params, s, law(s)[0])
             else:
-                held, sat, ctrl = law(y)
+                if feedback is None:
+                    held, sat, ctrl = law(y)
+                else:
+                    held, sat, ctrl = delay_line.push(law(y + feedback["noise"][i, seg]))
                 if ctrl != ControlStatus.OK:
                     code = (
                         SimStatus.SINGULAR

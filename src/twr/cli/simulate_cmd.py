@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 from pathlib import Path
 
 from ..metrics import summary
 from ..plotting import plot_transient
+from ..sensing import SensorModel
 from ..simulate import simulate
 from .common import (
+    CliError,
     add_lfb_options,
     add_lqr_options,
     add_robot_options,
@@ -83,12 +86,51 @@ def add_run_options(p) -> None:
         metavar="S",
         help="sampled control with zero-order hold, a multiple of --dt (default: continuous)",
     )
+    g = p.add_argument_group("feedback path of a sampled controller (needs --control-period)")
+    g.add_argument(
+        "--noise",
+        type=_noise,
+        default=None,
+        metavar="V,P,R",
+        help="std of white measurement noise on speed (m/s), pitch (deg), pitch rate (deg/s)",
+    )
+    g.add_argument(
+        "--delay",
+        type=number(0, 1000, unit="control periods", low_open=False, integer=True),
+        default=0,
+        metavar="N",
+        help="transport delay from measurement to torque, in control periods (default 0)",
+    )
+    g.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
     p.add_argument(
         "--method",
         choices=("rk4", "reference"),
         default="rk4",
         help="fixed-step RK4 (default) or the adaptive DOP853 reference",
     )
+
+
+def _noise(text: str):
+    try:
+        v, p, r = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be three numbers V,P,R >= 0 (m/s, deg, deg/s); got {text!r}"
+        ) from None
+    if not all(math.isfinite(x) and x >= 0 for x in (v, p, r)):
+        raise argparse.ArgumentTypeError(
+            f"must be three numbers V,P,R >= 0 (m/s, deg, deg/s); got {text!r}"
+        )
+    return (0.0, v, math.radians(p), math.radians(r))
+
+
+def sensor_from_args(args):
+    """The SensorModel of --noise/--delay/--seed, or None for an ideal feedback path."""
+    if args.noise is None and args.delay == 0:
+        return None
+    if args.control_period is None:
+        raise CliError("--noise and --delay need a sampled controller: give --control-period")
+    return SensorModel(noise_std=args.noise or (0.0,) * 4, delay_periods=args.delay, seed=args.seed)
 
 
 def register(sub) -> None:
@@ -131,6 +173,7 @@ def run(args) -> int:
         speed_ref=args.speed_ref,
         torque_limit=args.torque_limit,
         control_period=args.control_period,
+        sensor=sensor_from_args(args),
         method=args.method,
     )
     metrics = summary(traj)

@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 #: Experiment names in report order (paper figure order).
-ORDER = ("E1", "C1", "C2", "C3", "R", "T", "S")
+ORDER = ("E1", "C1", "C2", "C3", "R", "T", "S", "N")
 _MODULES = {
     "E1": "e1",
     "C1": "comparisons",
@@ -50,6 +50,7 @@ _MODULES = {
     "R": "robustness",
     "T": "torque",
     "S": "stability",
+    "N": "feedback",
 }
 
 

@@ -81,7 +81,7 @@ def _plot(result: ExperimentResult):
 
 
 @register(
-    "T", "Torque limits and motor sizing", "not in the paper (needed to judge Fig. 3-6)", _plot
+    "T", "Torque limits and motor sizing", "beyond the paper, needed to judge Figs. 3-6", _plot
 )
 def run(scenario: dict, quick: bool) -> ExperimentResult:
     params = robot(scenario)
