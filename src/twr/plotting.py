@@ -16,12 +16,15 @@ from .simulate import Trajectory  # noqa: E402
 __all__ = ["plot_transient", "use_symlog_if_wide"]
 
 
-def use_symlog_if_wide(ax, values, decades: float = 2.0) -> None:
-    """Switch an axis to symlog when |values| span more than ``decades`` decades."""
+def use_symlog_if_wide(ax, values, decades: float = 1.5) -> None:
+    """Switch an axis to symlog when the nonzero |values| span more than ``decades`` decades
+    (largest against the 10th percentile). The linear band around zero is the power of ten
+    three decades below the largest value, so its tick labels stay apart."""
     v = np.abs(np.asarray(values, dtype=float))
     v = v[np.isfinite(v) & (v > 0)]
-    if v.size and np.log10(v.max() / max(np.percentile(v, 50), 1e-12)) > decades:
-        ax.set_yscale("symlog", linthresh=max(float(np.percentile(v, 50)), 1e-6))
+    if v.size and np.log10(v.max() / max(np.percentile(v, 10), 1e-12)) > decades:
+        linthresh = 10.0 ** np.floor(np.log10(max(float(v.max()) / 1e3, 1e-6)))
+        ax.set_yscale("symlog", linthresh=linthresh)
 
 
 def plot_transient(

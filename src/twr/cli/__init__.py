@@ -4,6 +4,7 @@ function; add new ones to :data:`COMMANDS`."""
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 from .common import CliError, OneLineParser
@@ -50,6 +51,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # validation errors of the library name the field and range
         print(f"twr {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (twr ... | head): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -13,15 +13,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-__all__ = ["comparison_figure", "symlog_if_wide", "pair_rows", "info_panel"]
+from ..plotting import use_symlog_if_wide  # noqa: E402
 
-
-def symlog_if_wide(ax, values, decades: float = 1.5) -> None:
-    """Use a symlog y axis when the nonzero |values| span more than ``decades`` decades."""
-    v = np.abs(np.asarray(values, dtype=float))
-    v = v[np.isfinite(v) & (v > 0)]
-    if v.size and np.log10(v.max() / max(np.percentile(v, 10), 1e-12)) > decades:
-        ax.set_yscale("symlog", linthresh=max(float(v.max()) / 1e3, 1e-6))
+__all__ = ["comparison_figure", "pair_rows", "info_panel"]
 
 
 def comparison_figure(
@@ -53,7 +47,7 @@ def comparison_figure(
             ax.plot(t, y, styles[i % 4], lw=1.4, label=label)
             every.append(y)
         if key in ("torque_Nm", "speed_m_s"):
-            symlog_if_wide(ax, np.concatenate(every))
+            use_symlog_if_wide(ax, np.concatenate(every))
         if key == "speed_m_s" and speed_ref is not None:
             ax.axhline(speed_ref, color="0.3", lw=0.8, ls=":", label=f"reference {speed_ref:g} m/s")
         if key == "torque_Nm" and torque_limit is not None:
