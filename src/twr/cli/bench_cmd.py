@@ -35,9 +35,10 @@ __all__ = ["register", "roa_states", "run_roa", "ENGINES", "m4_cycle_estimate"]
 
 ENGINES = ("c", "numpy", "scipy", "scipy-tight", "control", "scalar-c")
 NOTE = (
-    "Note: the two cores of this machine are shared with other work, so rates vary between "
-    "runs by 10-20 %; the 5x and 1.7x targets are met with small margins (an earlier run "
-    "the same day measured 6.8x and 1.98x). The scalar baseline calls the library's "
+    "Note: the machine's cores may be shared with other work, so rates vary between runs "
+    "by 10-20 % (the load average above tells how busy it was); the 1-thread/scalar and "
+    "2-thread/1-thread ratios have the smallest margins over their targets (5x, 1.7x) and "
+    "are the first to drop below them on a busy machine. The scalar baseline calls the library's "
     "out-of-line law and plant per stage, with the same polynomial sin/cos; the batch "
     "gains from 8 SIMD lanes, one sin/cos per stage shared by law and plant, and lanes "
     "refilled as members end."
