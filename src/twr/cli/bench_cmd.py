@@ -18,6 +18,7 @@ import re
 import shutil
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -363,15 +364,29 @@ def bench_all(quick: bool = False) -> str:
     n_c, n_scalar, n_numpy = int(10000 * scale), int(1000 * scale), int(1000 * scale)
     n_scipy, n_control = max(2, int(12 * scale)), max(2, int(4 * scale))
     machine = _machine()
-    rows = {
-        "c1": _median_runs("c", n_c, 1),
-        "c2": _median_runs("c", n_c, 2),
-        "scalar": _median_runs("scalar-c", n_scalar, 1),
-        "numpy": _median_runs("numpy", n_numpy, 1, runs=3),
-        "scipy": _median_runs("scipy", n_scipy, 1, runs=1),
-        "scipy_tight": _median_runs("scipy-tight", n_scipy, 1, runs=1),
-        "control": _median_runs("control", n_control, 1, runs=1),
+    plan = {
+        "c1": ("c", n_c, 1, 3),
+        "c2": ("c", n_c, 2, 3),
+        "scalar": ("scalar-c", n_scalar, 1, 3),
+        "numpy": ("numpy", n_numpy, 1, 3),
+        "scipy": ("scipy", n_scipy, 1, 1),
+        "scipy_tight": ("scipy-tight", n_scipy, 1, 1),
+        "control": ("control", n_control, 1, 1),
     }
+    rows = {}
+    for i, (key, (engine, n, threads, runs)) in enumerate(plan.items(), start=1):
+        print(
+            f"bench {i}/{len(plan) + 1}: {engine}, {n} trajectories, {threads} thread(s), "
+            f"{runs} run(s)",
+            file=sys.stderr,
+            flush=True,
+        )
+        rows[key] = _median_runs(engine, n, threads, runs=runs)
+    print(
+        f"bench {len(plan) + 1}/{len(plan) + 1}: one long trajectory, law costs, accuracy",
+        file=sys.stderr,
+        flush=True,
+    )
     # One long trajectory from Python (full output at every step) against the scalar loop.
     long_t = 20.0 if quick else 100.0
     times = []
