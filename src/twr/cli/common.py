@@ -23,6 +23,7 @@ __all__ = [
     "add_lfb_options",
     "lfb_from_args",
     "add_lqr_options",
+    "add_start_options",
     "lqr_from_args",
     "print_json",
     "jsonable",
@@ -151,6 +152,33 @@ def _triple(text: str):
     if len(values) != 3 or not all(math.isfinite(v) and v >= 0 for v in values):
         raise argparse.ArgumentTypeError(f"must be three numbers Q1,Q2,Q3 >= 0; got {text!r}")
     return tuple(values)
+
+
+def add_start_options(p: argparse.ArgumentParser, *, pitch_required: bool, pitch_help: str):
+    """The initial state and speed reference: --pitch0, --pitch-rate0 (degrees) and
+    --speed-ref (m/s), with the same ranges in every command."""
+    p.add_argument(
+        "--pitch0",
+        type=number(-90, 90, unit="deg"),
+        required=pitch_required,
+        default=None,
+        metavar="DEG",
+        help=pitch_help,
+    )
+    p.add_argument(
+        "--pitch-rate0",
+        type=number(unit="deg/s"),
+        default=0.0,
+        metavar="DEG/S",
+        help="initial pitch rate, deg/s (default 0)",
+    )
+    p.add_argument(
+        "--speed-ref",
+        type=number(-50, 50, unit="m/s"),
+        default=0.0,
+        metavar="M/S",
+        help="speed reference, m/s (default 0)",
+    )
 
 
 def add_lqr_options(parser: argparse.ArgumentParser) -> None:

@@ -8,6 +8,7 @@ from ..controllers.lfb import omega0_level
 from .common import (
     add_lfb_options,
     add_robot_options,
+    add_start_options,
     lfb_from_args,
     number,
     print_json,
@@ -24,14 +25,7 @@ def register(sub) -> None:
     )
     add_robot_options(p)
     add_lfb_options(p)
-    p.add_argument(
-        "--pitch0",
-        type=number(-90, 90, unit="deg"),
-        default=None,
-        metavar="DEG",
-        help="initial pitch to test, degrees",
-    )
-    p.add_argument("--pitch-rate0", type=number(unit="deg/s"), default=0.0, metavar="DEG/S")
+    add_start_options(p, pitch_required=False, pitch_help="initial pitch to test, degrees")
     p.add_argument(
         "--speed0",
         type=number(unit="m/s"),
@@ -39,7 +33,6 @@ def register(sub) -> None:
         metavar="M/S",
         help="initial speed, m/s (default 0)",
     )
-    p.add_argument("--speed-ref", type=number(-50, 50, unit="m/s"), default=0.0, metavar="M/S")
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
     p.set_defaults(run=run)
 

@@ -15,6 +15,7 @@ from .common import (
     add_lfb_options,
     add_lqr_options,
     add_robot_options,
+    add_start_options,
     lfb_from_args,
     lqr_from_args,
     number,
@@ -37,27 +38,7 @@ METRIC_LABELS = {
 
 
 def add_run_options(p) -> None:
-    p.add_argument(
-        "--pitch0",
-        type=number(-90, 90, unit="deg"),
-        required=True,
-        metavar="DEG",
-        help="initial pitch from the upright, degrees",
-    )
-    p.add_argument(
-        "--pitch-rate0",
-        type=number(unit="deg/s"),
-        default=0.0,
-        metavar="DEG/S",
-        help="initial pitch rate, deg/s (default 0)",
-    )
-    p.add_argument(
-        "--speed-ref",
-        type=number(-50, 50, unit="m/s"),
-        default=0.0,
-        metavar="M/S",
-        help="speed reference, m/s (default 0)",
-    )
+    add_start_options(p, pitch_required=True, pitch_help="initial pitch from the upright, degrees")
     p.add_argument(
         "--t-final",
         type=number(0, 1e4, unit="s", high_open=False),
