@@ -136,7 +136,7 @@ def test_region_json_certifies_85_degrees_with_the_gains_for_86(capsys):
         (["simulate", "--controller", "pid", "--pitch0", "5"], "--controller: invalid choice"),
         (
             ["simulate", "--controller", "lfb", "--pitch0", "5", "--k1", "0.5"],
-            "--k1: must be in (1, inf)",
+            "--k1 must be greater than 1.001",
         ),
         (
             ["simulate", "--controller", "lqr", "--pitch0", "5", "--q", "1,2"],

@@ -20,12 +20,22 @@ PARAMS = preset("paper")
 
 @pytest.mark.parametrize(
     ("name", "value"),
-    [("k1", 1.0), ("k1", 0.5), ("kd", 0.0), ("kv", -1.0), ("kw", math.nan), ("kd", math.inf)],
+    [("k1", 0.0), ("k1", -1.0), ("kd", 0.0), ("kv", -1.0), ("kw", math.nan), ("kd", math.inf)],
 )
 def test_bad_lfb_gains_name_the_gain(name, value):
     gains = {**dict(k1=10.0, kd=1.0, kv=1.0, kw=1.0), name: value}
     with pytest.raises(ValueError, match=f"^LFB gain {name} must be a finite number"):
         LFBGains(**gains)
+
+
+@pytest.mark.parametrize("k1", [1.0, 0.5])
+def test_the_paper_law_refuses_k1_up_to_one(k1):
+    """k1 <= 1 is a valid gain of the reaction plant's law, not of the paper's."""
+    gains = LFBGains(k1=k1, kd=1.0, kv=1.0, kw=1.0)
+    with pytest.raises(ValueError, match="k1 must be greater than 1.001"):
+        LFBController(PARAMS, gains)
+    with pytest.raises(ValueError, match="the paper's law needs k1 > 1"):
+        gains.theta_tilde
 
 
 def test_singular_guard_gives_a_status_and_a_finite_torque():

@@ -155,8 +155,10 @@ def test_theta_tilde_is_where_P_vanishes_and_k1_for_it_inverts_it():
 
 
 def test_k1_for_a_too_small_tilt_names_the_range():
-    with pytest.raises(ValueError, match=r"theta_tilde of the reaction plant must be in \(78"):
-        L.k1_for_theta_tilde(math.radians(30.0), PARAMS)
+    """Below about 2 degrees P(0) falls within the singularity guard (k1 near k1_min)."""
+    with pytest.raises(ValueError, match=r"theta_tilde of the reaction plant must be in \(2\.13"):
+        L.k1_for_theta_tilde(math.radians(2.0), PARAMS)
+    assert L.k1_for_theta_tilde(math.radians(30.0), PARAMS) < 1.0  # k1 > 1 is not required
 
 
 def test_design_puts_the_polynomial_at_a_triple_pole():

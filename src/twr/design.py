@@ -52,10 +52,10 @@ DEFAULT_THETA_TILDE_DEG = 70.0
 #: shared test vectors are built at it.
 PAPER_THETA_TILDE_DEG = 86.0
 
-#: Default certified tilt of the reaction plant's LFB law, degrees. On that plant k1 > 1
-#: already puts the singularity past 78 degrees for the paper's robot; 89 degrees brings it
-#: back from 30 degrees in about 4.3 s and from 85 degrees in about 4.1 s (numpy RK4 at
-#: 2 ms, the paper's robot).
+#: Default certified tilt of the reaction plant's LFB law, degrees (every robot has a k1 for
+#: it: :func:`twr.controllers.lfb_reaction.k1_for_theta_tilde`); 89 degrees brings the paper's
+#: robot back from 30 degrees in about 4.3 s and from 85 degrees in about 4.1 s (numpy RK4 at
+#: 2 ms).
 DEFAULT_REACTION_THETA_TILDE_DEG = 89.0
 
 

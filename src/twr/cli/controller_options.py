@@ -57,9 +57,14 @@ def add_lfb_options(parser: argparse.ArgumentParser) -> None:
         type=number(0, 180, unit="deg"),
         metavar="DEG",
         help="certified tilt of the preset gains, degrees: in (0, 90) on the paper plant, "
-        "past the robot's k1 = 1 tilt on the reaction plant",
+        "above about 2 on the reaction plant (the robot's range is in the error)",
     )
-    g.add_argument("--k1", type=number(1, math.inf), help="k1 > 1 (overrides the preset)")
+    g.add_argument(
+        "--k1",
+        type=number(0, math.inf),
+        help="k1 (overrides the preset): > 1 on the paper plant, above the robot's k1_min < 1 "
+        "(V0 positive definite) on the reaction plant",
+    )
     g.add_argument("--kd", type=number(0, math.inf), help="kd > 0 (overrides the preset)")
     g.add_argument("--kv", type=number(0, math.inf), help="kv > 0 (overrides the preset)")
     g.add_argument("--kw", type=number(0, math.inf), help="kw > 0 (overrides the preset)")

@@ -63,7 +63,9 @@ class LFBGains:
     Parameters
     ----------
     k1 : float
-        Shape of V0, > 1; sets the certified tilt theta_tilde = arccos(1/sqrt(k1)).
+        Shape of V0, > 0; each law bounds it further: the paper's law needs k1 > 1 (V0
+        positive definite, the certified tilt theta_tilde = arccos(1/sqrt(k1))), the reaction
+        plant's law P(0) > 0 (:func:`twr.controllers.lfb_reaction.k1_lower_bound`, below 1).
     kd : float
         Weight of V0 in V1, > 0.
     kv : float
@@ -79,7 +81,7 @@ class LFBGains:
 
     def __post_init__(self) -> None:
         checks = {
-            "k1": (1.0, "> 1 (k1 > 1 makes V0 positive definite)"),
+            "k1": (0.0, "> 0"),
             "kd": (0.0, "> 0"),
             "kv": (0.0, "> 0"),
             "kw": (0.0, "> 0"),
@@ -104,7 +106,9 @@ class LFBGains:
 
     @property
     def theta_tilde(self) -> float:
-        """Certified tilt bound arccos(1/sqrt(k1)), rad."""
+        """Certified tilt bound arccos(1/sqrt(k1)) of the paper's law, rad (k1 > 1)."""
+        if not self.k1 > 1.0:
+            raise ValueError(f"the paper's law needs k1 > 1 for a certified tilt; k1 = {self.k1}")
         return theta_tilde(self.k1)
 
 

@@ -15,6 +15,12 @@ At rho = 0 every expression is the paper's (corrected) one: n = c, P = k1 c^2 - 
 drift = k1 beta. The law is singular where P = 0, at |theta| = theta_tilde (the root of a
 quadratic in cos theta); for the paper's robot theta_tilde passes 90 degrees once k1 > 1.21.
 The certified tilt is min(theta_tilde, 90 deg): the body is on the floor at 90 degrees.
+
+The design rule (docs/reaction-plant.md, section 5): V0 is positive definite when P(0) > 0,
+that is k1 > k1_min = (1 + a + 2 rho + rho^2 e)/((1+a)(1 + rho e)^2), which is below 1 for
+every rho > 0 (the paper's k1 > 1 is the case rho = 0). On (k1_min, inf) theta_tilde grows
+strictly from 0, so every requested tilt has one k1: the smallest whose singularity lies
+outside the region, k1 = kappa(theta_tilde) of :func:`k1_for_theta_tilde`.
 """
 
 from __future__ import annotations
@@ -42,6 +48,7 @@ __all__ = [
     "V1",
     "Z",
     "law_v",
+    "k1_lower_bound",
     "theta_tilde",
     "certified_tilt",
     "k1_for_theta_tilde",
@@ -120,22 +127,33 @@ def law_v(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float
     return -(gains.kv * z + drift(theta, thetap, gains.k1, params)) / gamma(theta, gains.k1, params)
 
 
+def k1_lower_bound(params: RobotParams) -> float:
+    """k1_min = (1 + a + 2 rho + rho^2 e)/((1+a)(1 + rho e)^2): P(0) = 0 there, so V0 is
+    positive definite (and the law defined at the upright) for k1 > k1_min only. Below 1 for
+    every rho > 0: (1+a)(1 + rho e)^2 - (1 + a + 2 rho + rho^2 e) = rho ((1+a) e - 1)(2 + rho e)."""
+    a, e, rh = groups(params)
+    return (1.0 + a + 2.0 * rh + rh * rh * e) / ((1.0 + a) * (1.0 + rh * e) ** 2)
+
+
 def theta_tilde(k1: float, params: RobotParams) -> float:
-    """Smallest |theta| (rad) where P = 0 and the law is singular; pi if P > 0 everywhere.
+    """Smallest |theta| (rad) where P = 0 and the law is singular; pi if P > 0 everywhere,
+    0 if P(0) <= 0 (k1 at or below :func:`k1_lower_bound`).
 
     (1+a) P is the quadratic A c^2 + B c + C in c = cos theta with A = k1 (1+a),
-    B = 2 rho (k1 (1+a) e - 1), C = k1 (1+a) rho^2 e^2 - (1+a) - rho^2 e; P > 0 at c = 1 for
-    k1 > 1, so theta_tilde = arccos of its larger root.
+    B = 2 rho (k1 (1+a) e - 1), C = k1 (1+a) rho^2 e^2 - (1+a) - rho^2 e, opening upwards; with
+    P > 0 at c = 1, theta_tilde = arccos of its larger root when that root lies in (-1, 1).
     """
     a, e, rh = groups(params)
     qa = k1 * (1.0 + a)
     qb = 2.0 * rh * (k1 * (1.0 + a) * e - 1.0)
     qc = k1 * (1.0 + a) * rh * rh * e * e - (1.0 + a) - rh * rh * e
+    if qa + qb + qc <= 0.0:
+        return 0.0
     disc = qb * qb - 4.0 * qa * qc
     if disc < 0.0:
         return math.pi
     root = (-qb + math.sqrt(disc)) / (2.0 * qa)
-    return math.pi if root <= -1.0 else math.acos(min(root, 1.0))
+    return math.pi if not -1.0 < root < 1.0 else math.acos(root)
 
 
 def certified_tilt(k1: float, params: RobotParams) -> float:
@@ -143,18 +161,35 @@ def certified_tilt(k1: float, params: RobotParams) -> float:
     return min(theta_tilde(k1, params), FALL_ANGLE)
 
 
-def k1_for_theta_tilde(theta_tilde_rad: float, params: RobotParams) -> float:
-    """The k1 whose singularity sits at ``theta_tilde_rad`` (P = 0 there, solved for k1).
+def tilt_range(params: RobotParams, singular_guard: float = DEFAULT_SINGULAR_GUARD):
+    """(low, high), rad: the singularities a design may ask for. Below ``low`` the law's P(0)
+    is within the singularity guard (P(0) = (k1 - k1_min)(1 + rho e)^2); at ``high`` (pi, or
+    arccos(-rho e) when rho e < 1) the factor n = c + rho e of the construction vanishes."""
+    _, e, rh = groups(params)
+    k_low = k1_lower_bound(params) + singular_guard / (1.0 + rh * e) ** 2
+    high = math.pi if rh * e >= 1.0 else math.acos(-rh * e)
+    return theta_tilde(k_low, params), high
 
-    Only angles whose k1 exceeds 1 (what :class:`LFBGains` accepts) are allowed; the error
-    names the range in degrees.
+
+def k1_for_theta_tilde(
+    theta_tilde_rad: float, params: RobotParams, singular_guard: float = DEFAULT_SINGULAR_GUARD
+) -> float:
+    """The k1 whose singularity sits at ``theta_tilde_rad``: P = 0 there, solved for k1,
+
+        kappa(theta) = (1 + a + 2 rho c + rho^2 e)/((1+a)(c + rho e)^2),
+
+    which grows strictly with |theta| while n = c + rho e > 0 (d kappa/d theta = 2 s D/((1+a)
+    n^3)), from k1_min at the upright: every tilt of :func:`tilt_range` has exactly one k1, the
+    smallest that keeps the singularity outside |theta| < theta_tilde. The error names the
+    range in degrees.
     """
     a, e, rh = groups(params)
-    low = math.degrees(theta_tilde(1.0 + 1e-12, params))
-    if not low < math.degrees(theta_tilde_rad) < 180.0:
+    low, high = tilt_range(params, singular_guard)
+    if not low < theta_tilde_rad < high:
         raise ValueError(
-            f"theta_tilde of the reaction plant must be in ({low:.4g}, 180) degrees for this "
-            f"robot (k1 > 1); got {math.degrees(theta_tilde_rad):g}"
+            f"theta_tilde of the reaction plant must be in ({math.degrees(low):.4g}, "
+            f"{math.degrees(high):.4g}) degrees for this robot (closer to 0 the law is singular "
+            f"near upright); got {math.degrees(theta_tilde_rad):g}"
         )
     c = math.cos(theta_tilde_rad)
     return (1.0 + a + 2.0 * rh * c + rh * rh * e) / ((1.0 + a) * (c + rh * e) ** 2)
@@ -203,9 +238,16 @@ def design_lfb_reaction(
     kv kw = sigma/3 and kv kd = 8 sigma p0 / (3 (1+a) (1 + rho e)^2)."""
     if (theta_tilde_rad is None) == (k1 is None):
         raise ValueError("give exactly one of theta_tilde (rad) and k1")
+    a, e, rh = groups(params)
     if k1 is None:
         k1 = k1_for_theta_tilde(theta_tilde_rad, params)
-    a, e, rh = groups(params)
+    else:
+        k_low = k1_lower_bound(params) + DEFAULT_SINGULAR_GUARD / (1.0 + rh * e) ** 2
+        if not (math.isfinite(k1) and k1 > k_low):
+            raise ValueError(
+                f"k1 of the reaction plant's law must be greater than {k_low:.6g} for this "
+                f"robot (P(0) above the singularity guard); got {k1!r}"
+            )
     p0 = (1.0 + a) * float(kinetic_coefficient(0.0, k1, params))
     sigma = 1.0 / math.sqrt(3.0 * p0)
     kd = 8.0 * sigma * p0 / (3.0 * (1.0 + a) * (1.0 + rh * e) ** 2 * kv)
