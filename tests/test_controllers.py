@@ -35,7 +35,7 @@ def test_the_paper_law_refuses_k1_up_to_one(k1):
     with pytest.raises(ValueError, match="k1 must be greater than 1.001"):
         LFBController(PARAMS, gains)
     with pytest.raises(ValueError, match="the paper's law needs k1 > 1"):
-        gains.theta_tilde
+        _ = gains.theta_tilde
 
 
 def test_singular_guard_gives_a_status_and_a_finite_torque():
