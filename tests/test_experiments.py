@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from tolerances import TRIPLE_ROOT
+from tolerances import SAME_FORMULA, TRIPLE_ROOT
 from twr.experiments import ORDER, cache_key, get, load_scenario, run_experiment
 
 EXPECTED = {
@@ -24,6 +24,7 @@ EXPECTED = {
     "N": ["max_tolerated_delay_ms", "noise", "delay_ms"],
     "M": ["starts_deg", "85", "86", "28", "lfb_reaction_gains"],
     "F": ["mu", "engines", "paper_starts", "bound_reaction_largest_start_deg"],
+    "H": ["plant", "supply_voltages_V", "motor_view", "estimators", "stall_current_A"],
 }
 
 
@@ -165,3 +166,25 @@ def test_f_bisection_and_the_bound_inverse():
     for plant in ("paper", "reaction"):
         deg = bound_largest_start(p, plant, 0.5)
         assert mu_lower_bound(p, math.radians(deg), plant) == pytest.approx(0.5, rel=1e-9)
+
+
+def test_the_hobby_robot_recovers_more_with_more_volts_within_its_current(results):
+    """H, through the motors: a larger supply voltage never recovers less (the same law, a
+    wider torque-speed envelope), no motor's current exceeds min(V/R, limit) (the driver's
+    clip; the motor model computes it), the motors never beat ideal torque for an LFB design
+    (whose singularity bounds it), and the Kalman filter keeps every start upright."""
+    m = results[1]["H"].metrics
+    assert m["plant"] == "reaction"
+    volts = m["supply_voltages_V"]
+    assert volts == sorted(volts) and len(volts) >= 2
+    for key, row in m["motor_view"].items():
+        tilts = row["largest_tilt_deg"]
+        assert tilts == sorted(tilts), key
+        assert tilts[-1] > 0, key
+        for cur, stall in zip(row["worst_current_A"], m["stall_current_A"], strict=True):
+            assert not cur > stall * (1 + SAME_FORMULA), key
+            assert stall <= m["current_limit_A"]
+        if key.startswith("lfb_"):
+            certified = m["gains"][key]["theta_tilde_deg"]
+            assert max(tilts) <= row["ideal_largest_tilt_deg"] < certified, key
+    assert all(m["estimators"]["kalman"]["recovered"])

@@ -35,6 +35,7 @@ from .instruments import InstrumentRun, Instruments, Readings
 from .model import linearise
 from .motor import MotorModel
 from .params import RobotParams
+from .plants import PLANTS
 
 __all__ = [
     "Estimator",
@@ -173,8 +174,11 @@ def kalman_design(
     instruments: Instruments,
     torque_std: float,
     motor: MotorModel | None = None,
+    plant: str = "paper",
 ):
-    """The discrete model and steady-state gain of :class:`KalmanFilter`.
+    """The discrete model and steady-state gain of :class:`KalmanFilter`, on the
+    linearisation of ``plant`` (the torque's column differs: the reaction plant's body feels
+    -T).
 
     The input ``u`` is the total torque (N m), or with ``motor`` the driver's voltage (V):
     then the torque is ``2 eta N Kt (V - Ke N w) / R`` with the relative wheel speed ``w =
@@ -185,7 +189,7 @@ def kalman_design(
     (3x3), ``P`` (the prior covariance of the Riccati equation) and ``K`` (the filter gain,
     x_post = x_prior + K (y - C x_prior - D u)).
     """
-    a4, b4 = linearise(params)
+    a4, b4 = linearise(params, plant)
     drive = b4
     if motor is not None:  # the voltage drives the torque, the back-EMF damps the wheel
         per_volt = motor.wheel_torque_per_amp / motor.resistance
@@ -233,16 +237,24 @@ class KalmanFilter(Estimator):
     torque_std : float
         Standard deviation of the torque disturbance held over each control period, N m: how
         far the filter trusts its model (larger: it follows the sensors more).
+    plant : str
+        The plant of its model (a key of :data:`twr.plants.PLANTS`): the firmware's filter
+        is built for the robot's plant.
     """
 
     torque_std: float = 0.1
+    plant: str = "paper"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "torque_std", _positive("torque_std", self.torque_std, "N m"))
+        if self.plant not in PLANTS:
+            raise ValueError(
+                f"Kalman filter plant must be one of {sorted(PLANTS)}; got {self.plant!r}"
+            )
 
     def start(self, params, period, instruments, n, motor=None):
         """The filter of ``n`` members; with ``motor`` its input is the driver's voltage."""
-        design = kalman_design(params, period, instruments, self.torque_std, motor)
+        design = kalman_design(params, period, instruments, self.torque_std, motor, self.plant)
         return _KalmanRun(design, params)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from .motor import MotorModel
 from .simulate import SimStatus, simulate
 
-__all__ = ["winding_current", "RecoveryResult", "largest_recoverable_tilt"]
+__all__ = ["winding_current", "RecoveryResult", "tilt_grid", "recovery", "largest_recoverable_tilt"]
 
 
 def winding_current(torque, motor: MotorModel):
@@ -42,6 +42,34 @@ class RecoveryResult(NamedTuple):
     saturated_fraction: float
 
 
+def tilt_grid(step_deg: float, max_deg: float) -> np.ndarray:
+    """The starting tilts step, 2 step, ... up to ``max_deg``, degrees (validated)."""
+    if not (math.isfinite(step_deg) and 0 < step_deg <= max_deg < 90):
+        raise ValueError(
+            f"step_deg and max_deg must satisfy 0 < step_deg <= max_deg < 90 degrees; got "
+            f"{step_deg!r}, {max_deg!r}"
+        )
+    return np.arange(1, int(max_deg / step_deg) + 1) * step_deg
+
+
+def recovery(traj, tilts, motor: MotorModel | None, upright_deg: float = 1.0) -> RecoveryResult:
+    """Judge a batch ``traj`` whose members started at rest at ``tilts`` (degrees, the
+    :func:`tilt_grid`), in order: the largest tilt up to which every start recovers and what
+    the recovering starts took."""
+    tilts = np.asarray(tilts, dtype=float)
+    step = float(tilts[0])
+    final = np.abs(np.degrees(traj.state[:, -1, 2]))
+    ok = (traj.status == SimStatus.COMPLETED) & (final < upright_deg)
+    count = len(tilts) if ok.all() else int(np.argmin(ok))
+    if count == 0:
+        return RecoveryResult(0.0, step, math.nan, math.nan, math.nan)
+    torque = traj.torque[:count]
+    worst_torque = float(np.nanmax(np.abs(torque)))
+    current = math.nan if motor is None else worst_torque / motor.wheel_torque_per_amp
+    saturated = float(np.mean(traj.saturated[:count][np.isfinite(torque)]))
+    return RecoveryResult(float(tilts[count - 1]), step, current, worst_torque, saturated)
+
+
 def largest_recoverable_tilt(
     *,
     params,
@@ -60,12 +88,7 @@ def largest_recoverable_tilt(
     The worst current is computed with ``motor`` (with ``motor=None`` it is NaN). Further
     keywords go to :func:`twr.simulate` (``torque_limit``, ``instruments``, ...).
     """
-    if not (math.isfinite(step_deg) and 0 < step_deg <= max_deg < 90):
-        raise ValueError(
-            f"step_deg and max_deg must satisfy 0 < step_deg <= max_deg < 90 degrees; got "
-            f"{step_deg!r}, {max_deg!r}"
-        )
-    tilts = np.arange(1, int(max_deg / step_deg) + 1) * step_deg
+    tilts = tilt_grid(step_deg, max_deg)
     starts = np.zeros((len(tilts), 4))
     starts[:, 2] = np.radians(tilts)
     traj = simulate(
@@ -77,13 +100,4 @@ def largest_recoverable_tilt(
         motor=motor,
         **simulate_kwargs,
     )
-    final = np.abs(np.degrees(traj.state[:, -1, 2]))
-    ok = (traj.status == SimStatus.COMPLETED) & (final < upright_deg)
-    count = len(tilts) if ok.all() else int(np.argmin(ok))
-    if count == 0:
-        return RecoveryResult(0.0, step_deg, math.nan, math.nan, math.nan)
-    torque = traj.torque[:count]
-    worst_torque = float(np.nanmax(np.abs(torque)))
-    current = math.nan if motor is None else worst_torque / motor.wheel_torque_per_amp
-    saturated = float(np.mean(traj.saturated[:count][np.isfinite(torque)]))
-    return RecoveryResult(float(tilts[count - 1]), step_deg, current, worst_torque, saturated)
+    return recovery(traj, tilts, motor, upright_deg)

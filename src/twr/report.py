@@ -49,8 +49,8 @@ CHOICES = (
         "Every reproduction of the paper runs on its plant, eqs. 1-2 as printed (`plant = "
         '"paper"` in each scenario file): the wheel torque does not act on the body. On a '
         "real robot the motor pushes back on the body (the reaction plant, "
-        "docs/reaction-plant.md); experiments M and F run both plants, and `twr simulate "
-        "--plant reaction` runs it.",
+        "docs/reaction-plant.md); experiments M and F run both plants, H (the hobby robot) "
+        "runs the reaction plant, and `twr simulate --plant reaction` runs it.",
     ),
     (
         "Speed reference (E1)",

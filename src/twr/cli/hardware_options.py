@@ -9,7 +9,7 @@ from ..cestimator import complementary_header
 from ..estimators import ComplementaryFilter, KalmanFilter
 from ..instruments import INSTRUMENT_PRESETS, load_instruments
 from ..motor import MOTOR_PRESETS, PRESET_MOTORS, load_motor
-from .common import CliError, number
+from .common import CliError, number, plant_from_args
 
 __all__ = [
     "add_hardware_options",
@@ -139,7 +139,8 @@ def hardware_kwargs(args) -> dict:
     kwargs = {"motor": _motor(args)}
     if args.sensors is not None:
         kwargs["instruments"] = replace(_sensors(args), seed=args.seed)
-        kwargs["estimator"] = ESTIMATORS[args.estimator]()
+        kind = ESTIMATORS[args.estimator]  # the Kalman filter's model is of the run's plant
+        kwargs["estimator"] = kind(plant=plant_from_args(args)) if kind is KalmanFilter else kind()
     return kwargs
 
 

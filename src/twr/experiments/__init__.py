@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: Experiment names in report order (paper figure order).
-ORDER = ("E1", "SS", "C1", "C2", "C3", "PF", "R", "T", "S", "N", "M", "F")
+ORDER = ("E1", "SS", "C1", "C2", "C3", "PF", "R", "T", "S", "N", "M", "F", "H")
 _MODULES = {
     "E1": "e1",
     "SS": "settling",
@@ -60,6 +60,7 @@ _MODULES = {
     "N": "feedback",
     "M": "mismatch",
     "F": "friction",
+    "H": "hobby",
 }
 
 
