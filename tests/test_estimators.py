@@ -26,10 +26,11 @@ IMU = replace(INSTRUMENT_PRESETS["mpu6050"], seed=1)
 STARTS = [[0.0, 0.0, math.radians(p), 0.0] for p in (2.0, 5.0, 10.0, 20.0)]
 
 
-def test_the_kalman_gain_is_python_controls_dlqe():
+@pytest.mark.parametrize("plant", ["paper", "reaction"])
+def test_the_kalman_gain_is_python_controls_dlqe(plant):
     """dlqe gives the predictor gain L = A P C' (C P C' + R)^-1 with the prior covariance P;
     the filter's gain K = P C' (C P C' + R)^-1 is its measurement update, so L = A K."""
-    d = kalman_design(HOBBY, PERIOD, IMU, torque_std=0.1)
+    d = kalman_design(HOBBY, PERIOD, IMU, torque_std=0.1, plant=plant)
     L, P, _ = control.dlqe(d["A"], d["G"], d["C"], d["Q"], d["R"])
     scale = np.max(np.abs(P))
     np.testing.assert_allclose(d["P"], P, rtol=0, atol=RICCATI_RESIDUAL * scale)
@@ -77,7 +78,7 @@ def test_the_kalman_filter_balances_the_hobby_robot(motor):
     0.025-0.046 degrees with ideal torque, 0.045-0.086 through the motors)."""
     traj = _balance(KalmanFilter(), motor)
     assert _upright(traj, 0.1)
-    assert traj.meta["estimator"] == {"kind": "KalmanFilter", "torque_std": 0.1}
+    assert traj.meta["estimator"] == {"kind": "KalmanFilter", "torque_std": 0.1, "plant": "paper"}
     assert traj.meta["instruments"]["encoder"]["counts_per_rev"] == 1920
 
 
@@ -104,6 +105,22 @@ def test_the_kalman_filter_knows_the_motor():
     plain = kalman_design(HOBBY, PERIOD, IMU, 0.1)
     per_volt = MOTOR.wheel_torque_per_amp / MOTOR.resistance
     np.testing.assert_allclose(d["B"][:, 0], per_volt * plain["B"][:, 0], rtol=0.05)
+
+
+def test_the_kalman_model_is_of_its_plant():
+    """On the reaction plant the body feels -T: the torque's column of the model is the
+    reaction plant's linearisation, and a plant the package does not know is refused."""
+    from twr.model import linearise
+
+    for plant in ("paper", "reaction"):
+        a, b = linearise(HOBBY, plant)
+        d = kalman_design(HOBBY, PERIOD, IMU, 0.1, plant=plant)
+        np.testing.assert_allclose(d["D"][1, 0], b[1, 0] + 0.1 * b[3, 0])
+        start = KalmanFilter(plant=plant).start(HOBBY, PERIOD, IMU, 1)
+        np.testing.assert_array_equal(start.d["B"], d["B"])
+    assert linearise(HOBBY, "reaction")[1][3, 0] != linearise(HOBBY)[1][3, 0]
+    with pytest.raises(ValueError, match="Kalman filter plant must be one of"):
+        KalmanFilter(plant="floor")
 
 
 def test_the_uncompensated_complementary_filter_lets_the_robot_fall():
