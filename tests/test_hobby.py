@@ -54,3 +54,26 @@ def test_the_motors_speed_limit_makes_a_fast_design_fall():
     assert ideal.status == SimStatus.COMPLETED
     assert np.nanmax(np.abs(ideal.state[:, 1])) > MOTOR.no_load_speed * HOBBY.r
     assert _run(86.0, 5.0, MOTOR).status == SimStatus.FELL
+
+
+def test_a_hobby_robot_file_on_the_reaction_plant_takes_the_default_tilt(tmp_path, capsys):
+    """A robot file of the hobby robot with no plant key is on the reaction plant; its LFB
+    law designs for the default tilt (89 degrees, k1 below 1) and for 70 degrees, and runs."""
+    import json
+
+    from tools import run_cli
+    from twr.controllers.lfb_reaction import k1_for_theta_tilde
+
+    robot = tmp_path / "hobby.toml"
+    robot.write_text('base = "hobby"\n')
+    for extra, tilt in (((), 89.0), (("--theta-tilde", "70"), 70.0)):
+        code, out, err = run_cli(capsys, "simulate", "--controller", "lfb", "--file", str(robot),
+                                 "--pitch0", "30", "--t-final", "3", "--json", *extra)  # fmt: skip
+        assert code == 0, err
+        data = json.loads(out)
+        assert data["plant"] == "reaction" and data["status"] == "completed"
+        assert data["theta_tilde_deg"] == pytest.approx(tilt)
+        assert data["k1"] == pytest.approx(k1_for_theta_tilde(math.radians(tilt), HOBBY))
+        assert data["k1"] < 1.0 and abs(data["final_pitch_error_deg"]) < 1.0
+    code, out, _ = run_cli(capsys, "region", "--file", str(robot), "--pitch0", "65", "--json")
+    assert code == 0 and json.loads(out)["certified"] is True

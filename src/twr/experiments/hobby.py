@@ -31,8 +31,10 @@ from ..simulate import SimStatus
 from . import ExperimentResult, register
 from .common import rest_state, robot
 
-#: The estimators compared, by key.
-ESTIMATORS = ("kalman", "complementary")
+#: The estimators compared, by key: the Kalman filter on the run's plant, the complementary
+#: filter that takes the body's acceleration out of the accelerometer, and the one that does
+#: not (blind to a lean held by accelerating on the paper's plant, docs/hardware.md).
+ESTIMATORS = ("kalman", "complementary", "complementary_uncompensated")
 
 
 def _lfb(params, theta_tilde_deg: float, plant: str):
@@ -86,7 +88,11 @@ def _motor_view(params, laws, motor, scenario, plant) -> tuple[dict, dict]:
 def _estimators(params, ctrl, motor, instruments, scenario, plant) -> tuple[dict, dict]:
     es, rn = scenario["estimators"], scenario["run"]
     starts = np.array([rest_state(p) for p in es["pitch0_deg"]])
-    filters = {"kalman": KalmanFilter(plant=plant), "complementary": ComplementaryFilter()}
+    filters = {
+        "kalman": KalmanFilter(plant=plant),
+        "complementary": ComplementaryFilter(),
+        "complementary_uncompensated": ComplementaryFilter(compensate=False),
+    }
     out, arrays = {}, {}
     for key in ESTIMATORS:
         traj = simulate_groups(
@@ -161,11 +167,11 @@ def plot(result: ExperimentResult):
     for axis in (ax, axc):
         axis.grid(True, alpha=0.3)
         axis.legend(fontsize="small")
-    fig2, axes = subplots(1, len(ESTIMATORS), figsize=(12.5, 4.2), squeeze=False)
+    fig2, axes = subplots(1, len(ESTIMATORS), figsize=(15.0, 4.2), squeeze=False)
     for axis, key in zip(axes[0], ESTIMATORS, strict=True):
         for p0, pitch in zip(m["estimators"]["pitch0_deg"], a[f"est_{key}_pitch_deg"], strict=True):
             axis.plot(a[f"est_{key}_t"], pitch, label=f"from {p0:g}°")
-        axis.set_title(f"{key} filter, through the motors ({m['estimator_law']})")
+        axis.set_title(f"{key.replace('_', ' ')}, {m['estimator_law']}", fontsize="medium")
         axis.set_xlabel("time (s)")
         axis.set_ylabel("true pitch (deg)")
         axis.set_ylim(-30, 30)
