@@ -152,6 +152,7 @@ def test_paper_scenarios_name_the_paper_plant_and_refuse_another(capsys, tmp_pat
     for name in ORDER:
         if name in ("E1", "C1", "C2", "C3", "R", "T", "S", "N"):
             assert load_scenario(name)["robot"]["plant"] == "paper"
+    assert load_scenario("H")["robot"] == {"preset": "hobby", "plant": "reaction"}  # as built
     scenario = tmp_path / "scenario.toml"
     scenario.write_text('[robot]\nplant = "reaction"\n')
     code, _, err = run_cli(capsys, "experiment", "E1", "--quick", "--scenario", str(scenario))

@@ -163,7 +163,7 @@ def _section_links(name: str, scenario: dict) -> list[tuple[str, str]]:
     """(label, link) pairs that open the experiment's start in the page, with the LFB gains
     written out (so that both gain sets of the report can be shown) and the baseline LQR."""
     if scenario.get("robot", {}).get("plant") != "paper":
-        return []  # the page runs the paper's plant only; M and F run both plants
+        return []  # the page runs the paper's plant only; M and F run both plants, H reaction
     run = scenario.get("run", {})
     params = preset(scenario.get("robot", {}).get("preset", "paper"))
     tt = math.radians(

@@ -101,8 +101,8 @@ def _estimators(params, ctrl, motor, instruments, scenario, plant) -> tuple[dict
             motor=motor, instruments=instruments, estimator=filters[key],
         )[0]  # fmt: skip
         tail = traj.t >= traj.t[-1] - es["tail_s"]
-        with np.errstate(invalid="ignore"):
-            worst = np.degrees(np.nanmax(np.abs(traj.state[:, tail, 2]), axis=1))
+        pitch = np.abs(traj.state[:, tail, 2])  # a run that fell ends in NaN: inf, not kept
+        worst = np.degrees(np.max(np.where(np.isfinite(pitch), pitch, np.inf), axis=1))
         done = traj.status == SimStatus.COMPLETED
         out[key] = {
             "recovered": [
@@ -111,6 +111,7 @@ def _estimators(params, ctrl, motor, instruments, scenario, plant) -> tuple[dict
             "tail_max_pitch_deg": [
                 float(w) if ok else math.nan for ok, w in zip(done, worst, strict=True)
             ],
+            "status": [SimStatus(code).name.lower() for code in traj.status],
         }
         arrays[f"est_{key}_t"] = traj.t
         arrays[f"est_{key}_pitch_deg"] = np.degrees(traj.state[..., 2])
@@ -143,6 +144,8 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
         "pitch_step_deg": scenario["motor_view"]["pitch_step_deg"],
         "estimators": {"pitch0_deg": list(scenario["estimators"]["pitch0_deg"]), **est},
         "estimator_law": est_ctrl.name,
+        "upright_deg": scenario["run"]["upright_deg"],
+        "tail_s": scenario["estimators"]["tail_s"],
     }
     return ExperimentResult("H", metrics, arrays)
 
@@ -217,13 +220,17 @@ def estimator_caption(m: dict) -> str:
             t for t, ok in zip(e[key]["tail_max_pitch_deg"], e[key]["recovered"], strict=True) if ok
         ]
         tail = f", largest |pitch| at the end {max(tails):.3f}°" if tails else ""
+        fell = [
+            p for p, s in zip(e["pitch0_deg"], e[key]["status"], strict=True) if s != "completed"
+        ]
+        lost = f", lost from {', '.join(f'{p:g}°' for p in fell)}" if fell else ", none lost"
         parts.append(
-            f"{key}: upright from {', '.join(f'{p:g}°' for p in held) or 'no start'}{tail}"
+            f"{key}: upright from {', '.join(f'{p:g}°' for p in held) or 'no start'}{tail}{lost}"
         )
     return (
         f"H, {m['estimator_law']} through the motors on the scenario's IMU and encoders: "
         + "; ".join(parts)
-        + "."
+        + f" (upright: within {m['upright_deg']:g}° over the last {m['tail_s']:g} s)."
     )
 
 
