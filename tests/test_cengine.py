@@ -11,6 +11,7 @@ import pytest
 from tolerances import C_VS_PYTHON, FAST_KERNEL
 from twr import LFBController, LFBGains, LQRController, SimStatus, cengine, preset, simulate
 from twr.controllers import ControlOutput
+from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.design import paper_scaling_gains
 
 P = preset("paper")
@@ -103,16 +104,20 @@ def test_printed_variant_position_feedback_and_edge_starts_agree():
     assert_same(a, b)
 
 
+#: Keywords of cengine.rk4_batch for an unlimited, continuous run of the LFB.
+BATCH = dict(
+    params=P,
+    controller=LFB,
+    speed_ref=0.0,
+    torque_limit=None,
+    hold_steps=None,
+    fall_angle=math.pi / 2,
+)
+
+
 def test_threads_and_the_scalar_loop_give_identical_results():
     x0 = grid(11, 5)
-    kw = dict(
-        params=P,
-        controller=LFB,
-        speed_ref=0.0,
-        torque_limit=None,
-        hold_steps=None,
-        fall_angle=math.pi / 2,
-    )
+    kw = BATCH
     one = cengine.rk4_batch(x0, 1e-3, 800, 4, threads=1, **kw)
     for other in (
         cengine.rk4_batch(x0, 1e-3, 800, 4, threads=2, **kw),
@@ -154,7 +159,7 @@ def test_engine_selection():
     assert simulate(params=P, controller=LFB, initial_state=x0, t_final=0.01).meta["engine"] == "c"
     auto = simulate(params=P, controller=Doubled(), initial_state=x0, t_final=0.01)
     assert auto.meta["engine"] == "numpy"
-    with pytest.raises(ValueError, match="engine='c' implements LFBController and LQRController"):
+    with pytest.raises(ValueError, match="engine='c' implements LFBController, LQRController"):
         simulate(params=P, controller=Doubled(), initial_state=x0, t_final=0.01, engine="c")
     with pytest.raises(ValueError, match="engine must be one of"):
         simulate(params=P, controller=LFB, initial_state=x0, t_final=0.01, engine="fortran")
@@ -224,3 +229,50 @@ def test_fast_kernel_agrees_with_the_exact_one_for_any_fall_angle(fall_angle):
     np.testing.assert_array_equal(status, status_e)
     np.testing.assert_array_equal(end, end_e)
     assert np.all(np.abs(final - final_e) <= FAST_KERNEL * np.maximum(1.0, np.abs(final_e)))
+
+
+# The reaction plant: the re-derived law, the paper's law (the mismatch of experiment M) and an
+# LQR designed on that plant, on both engines.
+REACTION_LFB = LFBReactionController(P, design_lfb_reaction(P, math.radians(89.0)))
+REACTION_LQR = LQRController.lqr(P, plant="reaction")
+
+
+@pytest.mark.parametrize(
+    "controller", [REACTION_LFB, LFB, REACTION_LQR], ids=["own-lfb", "paper-lfb", "lqr"]
+)
+@pytest.mark.parametrize("sampled", [False, True], ids=["continuous", "sampled"])
+def test_reaction_plant_agrees_with_the_numpy_reference(controller, sampled):
+    kw = dict(t_final=1.5, torque_limit=150.0, record_every=3, speed_ref=0.2, plant="reaction")
+    if sampled:
+        kw["control_period"] = 5e-3
+    a, b = run_both(controller, grid(9, 3, 80.0), **kw)
+    assert a.meta["plant"] == b.meta["plant"] == "reaction"
+    assert a.saturated.any() and (a.status == SimStatus.COMPLETED).sum() >= 5
+    assert_same(a, b)
+    for key, u in a.step_metrics.items():
+        v = b.step_metrics[key]
+        ok = np.isnan(u) | (np.abs(u - v) <= C_VS_PYTHON * np.maximum(1.0, np.abs(u)))
+        assert ok.all() and (np.isnan(u) == np.isnan(v)).all(), key
+    # the plant matters: the same law on the paper's plant ends elsewhere
+    paper = simulate(
+        params=P,
+        controller=controller,
+        initial_state=grid(9, 3, 80.0),
+        engine="c",
+        **{**kw, "plant": "paper"},
+    )
+    assert np.nanmax(np.abs(paper.state - b.state)) > 1e-3
+
+
+def test_reaction_plant_runs_the_exact_kernel_when_fast_is_asked():
+    kw = dict(BATCH, controller=REACTION_LFB, plant="reaction")
+    exact = cengine.rk4_batch(grid(), 1e-3, 500, 5, kernel="exact", **kw)
+    fast = cengine.rk4_batch(grid(), 1e-3, 500, 5, kernel="fast", threads=2, **kw)
+    for u, v in zip(exact[:-1], fast[:-1], strict=True):
+        np.testing.assert_array_equal(u, v)
+    assert fast[-1] is not None and set(fast[-1]) == set(exact[-1])
+
+
+def test_unknown_plant_of_the_binding_is_named():
+    with pytest.raises(ValueError, match="plant must be one of"):
+        cengine.rollout_final(grid(3, 1), params=P, controller=LFB, t_final=0.1, plant="moon")

@@ -54,7 +54,7 @@ def test_engines_integrate_the_plant_of_the_spec(heavy_plant, method):
     assert np.max(np.abs(named.state - default.state)) > MEASURABLE_CHANGE
 
 
-def test_c_engine_runs_the_paper_plant_only(heavy_plant):
+def test_c_engine_refuses_a_plant_it_does_not_implement(heavy_plant):
     kw = dict(params=PARAMS, controller=LFB, initial_state=START, t_final=0.1, plant=heavy_plant)
     with pytest.raises(ValueError, match="engine='c' implements the plants"):
         simulate(engine="c", **kw)

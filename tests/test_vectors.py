@@ -23,6 +23,7 @@ FILES = (
     "rollout.txt",
     "reaction_dynamics.txt",
     "reaction_lfb.txt",
+    "reaction_rollout.txt",
 )
 
 
@@ -57,6 +58,7 @@ RECORDS = {
     "rollout.txt": 105,
     "reaction_dynamics.txt": 82,
     "reaction_lfb.txt": 276,
+    "reaction_rollout.txt": 126,
 }
 
 
@@ -85,7 +87,7 @@ def test_fresh_regeneration_does_not_drift(name, fresh):
     cases = exact = 0
     for (k1, v1), (k2, v2) in zip(committed, regenerated, strict=True):
         assert k1 == k2 and len(v1) == len(v2)
-        cond = v1[-1] if k1 == "case" and name != "rollout.txt" else 1.0
+        cond = v1[-1] if k1 == "case" and not name.endswith("rollout.txt") else 1.0
         cases += k1 == "case"
         if not math.isfinite(cond):  # bit for bit where the condition is unbounded
             exact += 1

@@ -12,6 +12,8 @@ inf, -inf as such):
 - ``lfb k1 kd kv kw variant guard`` (variant 0 corrected, 1 printed) sets the LFB law;
 - ``lqr K0 K1 K2 K3 include_position`` sets the linear law;
 - ``lfbr k1 kd kv kw guard`` sets the reaction plant's LFB law (reaction_lfb.txt);
+- ``plant code`` (0 paper, 1 reaction: ``twr_plant_kind``) sets the plant of the rollouts
+  that follow (reaction_rollout.txt);
 - ``config dt n_steps speed_ref torque_limit hold_steps record_every fall_angle`` sets the
   rollout settings (torque_limit 0: none; hold_steps 0: continuous);
 - ``case ...`` is one evaluation; its columns are listed in the file's header.
@@ -31,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twr.cengine import PLANT_CODES
 from twr.controllers import ControlOutput, ControlStatus, LFBController, LFBGains, LQRController
 from twr.controllers.lfb import law_v
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
@@ -293,39 +296,64 @@ def dynamics_file(rng, plant: str = "paper") -> str:
     return "\n".join(lines) + "\n"
 
 
-def rollout_file(rng) -> str:
-    """Short closed-loop rollouts of the numpy engine: end status, end step, final state."""
-    cols = "x0 xdot0 theta0 thetadot0 | status end_step | x xdot theta thetadot (at the end)"
-    lines = [
-        HEADER.format(what="batch rollouts (twr_rollout) of the numpy engine", columns=cols).rstrip(
-            "\n"
-        )
+def _controller_line(ctrl) -> str:
+    """The 'lfb', 'lfbr' or 'lqr' record of a controller."""
+    g = getattr(ctrl, "gains", None)
+    if isinstance(ctrl, LFBController):
+        return "lfb " + fmt([g.k1, g.kd, g.kv, g.kw]) + " 0 " + fmt([ctrl.singular_guard])
+    if isinstance(ctrl, LFBReactionController):
+        return "lfbr " + fmt([g.k1, g.kd, g.kv, g.kw, ctrl.singular_guard])
+    return "lqr " + fmt(list(ctrl.K) + [0.0]) + " 0"
+
+
+def rollout_configs(p: RobotParams, plant: str):
+    """(controller, dt, t_final, speed_ref, torque_limit, control_period) of each block of
+    a plant's rollout vectors: on the paper's plant its LFB and LQR; on the reaction plant
+    its own LFB law, the paper's law (the model mismatch of experiment M) and an LQR designed
+    on the reaction plant."""
+    lfb, _ = lfb_setups(p)[0]
+    if plant == "paper":
+        lqr = LQRController.lqr(p)
+        return [
+            (lfb, 1e-3, 0.6, 0.0, None, None),
+            (lfb, 1e-3, 0.6, 0.5, 120.0, None),
+            (lfb, 1e-3, 0.6, 0.0, 300.0, 5e-3),
+            (lqr, 2e-3, 0.8, 0.0, 60.0, None),
+            (lqr, 1e-3, 0.5, 0.2, None, 4e-3),
+        ]
+    own = LFBReactionController(p, design_lfb_reaction(p, math.radians(89.0)))
+    lqr = LQRController.lqr(p, plant="reaction")
+    return [
+        (own, 1e-3, 0.6, 0.0, None, None),
+        (own, 1e-3, 0.6, 0.3, 400.0, None),
+        (own, 1e-3, 0.6, 0.0, 500.0, 5e-3),
+        (lfb, 1e-3, 0.6, 0.0, None, None),
+        (lqr, 2e-3, 0.8, 0.0, 60.0, None),
+        (lqr, 1e-3, 0.5, 0.2, None, 4e-3),
     ]
+
+
+def rollout_file(plant: str = "paper") -> str:
+    """Short closed-loop rollouts of the numpy engine on ``plant``: end status, end step,
+    final state. The reaction plant's file starts with a ``plant 1`` record."""
+    cols = "x0 xdot0 theta0 thetadot0 | status end_step | x xdot theta thetadot (at the end)"
+    what = "batch rollouts (twr_rollout) of the numpy engine"
+    if plant != "paper":
+        what += f" on the {plant} plant"
+    lines = [HEADER.format(what=what, columns=cols).rstrip("\n")]
+    if plant != "paper":
+        lines.append("plant " + str(PLANT_CODES[plant]))
     p = preset("paper")
     lines.append(robot_line(p))
     lfb, _ = lfb_setups(p)[0]
-    lqr = LQRController.lqr(p)
     x0 = [
         [0.0, 0.0, math.radians(d), w]
         for d in (-80.0, -30.0, 0.0, 10.0, 60.0, 85.0)
         for w in (-1.0, 0.0, 1.5)
     ]
     x0 += [[0.0, 0.0, 1.6, 0.0], [math.nan, 0.0, 0.0, 0.0], [0.0, 0.0, lfb.theta_tilde, 0.0]]
-    configs = [  # (controller, dt, t_final, speed_ref, torque_limit, control_period)
-        (lfb, 1e-3, 0.6, 0.0, None, None),
-        (lfb, 1e-3, 0.6, 0.5, 120.0, None),
-        (lfb, 1e-3, 0.6, 0.0, 300.0, 5e-3),
-        (lqr, 2e-3, 0.8, 0.0, 60.0, None),
-        (lqr, 1e-3, 0.5, 0.2, None, 4e-3),
-    ]
-    for ctrl, dt, t_final, ref, limit, period in configs:
-        if isinstance(ctrl, LFBController):
-            g = ctrl.gains
-            lines.append(
-                "lfb " + fmt([g.k1, g.kd, g.kv, g.kw]) + " 0 " + fmt([ctrl.singular_guard])
-            )
-        else:
-            lines.append("lqr " + fmt(list(ctrl.K) + [0.0]) + " 0")
+    for ctrl, dt, t_final, ref, limit, period in rollout_configs(p, plant):
+        lines.append(_controller_line(ctrl))
         n_steps = int(round(t_final / dt))
         hold = 0 if period is None else int(round(period / dt))
         lines.append(
@@ -346,6 +374,7 @@ def rollout_file(rng) -> str:
             torque_limit=limit,
             control_period=period,
             engine="numpy",
+            plant=plant,
         )
         for i, s in enumerate(x0):
             end = int(round(traj.end_time[i] / dt))
@@ -411,11 +440,12 @@ def build() -> dict[str, str]:
         "lfb.txt": lfb_file(rng),
         "lqr.txt": lqr_file(rng),
         "dynamics.txt": dynamics_file(rng),
-        "rollout.txt": rollout_file(rng),
+        "rollout.txt": rollout_file(),
     }
     reaction_rng = np.random.default_rng(SEED + 1)  # its own stream: the files above stay
     files["reaction_dynamics.txt"] = dynamics_file(reaction_rng, "reaction")
     files["reaction_lfb.txt"] = reaction_lfb_file(reaction_rng)
+    files["reaction_rollout.txt"] = rollout_file("reaction")
     return files
 
 

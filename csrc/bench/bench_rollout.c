@@ -27,7 +27,7 @@ int main(int argc, char **argv) {
     twr_lfb lfb;
     twr_controller c;
     twr_lfb_gains g = {205.50905538585954, 61.031585221225896, 1.0, 0.29618353426345456};
-    twr_rollout_config cfg = {(twr_real)1e-3, 0, 0, 0, 0, 0, (twr_real)1.5707963267948966};
+    twr_rollout_config cfg = {(twr_real)1e-3, 0, 0, 0, 0, 0, (twr_real)1.5707963267948966, TWR_PLANT_PAPER};
     twr_real *x0, *fin;
     int *status, err;
     long *end;

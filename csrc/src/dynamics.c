@@ -5,7 +5,7 @@ void twr_dynamics(const twr_params *p, const twr_real state[4], twr_real torque,
                   twr_real dstate[4]) {
     twr_real s, c, xdd, tdd, xd = state[TWR_XDOT], td = state[TWR_THETADOT];
     twr__sincos(state[TWR_THETA], &s, &c);
-    twr__accel(p, s, c, td, torque, &xdd, &tdd);
+    twr__accel(p, 0, s, c, td, torque, &xdd, &tdd);
     dstate[TWR_X] = xd;
     dstate[TWR_XDOT] = xdd;
     dstate[TWR_THETA] = td;

@@ -1,4 +1,5 @@
 /* Linear state feedback T = -K z (the LQR baseline) and the controller wrapper. */
+#include "twr/twr_reaction.h"
 #include "twr_internal.h"
 
 int twr_lqr_init(twr_lqr *c, const twr_real *K, int include_position) {
@@ -37,5 +38,7 @@ int twr_controller_lqr(twr_controller *out, const twr_lqr *lqr) {
 twr_ctrl_status twr_control(const twr_controller *c, const twr_real state[4],
                             twr_real speed_ref, twr_real *torque) {
     if (c->kind == TWR_CONTROLLER_LQR) return twr_lqr_control(&c->lqr, state, speed_ref, torque);
+    if (c->kind == TWR_CONTROLLER_LFB_REACTION)
+        return twr_lfb_reaction_control(&c->lfb_reaction, state, speed_ref, torque);
     return twr_lfb_control(&c->lfb, state, speed_ref, torque);
 }

@@ -2,40 +2,24 @@
  * twr.plants.reaction and twr.controllers.lfb_reaction (docs/reaction-plant.md). */
 #include <math.h>
 
-#include "twr/twr_reaction.h"
-#include "twr_internal.h"
+#include "reaction_internal.h"
 
 static int positive(twr_real v) { return twr__finite(v) && v > 0; }
 
 void twr_reaction_dynamics(const twr_params *p, const twr_real state[4], twr_real torque,
                            twr_real dstate[4]) {
-    twr_real s, c, xd = state[TWR_XDOT], td = state[TWR_THETADOT];
-    twr_real a11, a12, a21, a22, b1, b2, inv_det;
+    twr_real s, c, xdd, tdd, xd = state[TWR_XDOT], td = state[TWR_THETADOT];
     twr__sincos(state[TWR_THETA], &s, &c);
-    a11 = p->Ml * c;
-    a12 = p->Ml2_Ip;
-    a21 = p->a21;
-    a22 = p->Mlr * c;
-    b1 = p->Mgl * s - torque; /* eq. 1r: the body's equation gains -T */
-    b2 = torque + p->Mlr * s * td * td;
-    inv_det = TWR_R(1.0) / (a11 * a22 - a12 * a21);
+    twr__accel(p, 1, s, c, td, torque, &xdd, &tdd); /* eq. 1r: the body gains -T */
     dstate[TWR_X] = xd;
-    dstate[TWR_XDOT] = (b1 * a22 - a12 * b2) * inv_det;
+    dstate[TWR_XDOT] = xdd;
     dstate[TWR_THETA] = td;
-    dstate[TWR_THETADOT] = (a11 * b2 - a21 * b1) * inv_det;
+    dstate[TWR_THETADOT] = tdd;
 }
 
 void twr_reaction_rk4_step(const twr_params *p, const twr_real state[4], twr_real torque,
                            twr_real dt, twr_real out[4]) {
     twr__rk4_step(twr_reaction_dynamics, p, state, torque, dt, out);
-}
-
-/* P = k1 (c + rho e)^2 - (1 + a + 2 rho c + rho^2 e)/(1+a), the kinetic coefficient of V0. */
-static twr_real kinetic(const twr_lfb_reaction *c, twr_real cs) {
-    const twr_params *p = &c->params;
-    twr_real e = TWR_R(1.0) + p->delta + p->b, rh = c->rho, n = cs + rh * e;
-    return c->gains.k1 * (n * n) -
-           (TWR_R(1.0) + p->a + TWR_R(2.0) * rh * cs + rh * rh * e) / (TWR_R(1.0) + p->a);
 }
 
 /* Smallest |theta| where P = 0 (the larger root in cos theta of a quadratic), capped at
@@ -63,7 +47,7 @@ int twr_lfb_reaction_init(twr_lfb_reaction *c, const twr_params *p, const twr_lf
     t.params = *p;
     t.gains = *gains;
     t.rho = p->r / p->l;
-    if (!(positive(singular_guard) && singular_guard < kinetic(&t, TWR_R(1.0))))
+    if (!(positive(singular_guard) && singular_guard < twr__reaction_kinetic(&t, TWR_R(1.0))))
         return TWR_ERR_GUARD;
     t.singular_guard = singular_guard;
     t.theta_tilde = certified_tilt(p, gains->k1, t.rho);
@@ -72,47 +56,20 @@ int twr_lfb_reaction_init(twr_lfb_reaction *c, const twr_params *p, const twr_lf
     return TWR_OK;
 }
 
-/* W and Z of the law at (q' - q'_ref, theta', cos theta); mu is returned for the drift. */
-static twr_real w_of(const twr_lfb_reaction *c, twr_real dq, twr_real thp, twr_real cs,
-                     twr_real *mu) {
-    const twr_params *p = &c->params;
-    twr_real e = TWR_R(1.0) + p->delta + p->b;
-    *mu = c->gains.k1 * (cs + c->rho * e) - c->rho / (TWR_R(1.0) + p->a);
-    return dq / (TWR_R(1.0) + p->a) + *mu * thp;
-}
-
 twr_ctrl_status twr_lfb_reaction_control(const twr_lfb_reaction *c, const twr_real state[4],
                                          twr_real speed_ref, twr_real *torque) {
-    const twr_params *p = &c->params;
-    const twr_lfb_gains *g = &c->gains;
-    twr_real a = p->a, e = TWR_R(1.0) + p->delta + p->b, rh = c->rho;
-    twr_real qp = state[TWR_XDOT] / p->speed_scale, thp = state[TWR_THETADOT] * p->time_scale;
-    twr_real qp_ref = speed_ref / p->speed_scale;
-    twr_real s, cs, P, mu, w, z, tp2, d, drift, gamma, v, u, out;
-    int i, finite = 1, singular;
+    twr_real s, cs, status;
     twr__sincos(state[TWR_THETA], &s, &cs);
-    P = kinetic(c, cs);
-    singular = TWR_FABS(P) < c->singular_guard;
-    w = w_of(c, qp - qp_ref, thp, cs, &mu);
-    z = g->kd * (cs + rh * e) * thp + g->kw * w;
-    tp2 = thp * thp;
-    d = TWR_R(1.0) + a + rh * cs;
-    drift = -g->k1 * s * tp2 + mu * s * (TWR_R(1.0) + rh * tp2) / d;
-    gamma = -P / d;
-    v = -(g->kv * z + drift) / (singular ? TWR_R(1.0) : gamma); /* no division by 0 (ISO C) */
-    u = (((TWR_R(1.0) + a) * e - cs * cs) * v + s * cs - (TWR_R(1.0) + a) * s * thp * thp) / d;
-    out = u * p->torque_scale;
-    for (i = 0; i < 4; i++) finite &= twr__finite(state[i]);
-    if (!finite || (!singular && !twr__finite(out))) {
-        *torque = 0;
-        return TWR_CTRL_NONFINITE;
-    }
-    if (singular) {
-        *torque = 0;
-        return TWR_CTRL_SINGULAR;
-    }
-    *torque = out;
-    return TWR_CTRL_OK;
+    *torque = twr__lfb_reaction_eval(c, state[TWR_X], state[TWR_XDOT], state[TWR_THETA],
+                                     state[TWR_THETADOT], s, cs, speed_ref, &status);
+    return (twr_ctrl_status)(int)status;
+}
+
+int twr_controller_lfb_reaction(twr_controller *out, const twr_lfb_reaction *c) {
+    if (out == NULL || c == NULL) return TWR_ERR_NULL;
+    out->kind = TWR_CONTROLLER_LFB_REACTION;
+    out->lfb_reaction = *c;
+    return TWR_OK;
 }
 
 twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
@@ -121,8 +78,9 @@ twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
     twr_real qp = state[TWR_XDOT] / p->speed_scale, thp = state[TWR_THETADOT] * p->time_scale;
     twr_real s, cs, mu, w, v0;
     twr__sincos(state[TWR_THETA], &s, &cs);
-    w = w_of(c, qp - speed_ref / p->speed_scale, thp, cs, &mu);
-    v0 = TWR_R(0.5) * kinetic(c, cs) * thp * thp + (TWR_R(1.0) - cs) / (TWR_R(1.0) + p->a);
+    w = twr__reaction_w(c, qp - speed_ref / p->speed_scale, thp, cs, &mu);
+    v0 = TWR_R(0.5) * twr__reaction_kinetic(c, cs) * thp * thp +
+         (TWR_R(1.0) - cs) / (TWR_R(1.0) + p->a);
     return c->gains.kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
 }
 

@@ -19,6 +19,7 @@
  * the plant through the same inline functions (twr_internal.h), so they agree bit for bit;
  * twr_rollout_fast() (rollout_fast.c) trades that for speed.
  */
+#include "reaction_internal.h"
 #include "rollout_internal.h"
 
 #ifndef TWR_LANES
@@ -34,7 +35,9 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
     twr__sink s;
     size_t i;
     twr_real h2, h6, dt, ref;
+    twr__plant_fn f;
     if (err) return err;
+    f = cfg->plant == TWR_PLANT_REACTION ? twr_reaction_dynamics : twr_dynamics;
     s = twr__make_sink(cfg, out);
     dt = cfg->dt;
     h2 = TWR_R(0.5) * dt;
@@ -66,16 +69,16 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
                 twr__member_end(&s, i, TWR_SIM_COMPLETED, k, x, &a);
                 break;
             }
-            twr_dynamics(plant, x, torque, d1);
+            f(plant, x, torque, d1);
             for (q = 0; q < 4; q++) xs[q] = x[q] + h2 * d1[q];
             t2 = s.hold ? torque : twr__control_point(ctrl, xs, ref, s.limit, &dummy, &s2);
-            twr_dynamics(plant, xs, t2, d2);
+            f(plant, xs, t2, d2);
             for (q = 0; q < 4; q++) xs[q] = x[q] + h2 * d2[q];
             t3 = s.hold ? torque : twr__control_point(ctrl, xs, ref, s.limit, &dummy, &s3);
-            twr_dynamics(plant, xs, t3, d3);
+            f(plant, xs, t3, d3);
             for (q = 0; q < 4; q++) xs[q] = x[q] + dt * d3[q];
             t4 = s.hold ? torque : twr__control_point(ctrl, xs, ref, s.limit, &dummy, &s4);
-            twr_dynamics(plant, xs, t4, d4);
+            f(plant, xs, t4, d4);
             if (!s.hold && (s2 != 0 || s3 != 0 || s4 != 0)) {
                 twr__member_end(&s, i, twr__sim_code(s2 != 0 ? s2 : s3 != 0 ? s3 : s4), k, x, &a);
                 break;
@@ -133,6 +136,12 @@ TWR_LANE_INLINE void lanes_law(const twr_controller *c, const twr__lfb_k *kk, co
                                          &cs[l]);
             T[l] = twr__saturate(raw, limit, &sat[l]);
         }
+    } else if (c->kind == TWR_CONTROLLER_LFB_REACTION) {
+        for (l = 0; l < TWR_LANES; l++) {
+            twr_real raw = twr__lfb_reaction_eval(&c->lfb_reaction, xs[l], xds[l], ths[l],
+                                                  tds[l], sn[l], cn[l], ref, &cs[l]);
+            T[l] = twr__saturate(raw, limit, &sat[l]);
+        }
     } else {
         for (l = 0; l < TWR_LANES; l++) {
             twr_real raw = twr__lqr_eval(&c->lqr, xs[l], xds[l], ths[l], tds[l], ref, &cs[l]);
@@ -141,19 +150,25 @@ TWR_LANE_INLINE void lanes_law(const twr_controller *c, const twr__lfb_k *kk, co
     }
 }
 
-/* The accelerations of every lane, given sin and cos of its pitch. */
-TWR_LANE_INLINE void lanes_accel(const twr_params *p, const twr_real *sn, const twr_real *cn,
-                                 const twr_real *tds, const twr_real *T, twr_real *restrict xdd,
-                                 twr_real *restrict tdd) {
+/* The accelerations of every lane, given sin and cos of its pitch (reaction: the plant). */
+TWR_LANE_INLINE void lanes_accel(const twr_params *p, int reaction, const twr_real *sn,
+                                 const twr_real *cn, const twr_real *tds, const twr_real *T,
+                                 twr_real *restrict xdd, twr_real *restrict tdd) {
     int l;
-    for (l = 0; l < TWR_LANES; l++) twr__accel(p, sn[l], cn[l], tds[l], T[l], &xdd[l], &tdd[l]);
+    if (reaction) { /* one branch per call: each loop stays a plain loop over lanes */
+        for (l = 0; l < TWR_LANES; l++)
+            twr__accel(p, 1, sn[l], cn[l], tds[l], T[l], &xdd[l], &tdd[l]);
+    } else {
+        for (l = 0; l < TWR_LANES; l++)
+            twr__accel(p, 0, sn[l], cn[l], tds[l], T[l], &xdd[l], &tdd[l]);
+    }
 }
 
 /* One RK4 step of every lane. */
 TWR_CLONES
 static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller *c,
                        const twr__lfb_k *kk, twr_real dt, twr_real ref, twr_real qp_ref,
-                       twr_real limit, int continuous, twr_real fall) {
+                       twr_real limit, int continuous, twr_real fall, int reaction) {
     twr_real d1[4][TWR_LANES], d2[4][TWR_LANES], d3[4][TWR_LANES], d4[4][TWR_LANES];
     twr_real xs[4][TWR_LANES], Ts[TWR_LANES], dummy[TWR_LANES], ss[TWR_LANES];
     twr_real sn[TWR_LANES], cn[TWR_LANES];
@@ -163,7 +178,8 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
         d1[TWR_X][l] = ln->x[TWR_XDOT][l];
         d1[TWR_THETA][l] = ln->x[TWR_THETADOT][l];
     }
-    lanes_accel(plant, ln->sx, ln->cx, ln->x[TWR_THETADOT], ln->T, d1[TWR_XDOT], d1[TWR_THETADOT]);
+    lanes_accel(plant, reaction, ln->sx, ln->cx, ln->x[TWR_THETADOT], ln->T, d1[TWR_XDOT],
+                d1[TWR_THETADOT]);
     for (q = 0; q < 4; q++)
         for (l = 0; l < TWR_LANES; l++) xs[q][l] = ln->x[q][l] + h2 * d1[q][l];
     for (l = 0; l < TWR_LANES; l++) ln->bad[l] = 0;
@@ -178,7 +194,7 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
         d2[TWR_X][l] = xs[TWR_XDOT][l];
         d2[TWR_THETA][l] = xs[TWR_THETADOT][l];
     }
-    lanes_accel(plant, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d2[TWR_XDOT],
+    lanes_accel(plant, reaction, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d2[TWR_XDOT],
                 d2[TWR_THETADOT]);
     for (q = 0; q < 4; q++)
         for (l = 0; l < TWR_LANES; l++) xs[q][l] = ln->x[q][l] + h2 * d2[q][l];
@@ -193,7 +209,7 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
         d3[TWR_X][l] = xs[TWR_XDOT][l];
         d3[TWR_THETA][l] = xs[TWR_THETADOT][l];
     }
-    lanes_accel(plant, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d3[TWR_XDOT],
+    lanes_accel(plant, reaction, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d3[TWR_XDOT],
                 d3[TWR_THETADOT]);
     for (q = 0; q < 4; q++)
         for (l = 0; l < TWR_LANES; l++) xs[q][l] = ln->x[q][l] + dt * d3[q][l];
@@ -208,7 +224,7 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
         d4[TWR_X][l] = xs[TWR_XDOT][l];
         d4[TWR_THETA][l] = xs[TWR_THETADOT][l];
     }
-    lanes_accel(plant, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d4[TWR_XDOT],
+    lanes_accel(plant, reaction, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d4[TWR_XDOT],
                 d4[TWR_THETADOT]);
     /* advance the lanes whose stages were fine, then the terminal test */
     for (q = 0; q < 4; q++)
@@ -291,7 +307,8 @@ int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
     }
     while (n_active > 0) {
         int attention = 0;
-        lanes_step(&ln, plant, ctrl, &kk, cfg->dt, ref, qp_ref, s.limit, s.hold == 0, s.fall);
+        lanes_step(&ln, plant, ctrl, &kk, cfg->dt, ref, qp_ref, s.limit, s.hold == 0, s.fall,
+                   cfg->plant == TWR_PLANT_REACTION);
         for (l = 0; l < TWR_LANES; l++) {
             int due;
             ln.k[l] += ln.active[l];

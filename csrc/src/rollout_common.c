@@ -13,8 +13,10 @@ int twr__rollout_check(const twr_params *plant, const twr_controller *ctrl,
                        twr_rollout_output *out) {
     if (plant == NULL || ctrl == NULL || cfg == NULL || out == NULL || (x0 == NULL && n > 0))
         return TWR_ERR_NULL;
-    if (ctrl->kind != TWR_CONTROLLER_LFB && ctrl->kind != TWR_CONTROLLER_LQR)
+    if (ctrl->kind != TWR_CONTROLLER_LFB && ctrl->kind != TWR_CONTROLLER_LQR &&
+        ctrl->kind != TWR_CONTROLLER_LFB_REACTION)
         return TWR_ERR_VARIANT;
+    if (cfg->plant != TWR_PLANT_PAPER && cfg->plant != TWR_PLANT_REACTION) return TWR_ERR_CONFIG;
     if (!(twr__finite(cfg->dt) && cfg->dt > 0 && cfg->n_steps >= 1 && cfg->record_every >= 1 &&
           cfg->hold_steps >= 0 && twr__finite(cfg->speed_ref) && twr__finite(cfg->torque_limit) &&
           cfg->torque_limit >= 0 && twr__finite(cfg->fall_angle) && cfg->fall_angle > 0))

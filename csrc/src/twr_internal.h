@@ -129,12 +129,14 @@ TWR_INLINE void twr__sincos(double x, double *s, double *c) {
 }
 #endif
 
-/** Wheel and pitch accelerations of eqs. 1-2 (m/s^2, rad/s^2) by Cramer's rule, given
- *  s = sin(theta), c = cos(theta), the pitch rate (rad/s) and the torque (N m). */
-static inline void twr__accel(const twr_params *p, twr_real s, twr_real c, twr_real thetadot,
-                              twr_real torque, twr_real *xddot, twr_real *thetaddot) {
+/** Wheel and pitch accelerations (m/s^2, rad/s^2) by Cramer's rule, given s = sin(theta),
+ *  c = cos(theta), the pitch rate (rad/s) and the torque (N m): eqs. 1-2 when reaction is 0,
+ *  the reaction plant (the body's equation gains -T, eq. 1r) when it is 1. */
+static inline void twr__accel(const twr_params *p, int reaction, twr_real s, twr_real c,
+                              twr_real thetadot, twr_real torque, twr_real *xddot,
+                              twr_real *thetaddot) {
     twr_real a11 = p->Ml * c, a12 = p->Ml2_Ip, a21 = p->a21, a22 = p->Mlr * c;
-    twr_real b1 = p->Mgl * s;
+    twr_real b1 = reaction ? p->Mgl * s - torque : p->Mgl * s;
     twr_real b2 = torque + p->Mlr * s * thetadot * thetadot;
     twr_real inv_det = TWR_R(1.0) / (a11 * a22 - a12 * a21);
     *xddot = (b1 * a22 - a12 * b2) * inv_det;

@@ -102,12 +102,18 @@ static int robot_from(const reader *r, twr_params *p) {
     return err;
 }
 
-static void lfb_from(const reader *r, const twr_params *p, twr_lfb *c) {
+/* The gains k1 kd kv kw of a record's first four numbers. */
+static twr_lfb_gains gains_from(const reader *r) {
     twr_lfb_gains g;
     g.k1 = (twr_real)r->v[0];
     g.kd = (twr_real)r->v[1];
     g.kv = (twr_real)r->v[2];
     g.kw = (twr_real)r->v[3];
+    return g;
+}
+
+static void lfb_from(const reader *r, const twr_params *p, twr_lfb *c) {
+    twr_lfb_gains g = gains_from(r);
     check(twr_lfb_init(c, p, &g, (int)r->v[4], (twr_real)r->v[5]) == TWR_OK, "lfb init",
           r->name, r->line);
     setup_ok = fabs((double)g.k1 - r->v[0]) <= tol * (r->v[0] - 1.0);
@@ -248,6 +254,14 @@ static void test_dynamics_vectors(const char *dir) {
     test_plant_vectors(dir, "dynamics.txt", twr_dynamics, twr_rk4_step);
 }
 
+/* An 'lfbr k1 kd kv kw guard' record: the reaction plant's LFB law on robot p. */
+static void lfbr_from(const reader *r, const twr_params *p, twr_lfb_reaction *c) {
+    twr_lfb_gains g = gains_from(r);
+    check(twr_lfb_reaction_init(c, p, &g, (twr_real)r->v[4]) == TWR_OK, "reaction lfb init",
+          r->name, r->line);
+    setup_ok = fabs((double)g.k1 - r->v[0]) <= tol * (r->v[0] - 1.0);
+}
+
 /* The reaction plant (twr/twr_reaction.h): its dynamics and RK4 step, and its LFB law. */
 static void test_reaction_vectors(const char *dir) {
     reader r;
@@ -258,16 +272,8 @@ static void test_reaction_vectors(const char *dir) {
     if (!open_vectors(&r, dir, "reaction_lfb.txt")) return;
     while (next_record(&r)) {
         if (!strcmp(r.key, "robot")) robot_from(&r, &p);
-        else if (!strcmp(r.key, "lfbr")) {
-            twr_lfb_gains g;
-            g.k1 = (twr_real)r.v[0];
-            g.kd = (twr_real)r.v[1];
-            g.kv = (twr_real)r.v[2];
-            g.kw = (twr_real)r.v[3];
-            check(twr_lfb_reaction_init(&c, &p, &g, (twr_real)r.v[4]) == TWR_OK,
-                  "reaction lfb init", r.name, r.line);
-            setup_ok = fabs((double)g.k1 - r.v[0]) <= tol * (r.v[0] - 1.0);
-        } else if (!strcmp(r.key, "case")) {
+        else if (!strcmp(r.key, "lfbr")) lfbr_from(&r, &p, &c);
+        else if (!strcmp(r.key, "case")) {
             twr_real s[4], torque;
             double cond = r.v[9];
             int status;
@@ -286,19 +292,21 @@ static void test_reaction_vectors(const char *dir) {
 
 /* Rollout vectors: in double every member (status, end step, final state to tol times
  * growth over the horizon); in float the converging members only. */
-static void test_rollout_vectors(const char *dir) {
+static void test_rollout_vectors(const char *dir, const char *name) {
     enum { NMAX = 64 };
     reader r;
     twr_params p;
     twr_controller ctrl;
     twr_lfb lfb;
     twr_lqr lqr;
+    twr_lfb_reaction lfbr;
     twr_rollout_config cfg;
+    twr_plant_kind plant = TWR_PLANT_PAPER;
     twr_real x0[NMAX * 4], fin[NMAX * 4];
     double want[NMAX][7];
     int status[NMAX], n = 0, have_cfg = 0, i, q;
     long end[NMAX];
-    if (!open_vectors(&r, dir, "rollout.txt")) return;
+    if (!open_vectors(&r, dir, name)) return;
     for (;;) {
         int more = next_record(&r);
         if (have_cfg && n > 0 && (!more || strcmp(r.key, "case"))) {
@@ -325,9 +333,13 @@ static void test_rollout_vectors(const char *dir) {
         }
         if (!more) break;
         if (!strcmp(r.key, "robot")) robot_from(&r, &p);
+        else if (!strcmp(r.key, "plant")) plant = (twr_plant_kind)(int)r.v[0];
         else if (!strcmp(r.key, "lfb")) {
             lfb_from(&r, &p, &lfb);
             twr_controller_lfb(&ctrl, &lfb);
+        } else if (!strcmp(r.key, "lfbr")) {
+            lfbr_from(&r, &p, &lfbr);
+            twr_controller_lfb_reaction(&ctrl, &lfbr);
         } else if (!strcmp(r.key, "lqr")) {
             lqr_from(&r, &lqr);
             twr_controller_lqr(&ctrl, &lqr);
@@ -339,6 +351,7 @@ static void test_rollout_vectors(const char *dir) {
             cfg.hold_steps = (long)r.v[4];
             cfg.record_every = (long)r.v[5];
             cfg.fall_angle = (twr_real)r.v[6];
+            cfg.plant = plant;
             have_cfg = 1;
         } else if (!strcmp(r.key, "case") && n < NMAX) {
             to_real(r.v, &x0[n * 4], 4);
@@ -387,18 +400,25 @@ static void test_rollout_consistency(void) {
     twr_lfb lfb;
     twr_lqr lqr;
     twr_controller ctrl;
+    twr_lfb_reaction lfbr;
+    twr_lfb_gains gr = {20.0, 5.0, 1.0, 0.5};
     twr_rollout_config cfg = {(twr_real)1e-3, STEPS, (twr_real)0.1, 0, 0, REC,
-                              (twr_real)1.5707963267948966};
+                              (twr_real)1.5707963267948966, TWR_PLANT_PAPER};
     paper_setup(&p, &lfb, &lqr);
+    check(twr_lfb_reaction_init(&lfbr, &p, &gr, (twr_real)1e-3) == TWR_OK, "reaction law",
+          "consistency", 0);
     spread_starts(x0, N, -1.55, 3.1);
     x0[5 * 4 + 3] = (twr_real)NAN;
-    for (variant = 0; variant < 6; variant++) {
+    /* variants 0-5 on the paper's plant, 6-9 on the reaction plant (8, 9: its own law) */
+    for (variant = 0; variant < 10; variant++) {
         int same = 1;
         size_t n_rec = (size_t)twr_rollout_n_records(&cfg);
         if (variant % 2) twr_controller_lqr(&ctrl, &lqr);
+        else if (variant >= 8) twr_controller_lfb_reaction(&ctrl, &lfbr);
         else twr_controller_lfb(&ctrl, &lfb);
-        cfg.torque_limit = variant >= 2 ? (twr_real)150 : 0;
-        cfg.hold_steps = variant >= 4 ? 4 : 0;
+        cfg.plant = variant >= 6 ? TWR_PLANT_REACTION : TWR_PLANT_PAPER;
+        cfg.torque_limit = (variant >= 2 && variant < 6) || variant == 9 ? (twr_real)150 : 0;
+        cfg.hold_steps = (variant >= 4 && variant < 6) || variant == 7 ? 4 : 0;
         for (c = 0; c < 3; c++) {
             twr_rollout_output out = {sa[c], ta[c], sat[c], st[c], end[c], NULL, ma[c], NULL};
             int err = c == 0   ? twr_rollout(&p, &ctrl, &cfg, N, x0, &out)
@@ -445,7 +465,7 @@ static void test_metrics_carry(void) {
     twr_lqr lqr;
     twr_controller ctrl;
     twr_rollout_config cfg = {(twr_real)1e-3, STEPS, (twr_real)0.1, 0, 0, 100,
-                              (twr_real)1.5707963267948966};
+                              (twr_real)1.5707963267948966, TWR_PLANT_PAPER};
     paper_setup(&p, &lfb, &lqr);
     spread_starts(x0, N, -1.5, 3.0);
     for (variant = 0; variant < 4; variant++) {
@@ -505,7 +525,7 @@ static void test_fast_consistency(void) {
     twr_lqr lqr;
     twr_controller ctrl;
     twr_rollout_config cfg = {(twr_real)1e-3, STEPS, (twr_real)0.1, 0, 0, REC,
-                              (twr_real)1.5707963267948966};
+                              (twr_real)1.5707963267948966, TWR_PLANT_PAPER};
     paper_setup(&p, &lfb, &lqr);
     for (i = 0; i < N; i++) {
         x0[i * 4 + 0] = 0;
@@ -573,7 +593,7 @@ static void test_errors(void) {
     twr_controller ctrl;
     twr_lfb_gains g = {2.0, 1.0, 1.0, 1.0};
     twr_real K[3] = {1, (twr_real)INFINITY, 1}, x0[4] = {0, 0, 0, 0};
-    twr_rollout_config cfg = {(twr_real)1e-3, 10, 0, 0, 0, 1, 1};
+    twr_rollout_config cfg = {(twr_real)1e-3, 10, 0, 0, 0, 1, 1, TWR_PLANT_PAPER};
     twr_rollout_output out = {NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
     check(twr_params_init(&p, -1, 1, 1, 1, 1, 1, 1) == TWR_ERR_PARAM, "negative mass", "err", 0);
     check(twr_params_init(&p, 1, 1, 1, 1, 1, 1, (twr_real)NAN) == TWR_ERR_PARAM, "NaN g", "err", 0);
@@ -593,6 +613,12 @@ static void test_errors(void) {
     check(twr_rollout(&p, &ctrl, &cfg, 1, x0, &out) == TWR_ERR_CONFIG, "record 0", "err", 0);
     check(twr_rollout_n_records(&cfg) == 0, "n_records of a bad config", "err", 0);
     cfg.record_every = 1;
+    cfg.plant = (twr_plant_kind)2;
+    check(twr_rollout(&p, &ctrl, &cfg, 1, x0, &out) == TWR_ERR_CONFIG, "unknown plant", "err", 0);
+    check(twr_rollout_fast(&p, &ctrl, &cfg, 1, x0, &out) == TWR_ERR_CONFIG, "unknown plant, fast",
+          "err", 0);
+    cfg.plant = TWR_PLANT_PAPER;
+    check(twr_controller_lfb_reaction(&ctrl, NULL) == TWR_ERR_NULL, "NULL reaction law", "err", 0);
     check(twr_rollout_parallel(&p, &ctrl, &cfg, 1, x0, &out, 0) == TWR_ERR_CONFIG, "0 threads",
           "err", 0);
     check(strcmp(twr_error_message(TWR_ERR_GUARD), "unknown error code") != 0, "messages", "err", 0);
@@ -654,7 +680,8 @@ static void test_fuzz(int rounds) {
             int status[3];
             long end[3];
             twr_real x0[12], fin[12];
-            twr_rollout_config cfg = {(twr_real)1e-3, 50, 0, 0, 0, 1, (twr_real)1.5707963267948966};
+            twr_rollout_config cfg = {(twr_real)1e-3, 50, 0, 0, 0, 1, (twr_real)1.5707963267948966,
+                                      TWR_PLANT_PAPER};
             twr_rollout_output out = {NULL, NULL, NULL, status, end, fin, NULL, NULL};
             for (q = 0; q < 12; q++) x0[q] = (twr_real)any_double();
             cfg.torque_limit = (twr_real)(i % 128 ? 0.0 : 50.0);
@@ -681,8 +708,9 @@ int main(int argc, char **argv) {
     test_lfb_vectors(dir);
     test_lqr_vectors(dir);
     test_dynamics_vectors(dir);
-    test_rollout_vectors(dir);
+    test_rollout_vectors(dir, "rollout.txt");
     test_reaction_vectors(dir);
+    test_rollout_vectors(dir, "reaction_rollout.txt");
     test_rollout_consistency();
     test_metrics_carry();
     test_fast_consistency();

@@ -16,6 +16,7 @@ import numpy as np
 from .cchecks import c_scalar, c_states
 from .chunking import run_in_chunks
 from .controllers.lfb import LFBController
+from .controllers.lfb_reaction import LFBReactionController
 from .controllers.lqr import LQRController
 from .params import RobotParams
 from .stepmetrics import FIELDS
@@ -34,6 +35,7 @@ __all__ = [
     "precision_bits",
     "c_params",
     "c_controller",
+    "c_lfb_reaction",
     "rk4_batch",
     "rollout_final",
     "control",
@@ -50,6 +52,10 @@ _VARIANTS = {"corrected": 0, "printed": 1}
 #: Batch kernels of libtwr (``twr_kernel``): "exact" is bit for bit a loop of single calls
 #: (C_VS_PYTHON of the numpy reference), "fast" rearranges the arithmetic (FAST_KERNEL).
 KERNELS = {"exact": 0, "fast": 1}
+#: Plants of libtwr's rollouts (``twr_plant_kind``), by their names in :mod:`twr.plants`.
+PLANT_CODES = {"paper": 0, "reaction": 1}
+#: The control laws libtwr implements (exactly these classes: a subclass may override the law).
+CONTROLLERS = (LFBController, LQRController, LFBReactionController)
 
 
 def available() -> bool:
@@ -67,9 +73,9 @@ def _lib():
 
 
 def supports(controller) -> bool:
-    """Whether the C engine implements this controller (exactly an LFBController or an
-    LQRController; subclasses may override the law and stay on the numpy engine)."""
-    return type(controller) in (LFBController, LQRController)
+    """Whether the C engine implements this controller (exactly one of
+    :data:`CONTROLLERS`; subclasses may override the law and stay on the numpy engine)."""
+    return type(controller) in CONTROLLERS
 
 
 def precision_bits() -> int:
@@ -95,13 +101,27 @@ def c_params(params: RobotParams):
     return p
 
 
+def c_lfb_reaction(controller: LFBReactionController):
+    """A filled ``twr_lfb_reaction *`` for the reaction plant's LFB law."""
+    g = controller.gains
+    gains = ffi.new("twr_lfb_gains *", {"k1": g.k1, "kd": g.kd, "kv": g.kv, "kw": g.kw})
+    out = ffi.new("twr_lfb_reaction *")
+    _check(
+        _lib().twr_lfb_reaction_init(
+            out, c_params(controller.params), gains, controller.singular_guard
+        ),
+        "reaction LFB controller",
+    )
+    return out
+
+
 def c_controller(controller):
-    """A filled ``twr_controller *`` for an LFBController or LQRController.
+    """A filled ``twr_controller *`` for one of :data:`CONTROLLERS`.
 
     Raises
     ------
     ValueError
-        For any other controller (the C engine implements only these two laws).
+        For any other controller (the C engine implements only these laws).
     """
     L = _lib()
     out = ffi.new("twr_controller *")
@@ -120,21 +140,29 @@ def c_controller(controller):
             "LFB controller",
         )
         _check(L.twr_controller_lfb(out, lfb), "LFB controller")
+    elif type(controller) is LFBReactionController:
+        _check(L.twr_controller_lfb_reaction(out, c_lfb_reaction(controller)), "reaction LFB")
     elif type(controller) is LQRController:
         lqr = ffi.new("twr_lqr *")
         K = ffi.new("twr_real[4]", [float(k) for k in controller.K])
         _check(L.twr_lqr_init(lqr, K, int(controller.include_position)), "LQR controller")
         _check(L.twr_controller_lqr(out, lqr), "LQR controller")
     else:
+        names = ", ".join(c.__name__ for c in CONTROLLERS)
         raise ValueError(
-            f"the C engine implements LFBController and LQRController only; got "
-            f"{type(controller).__name__} (use engine='numpy')"
+            f"the C engine implements {names} only; got {type(controller).__name__} "
+            "(use engine='numpy')"
         )
     return out
 
 
-def _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle):
+def _config(
+    dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant="paper"
+):
+    if plant not in PLANT_CODES:
+        raise ValueError(f"plant must be one of {list(PLANT_CODES)}; got {plant!r}")
     cfg = ffi.new("twr_rollout_config *")
+    cfg.plant = PLANT_CODES[plant]
     cfg.dt = c_scalar(dt, "dt", "s", positive=True)
     cfg.n_steps = _count(n_steps, "n_steps", 0)
     cfg.speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
@@ -211,6 +239,7 @@ def rk4_batch(
     threads: int = 1,
     scalar: bool = False,
     kernel: str = "exact",
+    plant: str = "paper",
 ):
     """The C twin of :func:`twr.engines.numpy_rk4.run`: the same loop, the result tuple
     ``(t, states, torques, saturated, status, end_time, metrics)`` (``metrics``: the
@@ -220,14 +249,17 @@ def rk4_batch(
     the plain scalar loop instead of the SIMD-lane kernel (identical results, slower);
     ``kernel="fast"`` runs the fast kernel (about 2.5x faster, agrees to FAST_KERNEL). The
     horizon runs in chunks (:mod:`twr.chunking`: identical results), so Ctrl-C stops it.
+    ``plant`` is a name of :data:`PLANT_CODES` (the fast kernel implements the paper's plant
+    and runs the exact one for the other, or for the reaction plant's law).
     """
     x0 = c_states(x0, "initial_state")
-    cfg = _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle)
+    cfg = _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant)
+    exact = kernel == "exact" or cfg.plant != 0 or type(controller) is LFBReactionController
     n_rec = int(_lib().twr_rollout_n_records(cfg))
     n_metrics = int(_lib().TWR_N_METRICS)
 
     def chunk(x, m, every, carry):
-        cfg = _config(dt, m, speed_ref, torque_limit, hold_steps, every, fall_angle)
+        cfg = _config(dt, m, speed_ref, torque_limit, hold_steps, every, fall_angle, plant)
         k = int(_lib().twr_rollout_n_records(cfg))
         arrays = {
             "states": np.empty((len(x), k, 4)),
@@ -258,7 +290,7 @@ def rk4_batch(
         out["status"].astype(np.int8),
         out["end_step"] * dt,
         # the fast kernel does not accumulate: no step metrics (the samples serve instead)
-        dict(zip(FIELDS, out["metrics"].T.copy(), strict=True)) if kernel == "exact" else None,
+        dict(zip(FIELDS, out["metrics"].T.copy(), strict=True)) if exact else None,
     )
 
 
@@ -276,10 +308,12 @@ def rollout_final(
     threads: int = 1,
     scalar: bool = False,
     kernel: str = "exact",
+    plant: str = "paper",
 ):
     """End of every member only (no samples): ``(status, end_time, final_state)``, the
     fast path of region-of-attraction grids. Arguments as :func:`twr.simulate.simulate`,
-    ``threads``, ``scalar`` and ``kernel`` as :func:`rk4_batch`; run in chunks like it."""
+    ``threads``, ``scalar``, ``kernel`` and ``plant`` as :func:`rk4_batch`; run in chunks like
+    it."""
     x0 = c_states(x0, "initial_state")
     dt = c_scalar(dt, "dt", "s", positive=True)
     steps = c_scalar(t_final, "t_final", "s", positive=True) / dt
@@ -289,10 +323,10 @@ def rollout_final(
     hold = None
     if control_period is not None:
         hold = int(round(c_scalar(control_period, "control_period", "s", positive=True) / dt))
-    _config(dt, n_steps, float(speed_ref), torque_limit, hold, 1, fall_angle)  # checks
+    _config(dt, n_steps, float(speed_ref), torque_limit, hold, 1, fall_angle, plant)  # checks
 
     def chunk(x, m, _every):
-        cfg = _config(dt, m, float(speed_ref), torque_limit, hold, max(m, 1), fall_angle)
+        cfg = _config(dt, m, float(speed_ref), torque_limit, hold, max(m, 1), fall_angle, plant)
         arrays = {
             "status": np.zeros(len(x), dtype=np.intc),
             "end_step": _long_array(len(x)),

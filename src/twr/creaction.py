@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .cchecks import c_scalar
-from .cengine import _check, _lib, _plant_each, _rows, c_params, ffi
+from .cengine import _lib, _plant_each, _rows, c_lfb_reaction, ffi
 from .controllers.lfb_reaction import LFBReactionController
 from .params import RobotParams
 
@@ -36,21 +36,8 @@ def reaction_rk4_step(params: RobotParams, states, torques, dt: float) -> np.nda
     )
 
 
-def _reaction_lfb(controller: LFBReactionController):
-    """A filled ``twr_lfb_reaction *`` for the reaction plant's LFB law."""
-    g = controller.gains
-    gains = ffi.new("twr_lfb_gains *", {"k1": g.k1, "kd": g.kd, "kv": g.kv, "kw": g.kw})
-    out = ffi.new("twr_lfb_reaction *")
-    p = c_params(controller.params)
-    _check(
-        _lib().twr_lfb_reaction_init(out, p, gains, controller.singular_guard),
-        "reaction LFB controller",
-    )
-    return out
-
-
 def _reaction_each(controller, states, speed_ref, fn, cast):
-    c = _reaction_lfb(controller)
+    c = c_lfb_reaction(controller)
     return np.array(
         [cast(fn(c, ffi.new("twr_real[4]", r.tolist()), speed_ref)) for r in _rows(states)]
     )
@@ -58,7 +45,7 @@ def _reaction_each(controller, states, speed_ref, fn, cast):
 
 def reaction_control(controller: LFBReactionController, states, speed_ref: float = 0.0):
     """(torque N m, ControlStatus codes) of ``twr_lfb_reaction_control`` at each state."""
-    c, torque = _reaction_lfb(controller), ffi.new("twr_real *")
+    c, torque = c_lfb_reaction(controller), ffi.new("twr_real *")
     rows = _rows(states)
     out_t, out_s = np.empty(len(rows)), np.empty(len(rows), dtype=np.int8)
     for i, row in enumerate(rows):

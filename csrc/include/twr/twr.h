@@ -85,9 +85,17 @@ typedef enum twr_lfb_variant {
 
 /** Kind of controller held by a ::twr_controller. */
 typedef enum twr_controller_kind {
-    TWR_CONTROLLER_LFB = 0,
-    TWR_CONTROLLER_LQR = 1
+    TWR_CONTROLLER_LFB = 0,         /**< the paper's LFB law (::twr_lfb) */
+    TWR_CONTROLLER_LQR = 1,         /**< linear state feedback (::twr_lqr) */
+    TWR_CONTROLLER_LFB_REACTION = 2 /**< the reaction plant's LFB law (::twr_lfb_reaction) */
 } twr_controller_kind;
+
+/** Which plant a rollout integrates (= Python `twr.plants.PLANTS`). */
+typedef enum twr_plant_kind {
+    TWR_PLANT_PAPER = 0,   /**< eqs. 1-2 as printed: the body does not feel the wheel torque */
+    TWR_PLANT_REACTION = 1 /**< the motor between body and wheels: the body feels -T
+                                (docs/reaction-plant.md, twr/twr_reaction.h) */
+} twr_plant_kind;
 
 /** Robot parameters (SI) and the derived groups of the normalisation. Fill with
  *  twr_params_init(); the derived members are computed there, never set by hand. */
@@ -160,12 +168,24 @@ typedef struct twr_lqr {
     int include_position; /**< 1 when z includes x (then use a zero speed reference) */
 } twr_lqr;
 
-/** A controller of either kind, for the rollout. Fill with twr_controller_lfb() or
- *  twr_controller_lqr(). */
+/** The LFB law of the reaction plant: the design robot, gains, guard and derived constants.
+ *  Fill with twr_lfb_reaction_init() (twr/twr_reaction.h). */
+typedef struct twr_lfb_reaction {
+    twr_params params;       /**< robot the law is designed for */
+    twr_lfb_gains gains;     /**< gains (k1 > 1) */
+    twr_real singular_guard; /**< SINGULAR where |P(theta)| < guard, 1 */
+    twr_real rho;            /**< r / l, 1 */
+    twr_real theta_tilde;    /**< certified tilt min(singularity, pi/2), rad */
+    twr_real omega1_level;   /**< K of Omega_1 = kd (1 - cos theta_tilde)/(1+a), 1 */
+} twr_lfb_reaction;
+
+/** A controller of any kind, for the rollout. Fill with twr_controller_lfb(),
+ *  twr_controller_lqr() or twr_controller_lfb_reaction(). */
 typedef struct twr_controller {
-    twr_controller_kind kind; /**< which of the two laws */
+    twr_controller_kind kind; /**< which of the laws */
     twr_lfb lfb;
     twr_lqr lqr;
+    twr_lfb_reaction lfb_reaction;
 } twr_controller;
 
 /** Settings of a rollout (mirror the keywords of twr.simulate.simulate). */
@@ -178,6 +198,8 @@ typedef struct twr_rollout_config {
                                 continuous (the law evaluated at every RK4 stage) */
     long record_every;     /**< keep every record_every-th step in the output, >= 1 */
     twr_real fall_angle;   /**< |theta| at which a member has fallen, rad, > 0 */
+    twr_plant_kind plant;  /**< the plant integrated (0, the default of a zeroed struct: the
+                                paper's) */
 } twr_rollout_config;
 
 /** Metrics accumulated at every RK4 step of a rollout member, whatever is recorded
@@ -373,8 +395,10 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
  *  division per stage, more lanes). It agrees with twr_rollout() to rounding amplified
  *  by the closed loop (tests/tolerances.py FAST_KERNEL), not bit for bit; a member exactly
  *  at a status threshold (fall angle, singular guard) may end one step apart.
- *  It does not accumulate metrics: a metrics array is filled with NaN.
- *  Arguments and result as twr_rollout(). */
+ *  It does not accumulate metrics: a metrics array is filled with NaN. It implements the
+ *  paper's plant with the LFB and linear laws; another plant or the reaction plant's law
+ *  runs twr_rollout() instead (metrics then accumulated). Arguments and result as
+ *  twr_rollout(). */
 int twr_rollout_fast(const twr_params *plant, const twr_controller *ctrl,
                      const twr_rollout_config *cfg, size_t n, const twr_real *x0,
                      twr_rollout_output *out);

@@ -16,17 +16,6 @@ extern "C" {
 
 /* cffi-begin: the declarations below are read by tools/libtwr_cffi.py */
 
-/** The LFB law of the reaction plant: the design robot, gains, guard and derived constants.
- *  Fill with twr_lfb_reaction_init(). */
-typedef struct twr_lfb_reaction {
-    twr_params params;       /**< robot the law is designed for */
-    twr_lfb_gains gains;     /**< gains (k1 > 1) */
-    twr_real singular_guard; /**< SINGULAR where |P(theta)| < guard, 1 */
-    twr_real rho;            /**< r / l, 1 */
-    twr_real theta_tilde;    /**< certified tilt min(singularity, pi/2), rad */
-    twr_real omega1_level;   /**< K of Omega_1 = kd (1 - cos theta_tilde)/(1+a), 1 */
-} twr_lfb_reaction;
-
 /** Time derivative of the physical state on the reaction plant (eqs. 1r and 2).
  *  @param p plant @param state (m, m/s, rad, rad/s) @param torque motor torque, N m
  *  @param dstate output (m/s, m/s^2, rad/s, rad/s^2); may alias state. */
@@ -62,6 +51,10 @@ twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
  *  omega1_level, 0 otherwise (also for a non-finite state). */
 int twr_lfb_reaction_in_region(const twr_lfb_reaction *c, const twr_real state[4],
                                twr_real speed_ref);
+
+/** Wrap the reaction plant's LFB law for the rollout. @param out output
+ *  @param c initialised law @return ::TWR_OK or ::TWR_ERR_NULL. */
+int twr_controller_lfb_reaction(twr_controller *out, const twr_lfb_reaction *c);
 
 /* cffi-end */
 

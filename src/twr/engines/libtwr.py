@@ -1,9 +1,10 @@
 """The C engine: libtwr's batched RK4 (``csrc/``) through the binding :mod:`twr.cengine`.
 
 The same fixed-step method as :mod:`twr.engines.numpy_rk4` in the same operation order, so
-the two agree to ``C_VS_PYTHON``. It implements the paper's plant, the exact
-:class:`~twr.controllers.lfb.LFBController` and :class:`~twr.controllers.lqr.LQRController`
-laws, and no sensor model.
+the two agree to ``C_VS_PYTHON``. It implements both plants (the paper's and the reaction
+plant), the exact :class:`~twr.controllers.lfb.LFBController`,
+:class:`~twr.controllers.lfb_reaction.LFBReactionController` and
+:class:`~twr.controllers.lqr.LQRController` laws, and no sensor model.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from ..loop import EngineResult, LoopSpec
 __all__ = ["run", "unsupported", "usable", "PLANTS"]
 
 #: Plant models that libtwr implements.
-PLANTS = ("paper",)
+PLANTS = tuple(cengine.PLANT_CODES)
 
 
 def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=None) -> str:
@@ -31,8 +32,8 @@ def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=No
         return "engine='c' has no sensor model (noise, delay); use engine='numpy'"
     if not cengine.supports(controller):
         return (
-            f"engine='c' implements LFBController and LQRController only; got "
-            f"{type(controller).__name__} (use engine='numpy' or 'auto')"
+            f"engine='c' implements {', '.join(c.__name__ for c in cengine.CONTROLLERS)} only; "
+            f"got {type(controller).__name__} (use engine='numpy' or 'auto')"
         )
     return ""
 
@@ -66,5 +67,6 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
             hold_steps=spec.hold_steps,
             fall_angle=spec.fall_angle,
             threads=spec.threads,
+            plant=spec.plant,
         )
     )
