@@ -170,23 +170,31 @@ def _vector_block(name: str):
     rows, setups = [], 0
     for line in (VECTORS / name).read_text().splitlines():
         key, *values = line.split() or [""]
-        if key in ("lfb", "lqr"):
+        if key in ("lfb", "lqr", "lfbr"):
             setups += 1
         elif key == "case" and setups == 1:
             rows.append([float(v) for v in values])
     return rows
 
 
-@pytest.mark.parametrize("controller,vectors", [("lfb", "lfb.txt"), ("lqr", "lqr.txt")])
+@pytest.mark.parametrize(
+    "controller,vectors",
+    [("lfb", "lfb.txt"), ("lqr", "lqr.txt"), ("lfb-reaction", "reaction_lfb.txt")],
+)
 def test_export_host_build_matches_the_vectors(tmp_path, controller, vectors):
     cc = require_tool("cc", "apt-get install gcc")
-    # the first setup of each vector file: the paper's scaling, and the LQR of fixed weights
-    # (the vectors' paper scaling certifies 86 degrees)
+    # the first setup of each vector file: the paper's scaling, the LQR of fixed weights
+    # (the vectors' paper scaling certifies 86 degrees), and the reaction plant's law at its
+    # default design (89 degrees)
     options = {
-        "lfb": ["--gains", "paper", "--theta-tilde", "86"],
-        "lqr": ["--q", "1,100,1", "--r", "0.01"],
+        "lfb": ["--controller", "lfb", "--gains", "paper", "--theta-tilde", "86"],
+        "lqr": ["--controller", "lqr", "--q", "1,100,1", "--r", "0.01"],
+        "lfb-reaction": ["--controller", "lfb", "--plant", "reaction", "--theta-tilde", "89"],
     }
-    out = export(tmp_path, "--controller", controller, *options[controller])
+    out = export(tmp_path, *options[controller])
+    if controller == "lfb-reaction":
+        assert "#define TWR_CFG_PLANT 1" in (out / "twr_config.h").read_text()
+        assert (out / "twr" / "twr_reaction.h").is_file() and (out / "src" / "reaction.c").is_file()
     (out / "driver.c").write_text(HOST_DRIVER)
     exe = out / "driver"
     sources = [str(p) for p in sorted((out / "src").glob("*.c"))] + ["driver.c"]

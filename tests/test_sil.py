@@ -23,22 +23,34 @@ LAWS = {
     "lfb": ["--controller", "lfb"],
     "lqr": ["--controller", "lqr"],
 }
-#: The plants of the test: add the reaction plant here when it is on main (issue 12).
-PLANTS = ("paper",)
+#: The plants of the test; each law is exported as designed for each (on the reaction plant
+#: the LFB is the re-derived law, with a k1 of its valid range for the hobby robot).
+PLANTS = {"paper": [], "reaction": ["--plant", "reaction"]}
+PLANT_LAW_OPTIONS = {("reaction", "lfb"): ["--k1", "3"]}
 
 
 @pytest.fixture(scope="module")
-def folders(tmp_path_factory):
+def exports(tmp_path_factory):
+    """(plant, law) -> an export folder of that law designed for that plant."""
     require_tool("cc", "apt-get install gcc")
     from twr.cli import main
 
     out = {}
-    for law, options in LAWS.items():
-        folder = tmp_path_factory.mktemp(law) / "export"
-        argv = ["export-c", *options, "--preset", "hobby", "--control-period", "0.005"]
-        assert main([*argv, "--torque-limit", "2", "--out", str(folder)]) == 0
-        out[law] = folder
+    for plant, plant_options in PLANTS.items():
+        for law, options in LAWS.items():
+            folder = tmp_path_factory.mktemp(f"{plant}-{law}") / "export"
+            argv = ["export-c", *options, *plant_options, "--preset", "hobby"]
+            argv += PLANT_LAW_OPTIONS.get((plant, law), [])
+            argv += ["--control-period", "0.005", "--torque-limit", "2", "--out", str(folder)]
+            assert main(argv) == 0
+            out[plant, law] = folder
     return out
+
+
+@pytest.fixture(scope="module")
+def folders(exports):
+    """law -> its export for the paper's plant."""
+    return {law: exports["paper", law] for law in LAWS}
 
 
 def test_the_header_records_the_loop_and_reads_back_as_the_design(folders):
@@ -58,7 +70,7 @@ def test_the_header_records_the_loop_and_reads_back_as_the_design(folders):
 @pytest.mark.parametrize("plant", PLANTS)
 @pytest.mark.parametrize("law", sorted(LAWS))
 @pytest.mark.parametrize("feedback", ["exact", "noise+delay", "complementary", "kalman"])
-def test_firmware_in_the_loop_follows_the_python_sampled_loop(folders, law, plant, feedback):
+def test_firmware_in_the_loop_follows_the_python_sampled_loop(exports, law, plant, feedback):
     ideal = replace(INSTRUMENT_PRESETS["mpu6050"], encoder=Encoder(counts_per_rev=0), seed=4)
     kwargs = {
         "exact": {},
@@ -68,7 +80,13 @@ def test_firmware_in_the_loop_follows_the_python_sampled_loop(folders, law, plan
         "complementary": {"instruments": ideal, "estimator": ComplementaryFilter()},
         "kalman": {"instruments": ideal, "estimator": KalmanFilter()},
     }[feedback]
-    result = sil_simulate(folders[law], initial_state=TILT, t_final=3.0, plant=plant, **kwargs)
+    folder = exports[plant, law]
+    assert read_config(folder).plant == plant
+    result = sil_simulate(folder, initial_state=TILT, t_final=3.0, **kwargs)
+    assert result.python.meta["plant"] == plant  # the plant the folder records
+    if plant == "reaction" and law == "lfb":
+        assert type(result.python.meta["controller"]) is str
+        assert "reaction" in result.python.meta["controller"]
     assert result.firmware.status == result.python.status == 0
     assert result.max_pitch_difference < SIL_FLOAT
     # the two differ at all: the firmware is float, not the Python law again

@@ -1,5 +1,4 @@
-/* Linear state feedback T = -K z (the LQR baseline) and the controller wrapper. */
-#include "twr/twr_reaction.h"
+/* Linear state feedback T = -K z (the LQR baseline). */
 #include "twr_internal.h"
 
 int twr_lqr_init(twr_lqr *c, const twr_real *K, int include_position) {
@@ -19,26 +18,4 @@ twr_ctrl_status twr_lqr_control(const twr_lqr *c, const twr_real state[4], twr_r
     *torque = twr__lqr_eval(c, state[TWR_X], state[TWR_XDOT], state[TWR_THETA],
                             state[TWR_THETADOT], speed_ref, &status);
     return (twr_ctrl_status)(int)status;
-}
-
-int twr_controller_lfb(twr_controller *out, const twr_lfb *lfb) {
-    if (out == NULL || lfb == NULL) return TWR_ERR_NULL;
-    out->kind = TWR_CONTROLLER_LFB;
-    out->lfb = *lfb;
-    return TWR_OK;
-}
-
-int twr_controller_lqr(twr_controller *out, const twr_lqr *lqr) {
-    if (out == NULL || lqr == NULL) return TWR_ERR_NULL;
-    out->kind = TWR_CONTROLLER_LQR;
-    out->lqr = *lqr;
-    return TWR_OK;
-}
-
-twr_ctrl_status twr_control(const twr_controller *c, const twr_real state[4],
-                            twr_real speed_ref, twr_real *torque) {
-    if (c->kind == TWR_CONTROLLER_LQR) return twr_lqr_control(&c->lqr, state, speed_ref, torque);
-    if (c->kind == TWR_CONTROLLER_LFB_REACTION)
-        return twr_lfb_reaction_control(&c->lfb_reaction, state, speed_ref, torque);
-    return twr_lfb_control(&c->lfb, state, speed_ref, torque);
 }

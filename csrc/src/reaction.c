@@ -65,13 +65,6 @@ twr_ctrl_status twr_lfb_reaction_control(const twr_lfb_reaction *c, const twr_re
     return (twr_ctrl_status)(int)status;
 }
 
-int twr_controller_lfb_reaction(twr_controller *out, const twr_lfb_reaction *c) {
-    if (out == NULL || c == NULL) return TWR_ERR_NULL;
-    out->kind = TWR_CONTROLLER_LFB_REACTION;
-    out->lfb_reaction = *c;
-    return TWR_OK;
-}
-
 twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
                              twr_real speed_ref) {
     const twr_params *p = &c->params;

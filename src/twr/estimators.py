@@ -70,10 +70,17 @@ class Estimator:
     command of the period that ends (torque N m, or with a motor its voltage V)."""
 
     def start(
-        self, params: RobotParams, period: float, instruments: Instruments, n: int, motor=None
+        self,
+        params: RobotParams,
+        period: float,
+        instruments: Instruments,
+        n: int,
+        motor=None,
+        plant: str = "paper",
     ):
         """The estimator of ``n`` members (see :class:`EstimatorRun`); ``motor`` (or None)
-        is what drives the wheels, the input of ``update`` then being its voltage."""
+        is what drives the wheels, the input of ``update`` then being its voltage; ``plant``
+        the plant model of an estimator that has one."""
         raise NotImplementedError
 
 
@@ -116,8 +123,8 @@ class ComplementaryFilter(Estimator):
         if not isinstance(self.compensate, bool):
             raise ValueError(f"compensate must be True or False; got {self.compensate!r}")
 
-    def start(self, params, period, instruments, n, motor=None):
-        """The filter of ``n`` members (it does not use the input)."""
+    def start(self, params, period, instruments, n, motor=None, plant="paper"):
+        """The filter of ``n`` members (it uses neither the input nor a plant model)."""
         return _ComplementaryRun(self, params, period, instruments)
 
 
@@ -173,8 +180,10 @@ def kalman_design(
     instruments: Instruments,
     torque_std: float,
     motor: MotorModel | None = None,
+    plant: str = "paper",
 ):
-    """The discrete model and steady-state gain of :class:`KalmanFilter`.
+    """The discrete model and steady-state gain of :class:`KalmanFilter` on the linearisation
+    of ``plant`` (a key of :data:`twr.plants.PLANTS`: the filter's model is the robot's).
 
     The input ``u`` is the total torque (N m), or with ``motor`` the driver's voltage (V):
     then the torque is ``2 eta N Kt (V - Ke N w) / R`` with the relative wheel speed ``w =
@@ -185,7 +194,7 @@ def kalman_design(
     (3x3), ``P`` (the prior covariance of the Riccati equation) and ``K`` (the filter gain,
     x_post = x_prior + K (y - C x_prior - D u)).
     """
-    a4, b4 = linearise(params)
+    a4, b4 = linearise(params, plant=plant)
     drive = b4
     if motor is not None:  # the voltage drives the torque, the back-EMF damps the wheel
         per_volt = motor.wheel_torque_per_amp / motor.resistance
@@ -240,9 +249,10 @@ class KalmanFilter(Estimator):
     def __post_init__(self) -> None:
         object.__setattr__(self, "torque_std", _positive("torque_std", self.torque_std, "N m"))
 
-    def start(self, params, period, instruments, n, motor=None):
-        """The filter of ``n`` members; with ``motor`` its input is the driver's voltage."""
-        design = kalman_design(params, period, instruments, self.torque_std, motor)
+    def start(self, params, period, instruments, n, motor=None, plant="paper"):
+        """The filter of ``n`` members on the model of ``plant``; with ``motor`` its input is
+        the driver's voltage."""
+        design = kalman_design(params, period, instruments, self.torque_std, motor, plant)
         return _KalmanRun(design, params)
 
 
@@ -290,7 +300,9 @@ def start_feedback(
     n: int,
     n_samples: int,
     motor: MotorModel | None = None,
+    plant: str = "paper",
 ) -> EstimatorRun:
-    """Instruments and estimator of ``n`` members for ``n_samples`` control instants."""
+    """Instruments and estimator of ``n`` members for ``n_samples`` control instants, the
+    estimator's model (where it has one) that of ``plant``."""
     run = instruments.start(n, n_samples, period, params.r, params.g)
-    return EstimatorRun(run, estimator.start(params, period, instruments, n, motor))
+    return EstimatorRun(run, estimator.start(params, period, instruments, n, motor, plant))

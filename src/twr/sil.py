@@ -27,10 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .codegen import DEFAULT_TORQUE_LIMIT
+from .codegen_config import DEFAULT_TORQUE_LIMIT, PLANT_CODES
 from .controllers import LFBController, LQRController
 from .controllers.base import ControlOutput
 from .controllers.lfb import LFBGains
+from .controllers.lfb_reaction import LFBReactionController
 from .estimators import ComplementaryFilter, Estimator
 from .model import THETA
 from .motor import MotorModel
@@ -113,9 +114,10 @@ class CompilerMissing(RuntimeError):
 class FirmwareConfig:
     """What an export folder's ``twr_config.h`` records: the robot, the law (rebuilt as the
     Python controller of the same doubles), the control period (s, or None), the torque
-    limit of example.c (N m) and the motors (or None)."""
+    limit of example.c (N m), the motors (or None) and the plant the law was designed for."""
 
     params: RobotParams
+    plant: str
     controller: object
     control_period: float | None
     torque_limit: float
@@ -138,7 +140,10 @@ def read_config(folder) -> FirmwareConfig:
     cfg = {name: float(real if real else whole) for name, real, whole in _DEFINE.findall(text)}
     try:
         params = RobotParams(**{key: cfg[name] for key, name in _PARAM_NAMES.items()})
-        if "CONTROLLER_LFB" in cfg:
+        if "CONTROLLER_LFB_REACTION" in cfg:
+            gains = LFBGains(k1=cfg["K1"], kd=cfg["KD"], kv=cfg["KV"], kw=cfg["KW"])
+            controller = LFBReactionController(params, gains, singular_guard=cfg["SINGULAR_GUARD"])
+        elif "CONTROLLER_LFB" in cfg:
             gains = LFBGains(k1=cfg["K1"], kd=cfg["KD"], kv=cfg["KV"], kw=cfg["KW"])
             variant = "corrected" if cfg["VARIANT"] == 0 else "printed"
             controller = LFBController(
@@ -151,7 +156,10 @@ def read_config(folder) -> FirmwareConfig:
     except KeyError as exc:
         raise ValueError(f"{path} lacks TWR_CFG_{exc.args[0]}: export it again") from None
     motor_fields = {n[6:].lower(): v for n, v in cfg.items() if n.startswith("MOTOR_")}
+    # folders of exports before the plant was recorded were all of the paper's plant
+    plants = {code: name for name, code in PLANT_CODES.items()}
     return FirmwareConfig(
+        plant=plants.get(int(cfg.get("PLANT", 0)), "paper"),
         params=params,
         controller=controller,
         control_period=cfg.get("CONTROL_PERIOD"),
@@ -260,7 +268,7 @@ class FirmwareComplementary(Estimator):
         object.__setattr__(self, "_firmware", firmware)
         return self
 
-    def start(self, params, period, instruments, n, motor=None):
+    def start(self, params, period, instruments, n, motor=None, plant="paper"):
         return self._firmware.start_filters(n)
 
 
@@ -319,7 +327,7 @@ def sil_simulate(
     t_final: float = 5.0,
     dt: float = 1e-3,
     control_period: float | None = None,
-    plant: str = "paper",
+    plant: str | None = None,
     speed_ref: float = 0.0,
     cc: str | None = None,
     firmware_estimator: bool = False,
@@ -327,7 +335,8 @@ def sil_simulate(
 ) -> SilResult:
     """Run the export folder ``folder`` in the loop from ``initial_state`` (4,), and the
     Python law of its ``twr_config.h`` in the same loop (numpy engine, same torque limit,
-    plant, sensors and seeds). ``control_period`` defaults to the one the folder records;
+    plant, sensors and seeds). ``control_period`` and ``plant`` default to the ones the folder
+    records;
     ``feedback`` are the hardware keywords of :func:`twr.simulate.simulate` (``sensor``,
     ``instruments``, ``estimator``, ``motor``; ``motor`` defaults to the recorded one).
     With ``firmware_estimator`` the firmware's readings go through the folder's C
@@ -346,7 +355,7 @@ def sil_simulate(
         initial_state=np.asarray(initial_state, dtype=float),
         t_final=t_final,
         dt=dt,
-        plant=plant,
+        plant=config.plant if plant is None else plant,
         speed_ref=speed_ref,
         torque_limit=config.torque_limit,
         control_period=period,

@@ -57,7 +57,9 @@ def register(sub) -> None:
         help="write the controller as a self-contained C folder",
         description="Write the LFB or LQR law for firmware: libtwr's controller "
         "sources, a generated twr_config.h with the parameters and gains at "
-        "full precision, and an example control loop.",
+        "full precision, and an example control loop. With --plant reaction the LFB is "
+        "the law re-derived for the reaction plant (docs/reaction-plant.md) and the LQR is "
+        "designed on that plant.",
     )
     p.add_argument("--controller", choices=("lfb", "lqr"), required=True)
     add_robot_options(p)
@@ -119,13 +121,7 @@ def run(args) -> int:
     out = output_folder(args.out)
     params = robot_from_args(args)
     check_controller_options(args, lqr_only=("q", "r", "K"))
-    if args.controller == "lfb":
-        if plant_from_args(args) != "paper":
-            raise CliError(
-                "export-c writes the paper plant's LFB law only (the reaction law's C twin, "
-                "twr/twr_reaction.h, has no export yet): use --controller lqr, designed on the "
-                "reaction plant, or --plant paper"
-            )
+    if args.controller == "lfb":  # the paper's law, or on --plant reaction the re-derived one
         controller = lfb_from_args(params, args)
     elif args.K is not None:
         if args.q is not None or args.r is not None:
@@ -145,6 +141,7 @@ def run(args) -> int:
             torque_limit=args.torque_limit,
             motor=motor_from_args(args),
             extra=firmware_estimator_files(args, params, command),
+            plant=plant_from_args(args),
         )
     except EditedFiles as exc:
         raise CliError(

@@ -36,7 +36,12 @@ def register(sub) -> None:
         "--dt", type=number(0, 0.1, unit="s"), default=1e-3, metavar="S", help="RK4 step, s"
     )
     add_control_period(p, "s, a multiple of --dt (default: the one twr_config.h records)")
-    p.add_argument("--plant", choices=sorted(PLANTS), default="paper", help="plant model")
+    p.add_argument(
+        "--plant",
+        choices=sorted(PLANTS),
+        default=None,
+        help="plant model (default: the one twr_config.h records the law was designed for)",
+    )
     p.add_argument("--sensors", choices=sorted(INSTRUMENT_PRESETS), default=None)
     p.add_argument(
         "--estimator",
@@ -84,7 +89,7 @@ def run(args) -> int:
         "max_pitch_difference_deg": math.degrees(result.max_pitch_difference),
         "controller": result.firmware.meta["controller"],
         "control_period": result.firmware.meta["control_period"],
-        "plant": args.plant,
+        "plant": result.python.meta["plant"],
     }
     if args.json:
         print_json(report)

@@ -67,7 +67,14 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     if spec.estimator is not None:  # instruments -> estimator -> controller
         n_samples = n_steps // hold_steps + 1
         feedback = start_feedback(
-            spec.estimator, spec.instruments, params, spec.control_period, n, n_samples, spec.motor
+            spec.estimator,
+            spec.instruments,
+            params,
+            spec.control_period,
+            n,
+            n_samples,
+            spec.motor,
+            plant,
         )
     if sensor is not None or feedback is not None:
         idle = (np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=np.int8), np.zeros(n))
