@@ -9,7 +9,7 @@ from ..cestimator import complementary_header
 from ..estimators import ComplementaryFilter, KalmanFilter
 from ..instruments import INSTRUMENT_PRESETS, load_instruments
 from ..motor import MOTOR_PRESETS, PRESET_MOTORS, load_motor
-from .common import CliError, number, plant_from_args
+from .common import CliError, number
 
 __all__ = [
     "add_hardware_options",
@@ -139,8 +139,7 @@ def hardware_kwargs(args) -> dict:
     kwargs = {"motor": _motor(args)}
     if args.sensors is not None:
         kwargs["instruments"] = replace(_sensors(args), seed=args.seed)
-        kind = ESTIMATORS[args.estimator]  # the Kalman filter's model is of the run's plant
-        kwargs["estimator"] = kind(plant=plant_from_args(args)) if kind is KalmanFilter else kind()
+        kwargs["estimator"] = ESTIMATORS[args.estimator]()
     return kwargs
 
 

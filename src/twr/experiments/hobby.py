@@ -89,7 +89,7 @@ def _estimators(params, ctrl, motor, instruments, scenario, plant) -> tuple[dict
     es, rn = scenario["estimators"], scenario["run"]
     starts = np.array([rest_state(p) for p in es["pitch0_deg"]])
     filters = {
-        "kalman": KalmanFilter(plant=plant),
+        "kalman": KalmanFilter(),  # its model is the simulated plant's
         "complementary": ComplementaryFilter(),
         "complementary_uncompensated": ComplementaryFilter(compensate=False),
     }
