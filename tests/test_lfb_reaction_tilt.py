@@ -113,3 +113,24 @@ def test_hobby_robot_V1_decreases_from_starts_inside_the_certified_region(state0
     assert np.max(np.abs(v1 - v1[0] + dissipated)) < V1_IDENTITY * max(1.0, v1[0])
     assert abs(states[-1, 2]) < math.radians(1.0)
     assert not CTRL.in_region([0.0, 0.0, math.radians(70.5), 0.0])
+
+
+@pytest.mark.parametrize(("name", "deg"), [("hobby", 70.0), ("paper", 60.0)])
+def test_the_c_engine_runs_a_law_with_k1_below_one_like_numpy(name, deg):
+    """libtwr's reaction law bounds k1 by P(0) > guard as Python does (k1 = 0.611 and 0.800
+    here), so engine 'auto' can run these designs in C, member for member like numpy."""
+    from test_cengine import assert_same
+
+    from twr import cengine, simulate
+
+    if not cengine.available():
+        pytest.skip("the C extension is not built (make venv builds it)")
+    params = preset(name)
+    ctrl = L.LFBReactionController(params, L.design_lfb_reaction(params, math.radians(deg)))
+    assert ctrl.gains.k1 < 1.0
+    x0 = np.array([[0.0, 0.0, math.radians(t), w] for t in (-50.0, 10.0, 40.0) for w in (0.0, 1.0)])
+    kw = dict(params=params, controller=ctrl, initial_state=x0, t_final=1.5, plant="reaction")
+    a = simulate(engine="numpy", **kw)
+    b = simulate(engine="c", **kw)
+    assert b.meta["engine"] == "c" and simulate(engine="auto", **kw).meta["engine"] == "c"
+    assert_same(a, b)

@@ -41,8 +41,10 @@ int twr_lfb_reaction_init(twr_lfb_reaction *c, const twr_params *p, const twr_lf
                           twr_real singular_guard) {
     twr_lfb_reaction t;
     if (c == NULL || p == NULL || gains == NULL) return TWR_ERR_NULL;
-    if (!(positive(gains->k1) && gains->k1 > TWR_R(1.0) && positive(gains->kd) &&
-          positive(gains->kv) && positive(gains->kw)))
+    /* k1 > 0 here; its real bound, P(0) > 0 (k1 above the robot's k1_min, below 1 whenever
+       r > 0: docs/reaction-plant.md section 5), is the guard check below */
+    if (!(positive(gains->k1) && positive(gains->kd) && positive(gains->kv) &&
+          positive(gains->kw)))
         return TWR_ERR_GAIN;
     t.params = *p;
     t.gains = *gains;

@@ -29,8 +29,9 @@ void twr_reaction_rk4_step(const twr_params *p, const twr_real state[4], twr_rea
                            twr_real dt, twr_real out[4]);
 
 /** Set up the reaction plant's LFB law.
- *  @param c output @param p robot (from twr_params_init()) @param gains k1 > 1, kd, kv,
- *  kw > 0 @param singular_guard in (0, P(0)), 1 (the Python default is 1e-3)
+ *  @param c output @param p robot (from twr_params_init()) @param gains k1, kd, kv, kw > 0
+ *  (k1 may be below 1: P(0) > singular_guard bounds it) @param singular_guard in (0, P(0)),
+ *  1 (the Python default is 1e-3)
  *  @return ::TWR_OK or a negative ::twr_error (c is then left unchanged). */
 int twr_lfb_reaction_init(twr_lfb_reaction *c, const twr_params *p, const twr_lfb_gains *gains,
                           twr_real singular_guard);
