@@ -120,7 +120,6 @@ def test_the_c_engine_runs_a_law_with_k1_below_one_like_numpy(name, deg):
     """libtwr's reaction law bounds k1 by P(0) > guard as Python does (k1 = 0.611 and 0.800
     here), so engine 'auto' can run these designs in C, member for member like numpy."""
     from test_cengine import assert_same
-
     from twr import cengine, simulate
 
     if not cengine.available():
