@@ -86,6 +86,29 @@ def test_simulate_groups_batch_equals_separate_runs():
         assert np.array_equal(tb.status, ts.status)
 
 
+def test_groups_with_motors_run_as_one_numpy_batch(monkeypatch):
+    """The C engine has no motor model: groups with a motor are one numpy batch, not one
+    numpy run per group (engine 'auto' would fall back for each)."""
+    import twr.batching as batching
+    from twr.motor import PRESET_MOTORS
+
+    hobby = preset("hobby")
+    calls = []
+
+    def counted(**kw):
+        calls.append(kw.get("engine"))
+        return simulate(**kw)
+
+    monkeypatch.setattr(batching, "simulate", counted)
+    x0 = np.array([[0.0, 0.0, math.radians(10), 0.0]])
+    laws = [LFBController(hobby, design_lfb(hobby, math.radians(60))), lqr_family(hobby)]
+    kw = dict(t_final=0.2, dt=2.5e-3, control_period=5e-3, motor=PRESET_MOTORS["hobby"])
+    runs = simulate_groups(hobby, [Group(c, x0) for c in laws], **kw)
+    assert calls == [BATCH_ENGINE] and len(runs) == 2
+    alone = simulate(params=hobby, controller=laws[1], initial_state=x0, **kw)
+    assert np.allclose(runs[1].state, alone.state, rtol=0, atol=EQUIVALENT_FORMULATIONS)
+
+
 def test_plant_batch_and_linear_gain_batch_validate_input():
     with pytest.raises(ValueError):
         PlantBatch.of([])

@@ -185,7 +185,13 @@ class Group:
 
 def _fast_engine(controller, kwargs) -> bool:
     """Whether ``engine="auto"`` runs this controller (and the loop of ``kwargs``) in C."""
-    return libtwr.usable(controller, kwargs.get("plant", "paper"), kwargs.get("sensor"))
+    return libtwr.usable(
+        controller,
+        kwargs.get("plant", "paper"),
+        kwargs.get("sensor"),
+        kwargs.get("motor"),
+        kwargs.get("estimator"),
+    )  # with motors or an estimator the loop runs on numpy: then one batch is fastest
 
 
 def simulate_groups(
