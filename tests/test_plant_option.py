@@ -39,12 +39,14 @@ def test_numpy_and_dop853_engines_agree_on_the_reaction_plant():
     assert np.nanmax(np.abs(rk4.state - paper.state)) > MEASURABLE_CHANGE
 
 
-def test_auto_engine_takes_numpy_for_the_reaction_plant():
+def test_auto_engine_takes_c_for_the_reaction_plant_when_built():
+    from twr import cengine
+
     traj = simulate(
         params=PARAMS, controller=LQRController.lqr(PARAMS), initial_state=START, t_final=0.1,
         plant="reaction",
     )  # fmt: skip
-    assert traj.meta["engine"] == "numpy"
+    assert traj.meta["engine"] == ("c" if cengine.available() else "numpy")
 
 
 def test_lqr_designed_on_the_reaction_plant_is_stable_there_and_differs():
@@ -159,7 +161,7 @@ def test_paper_scenarios_name_the_paper_plant_and_refuse_another(capsys, tmp_pat
     assert code == 2 and "a reproduction of the paper runs on its plant" in err
 
 
-def test_export_c_designs_the_lqr_on_the_plant_and_refuses_the_reaction_lfb(capsys, tmp_path):
+def test_export_c_designs_the_lqr_and_the_lfb_on_the_plant(capsys, tmp_path):
     out = tmp_path / "export"
     code, _, _ = run_cli(capsys, "export-c", "--controller", "lqr", "--plant", "reaction",
                          "--out", str(out))  # fmt: skip
@@ -170,5 +172,6 @@ def test_export_c_designs_the_lqr_on_the_plant_and_refuses_the_reaction_lfb(caps
     written = [float(x) for x in re.findall(r"#define TWR_CFG_K\d \(\(twr_real\)(\S+)\)", header)]
     assert written[:3] == list(K)  # %.17g round-trips exactly
     code, _, err = run_cli(capsys, "export-c", "--controller", "lfb", "--plant", "reaction",
-                           "--out", str(tmp_path / "no"))  # fmt: skip
-    assert code == 2 and "paper plant's LFB law only" in err
+                           "--out", str(tmp_path / "lfb"))  # fmt: skip
+    assert code == 0, err  # the reaction plant's law, recorded as such
+    assert "#define TWR_CFG_PLANT 1" in (tmp_path / "lfb" / "twr_config.h").read_text()
