@@ -161,14 +161,19 @@ def certified_tilt(k1: float, params: RobotParams) -> float:
     return min(theta_tilde(k1, params), FALL_ANGLE)
 
 
+def _k1_floor(params: RobotParams, singular_guard: float) -> float:
+    """The k1 at which P(0) = (k1 - k1_min)(1 + rho e)^2 equals the singularity guard."""
+    _, e, rh = groups(params)
+    return k1_lower_bound(params) + singular_guard / (1.0 + rh * e) ** 2
+
+
 def tilt_range(params: RobotParams, singular_guard: float = DEFAULT_SINGULAR_GUARD):
     """(low, high), rad: the singularities a design may ask for. Below ``low`` the law's P(0)
-    is within the singularity guard (P(0) = (k1 - k1_min)(1 + rho e)^2); at ``high`` (pi, or
-    arccos(-rho e) when rho e < 1) the factor n = c + rho e of the construction vanishes."""
+    is within the singularity guard; at ``high`` (pi, or arccos(-rho e) when rho e < 1) the
+    factor n = c + rho e of the construction vanishes."""
     _, e, rh = groups(params)
-    k_low = k1_lower_bound(params) + singular_guard / (1.0 + rh * e) ** 2
     high = math.pi if rh * e >= 1.0 else math.acos(-rh * e)
-    return theta_tilde(k_low, params), high
+    return theta_tilde(_k1_floor(params, singular_guard), params), high
 
 
 def k1_for_theta_tilde(
@@ -242,7 +247,7 @@ def design_lfb_reaction(
     if k1 is None:
         k1 = k1_for_theta_tilde(theta_tilde_rad, params)
     else:
-        k_low = k1_lower_bound(params) + DEFAULT_SINGULAR_GUARD / (1.0 + rh * e) ** 2
+        k_low = _k1_floor(params, DEFAULT_SINGULAR_GUARD)
         if not (math.isfinite(k1) and k1 > k_low):
             raise ValueError(
                 f"k1 of the reaction plant's law must be greater than {k_low:.6g} for this "
