@@ -165,3 +165,23 @@ def test_f_bisection_and_the_bound_inverse():
     for plant in ("paper", "reaction"):
         deg = bound_largest_start(p, plant, 0.5)
         assert mu_lower_bound(p, math.radians(deg), plant) == pytest.approx(0.5, rel=1e-9)
+
+
+def test_f_search_from_a_guess_gives_the_bisections_answer_in_fewer_runs():
+    from twr.experiments.friction import largest_start
+
+    calls = []
+    for threshold in (0.0, 0.5, 1.4, 20.0, 37.3, 60.9, 86.7, 87.9):
+        calls.clear()
+
+        def recovers(d, t=threshold):
+            calls.append(d)
+            return d <= t
+
+        want = largest_start(recovers, 88.0, 6)
+        bisection_runs = len(calls)
+        for guess in (0.0, threshold, threshold + 1.0, threshold - 2.0, 88.0):
+            calls.clear()
+            assert largest_start(recovers, 88.0, 6, guess) == want, (threshold, guess)
+            if guess == threshold:
+                assert len(calls) <= 3 < bisection_runs

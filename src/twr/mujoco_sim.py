@@ -169,14 +169,14 @@ class MujocoRobot:
             total += sign * world
         return float(total[0]), float(total[2])
 
-    def step(self, torque: float) -> None:
-        """One MuJoCo step under the total motor torque ``torque`` (N m), T/2 per wheel."""
+    def step(self, torque: float, n: int = 1) -> None:
+        """``n`` MuJoCo steps under the total motor torque ``torque`` (N m), T/2 per wheel."""
         d = self.data
         d.ctrl[:] = 0.5 * torque
         d.qfrc_applied[:] = 0.0
         if self.plant == "paper":
             d.qfrc_applied[self._dof["pitch"]] = torque  # cancel the stator's reaction
-        self._mj.mj_step(self.model, d)
+        self._mj.mj_step(self.model, d, n)
 
 
 @dataclass
@@ -212,6 +212,11 @@ def run(
     """Integrate the MuJoCo model for ``t_final`` s under ``controller`` (evaluated at every
     step on the MuJoCo state) or ``torque_fn(t)`` (N m, open loop).
 
+    The run is observed (contact forces, slip, fall, lift-off, samples) at each control
+    instant: ``control_every`` > 1 steps MuJoCo that many times in one call between them (a
+    1 kHz loop on 0.1 ms steps costs a tenth of the Python work), so ``record_every`` must be
+    a multiple of it.
+
     ``speed_from="encoder"`` feeds the controller the wheel speed instead of the true axle
     speed (they differ only while slipping). ``control_every`` > 1 evaluates the controller
     every that many steps and holds its torque in between (a sampled loop). Status:
@@ -224,15 +229,20 @@ def run(
         raise ValueError(f"speed_from must be 'true' or 'encoder'; got {speed_from!r}")
     if not (isinstance(control_every, int) and control_every >= 1):
         raise ValueError(f"control_every must be an integer >= 1 step; got {control_every!r}")
+    chunk = control_every if controller is not None else 1
+    if record_every % chunk:
+        raise ValueError(
+            f"record_every ({record_every}) must be a multiple of control_every ({chunk})"
+        )
     robot = MujocoRobot(params, plant, mu, timestep=timestep)
     robot.reset(initial_state)
     n = int(round(t_final / timestep))
     rows, status = [], "completed"
     peak, max_slip, min_fn = 0.0, 0.0, math.inf
-    for k in range(n + 1):
+    for k in range(0, n + 1, chunk):
         t = k * timestep
         state = robot.state()
-        if controller is not None and k % control_every == 0:
+        if controller is not None:
             seen = state.copy()
             if speed_from == "encoder":
                 seen[XDOT] = robot.wheel_speed()
@@ -257,7 +267,7 @@ def run(
             status = "lifted_off"
             break
         if k < n:
-            robot.step(torque)
+            robot.step(torque, min(chunk, n - k))
     arr = np.array(rows)
     final = arr[-1, 1:5]
     recovered = status == "completed" and abs(math.degrees(final[THETA])) < RECOVERED_PITCH_DEG

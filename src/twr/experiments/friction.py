@@ -6,6 +6,9 @@ experiments (85°, 86°, 28° at rest) can happen on a floor, on which plant, wi
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -56,16 +59,59 @@ def _recovers(engine, params, ctrl, plant, mu, pitch_deg, run_) -> bool:
     return out.summary["status"] == "completed" and final < TURNED_BACK_FRACTION * pitch_deg
 
 
-def largest_start(recovers, high: float, steps: int) -> float:
-    """Largest start (deg) in [0, high] that ``recovers`` by bisection (``steps`` halvings),
-    assuming the recoverable starts form an interval from 0; ``high`` when it recovers."""
+def largest_start(recovers, high: float, steps: int, guess: float | None = None) -> float:
+    """Largest start (deg) in [0, high] that ``recovers``, to the grid of ``high / 2^steps``,
+    assuming the recoverable starts form an interval from 0; ``high`` when it recovers.
+
+    Without ``guess`` a bisection (``steps`` runs); with one (a nearby answer: the other
+    engine's, or the previous friction's) a walk on the same grid from the grid point at or
+    below ``guess`` up or down to the boundary: the bisection's answer, in one to three runs
+    when the guess is close."""
     if recovers(high):
         return high
-    low = 0.0
-    for _ in range(steps):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if recovers(mid) else (low, mid)
-    return low
+    if guess is None:
+        low = 0.0
+        for _ in range(steps):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if recovers(mid) else (low, mid)
+        return low
+    cell = high / 2**steps  # the bisection's grid: its answers are multiples of cell
+    k = min(max(int(guess / cell), 0), 2**steps - 1)
+    if recovers(k * cell) or k == 0:
+        while k + 1 < 2**steps and recovers((k + 1) * cell):
+            k += 1
+        return k * cell
+    while k > 1 and not recovers((k - 1) * cell):
+        k -= 1
+    return (k - 1) * cell
+
+
+def _largest_starts(task) -> dict[str, float]:
+    """engine -> the largest start (deg) one law turns back from on one plant at one mu: the
+    slip model by bisection, then MuJoCo searched from the slip model's answer."""
+    params, ctrl, plant, mu, engines, run_ = task
+    out, guess = {}, None
+    for engine in engines:
+
+        def recovers(deg, engine=engine):
+            return _recovers(engine, params, ctrl, plant, mu, deg, run_)
+
+        out[engine] = guess = largest_start(
+            recovers, run_["max_start_deg"], run_["bisection_steps"], guess
+        )
+    return out
+
+
+def _map(fn, tasks: list) -> list:
+    """``[fn(t) for t in tasks]`` over the machine's cores (separate processes: the runs are
+    independent and each is a Python loop); in this process when there is one core."""
+    workers = min(
+        len(tasks), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    )
+    if workers <= 1:
+        return [fn(t) for t in tasks]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(fn, tasks))
 
 
 def bound_largest_start(params, plant: str, mu: float) -> float:
@@ -97,17 +143,30 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     high, steps = run_["max_start_deg"], run_["bisection_steps"]
     metrics = {"mu": mus, "engines": engines, "max_start_deg": high, "bisection_steps": steps}
     arrays = {"mu": np.array(mus)}
-    for key, _, law, plant in COMBOS:
+    searches = [
+        ("search", params, laws[law], plant, mu, engines, run_)
+        for _, _, law, plant in COMBOS
+        for mu in mus
+    ]
+    starts = [
+        ("start", params, laws[law], plant, mus, engine, run_, start)
+        for start in PAPER_STARTS_DEG
+        for _, _, law, plant in COMBOS
+        for engine in engines
+    ]
+    results = _map(_task, searches + starts)
+    found, smallest = iter(results[: len(searches)]), iter(results[len(searches) :])
+    for key, *_ in COMBOS:
+        per_mu = [next(found) for _ in mus]
         for engine in engines:
-            found = []
-            for mu in mus:
-
-                def recovers(deg, engine=engine, ctrl=laws[law], plant=plant, mu=mu):
-                    return _recovers(engine, params, ctrl, plant, mu, deg, run_)
-
-                found.append(largest_start(recovers, high, steps))
-            metrics[f"{key}_{engine}_largest_start_deg"] = found
-            arrays[f"{key}_{engine}"] = np.array(found)
+            metrics[f"{key}_{engine}_largest_start_deg"] = [f[engine] for f in per_mu]
+            arrays[f"{key}_{engine}"] = np.array(metrics[f"{key}_{engine}_largest_start_deg"])
+    paper_starts = {}
+    for start in PAPER_STARTS_DEG:
+        row = paper_starts[f"{start:g}"] = {}
+        for key, *_ in COMBOS:
+            for engine in engines:
+                row[f"{key}_{engine}_smallest_mu"] = next(smallest)
     for plant in ("paper", "reaction"):
         bound = [bound_largest_start(params, plant, mu) for mu in mus]
         metrics[f"bound_{plant}_largest_start_deg"] = bound
@@ -120,25 +179,29 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
             f"{d:g}": mu_lower_bound(params, math.radians(d), plant) for d in PAPER_STARTS_DEG
         }
     arrays["theta_deg"] = np.linspace(1.0, 89.0, 89)
-    metrics["paper_starts"] = _paper_starts(metrics)
+    for start, row in paper_starts.items():
+        for p in ("paper", "reaction"):
+            row[f"mu_bound_{p}"] = metrics[f"mu_lower_bound_{p}"][start]
+    metrics["paper_starts"] = paper_starts
     return ExperimentResult("F", metrics, arrays)
 
 
-def _paper_starts(m: dict) -> dict:
-    """For each paper start: the bound's mu on each plant and, per combo and engine, the
-    smallest mu of the grid whose largest recoverable start reaches it (None: none does)."""
-    out = {}
-    for start in PAPER_STARTS_DEG:
-        row = {
-            f"mu_bound_{p}": m[f"mu_lower_bound_{p}"][f"{start:g}"] for p in ("paper", "reaction")
-        }
-        for key, *_ in COMBOS:
-            for engine in m["engines"]:
-                reach = m[f"{key}_{engine}_largest_start_deg"]
-                ok = [mu for mu, deg in zip(m["mu"], reach, strict=True) if deg >= start]
-                row[f"{key}_{engine}_smallest_mu"] = min(ok) if ok else None
-        out[f"{start:g}"] = row
-    return out
+def _smallest_mu(params, ctrl, plant, mus, engine, run_, start) -> float | None:
+    """The smallest mu of the grid at which a run from ``start`` (deg, at rest) turns back
+    (None: at none). A direct run, not read off the largest-start curve: in MuJoCo the starts
+    that turn back need not form an interval (lift-off windows above the largest contiguous
+    one), so a start above the curve may recover and one below it may not."""
+    for mu in sorted(mus):
+        if _recovers(engine, params, ctrl, plant, mu, start, run_):
+            return mu
+    return None
+
+
+def _task(task):
+    """One unit of F's work: ("search", ...) of :func:`_largest_starts`, or ("start", ...)
+    of :func:`_smallest_mu`."""
+    kind, *args = task
+    return _largest_starts(args) if kind == "search" else _smallest_mu(*args)
 
 
 def plot(result: ExperimentResult):
