@@ -44,4 +44,6 @@ def test_exported_float_laws_meet_their_cycle_targets():
     assert m4["libm_trig_cycles"] == 0, "the LFB law calls libm's sinf/cosf"
     assert m4["lfb_cycles"] <= M4_LFB_TARGET, m4
     assert m4["lqr_cycles"] < M4_LQR_TARGET, m4
+    # the reaction plant's law: its own inlined sin/cos too, and well inside a 1 kHz period
+    assert m4["lfb_reaction_calls"] == [] and 0 < m4["lfb_reaction_cycles"] < 1000, m4
     assert m4["controller_text_bytes"] > 0

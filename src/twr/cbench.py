@@ -136,17 +136,21 @@ def m4_cycle_estimate() -> dict:
         )
     src = _csrc()
     main = (
-        '#include "twr/twr.h"\nvolatile float t; twr_lfb c; twr_lqr q; twr_real s[4];\n'
+        '#include "twr/twr_reaction.h"\nvolatile float t; twr_lfb c; twr_lqr q; twr_real s[4];\n'
+        "twr_lfb_reaction cr;\n"
         "int main(void) { twr_lfb_control(&c, s, 0, (twr_real *)&t);\n"
-        " twr_lqr_control(&q, s, 0, (twr_real *)&t); return 0; }\n"
+        " twr_lqr_control(&q, s, 0, (twr_real *)&t);\n"
+        " twr_lfb_reaction_control(&cr, s, 0, (twr_real *)&t); return 0; }\n"
     )
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "main.c").write_text(main)
         elf = Path(tmp) / "m4.elf"
         files = [str(src / "src" / f) for f in csources.controller_sources() if f.endswith(".c")]
+        reaction = csources.source_lists()["TWR_REACTION_CONTROLLER_SRCS"]
+        extra = [str(src / "src" / f) for f in reaction if f.endswith(".c")]
         flags = [*M4_FLAGS, f"-I{src / 'include'}"]
         subprocess.run(
-            [gcc, *flags, *files, str(Path(tmp) / "main.c"), "-specs=nano.specs"]
+            [gcc, *flags, *files, *extra, str(Path(tmp) / "main.c"), "-specs=nano.specs"]
             + ["-specs=nosys.specs", "-lm", "-o", str(elf)],
             check=True,
         )
@@ -181,7 +185,14 @@ def m4_cycle_estimate() -> dict:
     trig = cost("sinf", "cosf", "__kernel_sinf", "__kernel_cosf") if calls else [0, 0]
     lfb = cost("twr_lfb_control")
     lqr = cost("twr_lqr_control")
+    reaction_law = cost("twr_lfb_reaction_control")
     return {
+        "lfb_reaction_instructions": reaction_law[0],
+        "lfb_reaction_cycles": reaction_law[1],
+        # functions the reaction law calls (none: its sin/cos is the library's own, inlined)
+        "lfb_reaction_calls": sorted(
+            set(re.findall(r"\bbl\s+[0-9a-f]+ <(\w+)>", _body(dump, "twr_lfb_reaction_control")))
+        ),
         "lfb_instructions": lfb[0],
         "lfb_cycles": lfb[1] + trig[1],
         "libm_trig_cycles": trig[1],
@@ -319,7 +330,10 @@ def c_report_lines(cg: dict, m4: dict, rates: dict, flops_per_step: int) -> list
             f"divides once): twr_lfb_control {m4['lfb_instructions']} instructions, about "
             f"{m4['lfb_cycles']} cycles ({m4['lfb_cycles'] / 168:.2g} us at 168 MHz; target "
             f"<= {M4_LFB_TARGET}); twr_lqr_control {m4['lqr_instructions']} instructions, about "
-            f"{m4['lqr_cycles']} cycles (target < {M4_LQR_TARGET}). Text size of the exported "
+            f"{m4['lqr_cycles']} cycles (target < {M4_LQR_TARGET}); the reaction plant's law "
+            f"twr_lfb_reaction_control {m4['lfb_reaction_instructions']} instructions, about "
+            f"{m4['lfb_reaction_cycles']} cycles (its constants not folded yet: it divides "
+            f"several times). Text size of the exported "
             f"controller objects (params.c, status.c, lfb.c, lqr.c at -O2): "
             f"{m4['controller_text_bytes']} bytes."
         )
