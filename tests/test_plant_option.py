@@ -12,6 +12,7 @@ import pytest
 from test_cli import run_cli
 from tolerances import JSON_DIGITS, MEASURABLE_CHANGE, RK4_VS_REFERENCE
 from twr import LQRController, model, plants, preset, simulate
+from twr.codegen_config import c_literal
 from twr.controllers import lfb_reaction as L
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, lfb_gains, lqr_default_weights
 from twr.metrics import summary
@@ -39,12 +40,12 @@ def test_numpy_and_dop853_engines_agree_on_the_reaction_plant():
     assert np.nanmax(np.abs(rk4.state - paper.state)) > MEASURABLE_CHANGE
 
 
-def test_auto_engine_takes_numpy_for_the_reaction_plant():
+def test_auto_engine_takes_c_for_the_reaction_plant():
     traj = simulate(
         params=PARAMS, controller=LQRController.lqr(PARAMS), initial_state=START, t_final=0.1,
         plant="reaction",
     )  # fmt: skip
-    assert traj.meta["engine"] == "numpy"
+    assert traj.meta["engine"] == "c" and traj.meta["plant"] == "reaction"
 
 
 def test_lqr_designed_on_the_reaction_plant_is_stable_there_and_differs():
@@ -158,7 +159,7 @@ def test_paper_scenarios_name_the_paper_plant_and_refuse_another(capsys, tmp_pat
     assert code == 2 and "a reproduction of the paper runs on its plant" in err
 
 
-def test_export_c_designs_the_lqr_on_the_plant_and_refuses_the_reaction_lfb(capsys, tmp_path):
+def test_export_c_designs_each_law_for_the_plant(capsys, tmp_path):
     out = tmp_path / "export"
     code, _, _ = run_cli(capsys, "export-c", "--controller", "lqr", "--plant", "reaction",
                          "--out", str(out))  # fmt: skip
@@ -168,6 +169,11 @@ def test_export_c_designs_the_lqr_on_the_plant_and_refuses_the_reaction_lfb(caps
     K = LQRController.lqr(PARAMS, q=q, r=r, plant="reaction").K
     written = [float(x) for x in re.findall(r"#define TWR_CFG_K\d \(\(twr_real\)(\S+)\)", header)]
     assert written[:3] == list(K)  # %.17g round-trips exactly
+    assert "#define TWR_CFG_PLANT 1" in header
+    out = tmp_path / "lfb"
     code, _, err = run_cli(capsys, "export-c", "--controller", "lfb", "--plant", "reaction",
-                           "--out", str(tmp_path / "no"))  # fmt: skip
-    assert code == 2 and "paper plant's LFB law only" in err
+                           "--out", str(out))  # fmt: skip
+    header = (out / "twr_config.h").read_text()
+    assert code == 0 and "TWR_CFG_CONTROLLER_LFB_REACTION 1" in header, err
+    design = L.design_lfb_reaction(PARAMS, math.radians(DEFAULT_REACTION_THETA_TILDE_DEG))
+    assert f"#define TWR_CFG_K1 ((twr_real){c_literal(design.k1)})" in header

@@ -50,6 +50,10 @@ int twr_lfb_reaction_init(twr_lfb_reaction *c, const twr_params *p, const twr_lf
     if (!(positive(singular_guard) && singular_guard < twr__reaction_kinetic(&t, TWR_R(1.0))))
         return TWR_ERR_GUARD;
     t.singular_guard = singular_guard;
+    t.inv_speed = TWR_R(1.0) / p->speed_scale;
+    t.inv1a = TWR_R(1.0) / (TWR_R(1.0) + p->a);
+    t.e = TWR_R(1.0) + p->delta + p->b;
+    t.re = t.rho * t.e;
     t.theta_tilde = certified_tilt(p, gains->k1, t.rho);
     t.omega1_level = gains->kd * ((TWR_R(1.0) - TWR_COS(t.theta_tilde)) / (TWR_R(1.0) + p->a));
     *c = t;

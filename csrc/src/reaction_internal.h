@@ -27,6 +27,42 @@ static inline twr_real twr__reaction_w(const twr_lfb_reaction *c, twr_real dq, t
     return dq / (TWR_R(1.0) + p->a) + *mu * thp;
 }
 
+#ifdef TWR_USE_FLOAT
+/*
+ * The law at one physical state, microcontroller form (float build): the constants folded by
+ * twr_lfb_reaction_init() and one division. With A = 1 + a, n = c + rho e, d = A + rho c and
+ * P the kinetic coefficient, v = (kv Z + drift) d / P substituted into u gives
+ *   u = [(A e - c^2)(kv Z - k1 s th'^2) d + (A e - c^2) mu s (1 + rho th'^2) + s (c - A th'^2) P]
+ *       / (d P),
+ * algebraically the law of the double build below. Returns the torque (N m) and writes the
+ * status as a twr_real (a twr_ctrl_status).
+ */
+static inline twr_real twr__lfb_reaction_eval(const twr_lfb_reaction *c, twr_real x,
+                                              twr_real xdot, twr_real theta, twr_real thetadot,
+                                              twr_real s, twr_real cs, twr_real speed_ref,
+                                              twr_real *status) {
+    const twr_lfb_gains *g = &c->gains;
+    twr_real A = TWR_R(1.0) + c->params.a, rh = c->rho;
+    twr_real thp = thetadot * c->params.time_scale, tp2 = thp * thp;
+    twr_real dq = (xdot - speed_ref) * c->inv_speed, n = cs + c->re;
+    twr_real P = g->k1 * (n * n) - (A + TWR_R(2.0) * rh * cs + rh * c->re) * c->inv1a;
+    twr_real mu = g->k1 * n - rh * c->inv1a;
+    twr_real z = g->kd * n * thp + g->kw * (dq * c->inv1a + mu * thp);
+    twr_real d = A + rh * cs, q = A * c->e - cs * cs;
+    twr_real num = q * (g->kv * z - g->k1 * s * tp2) * d + q * mu * s * (TWR_R(1.0) + rh * tp2) +
+                   s * (cs - A * tp2) * P;
+    int singular = TWR_FABS(P) < c->singular_guard, bad;
+    /* d P, or about 1 when singular (no division by zero), without a branch */
+    twr_real den = d * P, out;
+    den = singular ? TWR_R(1.0) : den;
+    out = num / den * c->params.torque_scale;
+    bad = !(twr__finite(x) & twr__finite(xdot) & twr__finite(theta) & twr__finite(thetadot));
+    bad = bad | (!singular & !twr__finite(out));
+    *status = bad ? (twr_real)TWR_CTRL_NONFINITE
+                  : (singular ? (twr_real)TWR_CTRL_SINGULAR : (twr_real)TWR_CTRL_OK);
+    return (bad | singular) ? TWR_R(0.0) : out;
+}
+#else
 /* The law at one physical state (x, xdot, theta, thetadot) with s = sin theta, cs = cos
  * theta: returns the torque (N m) and writes the status as a twr_real (a twr_ctrl_status),
  * as twr__lfb_eval does for the paper's law. */
@@ -60,5 +96,6 @@ static inline twr_real twr__lfb_reaction_eval(const twr_lfb_reaction *c, twr_rea
     *status = singular ? (twr_real)TWR_CTRL_SINGULAR : (twr_real)TWR_CTRL_OK;
     return singular ? TWR_R(0.0) : out;
 }
+#endif
 
 #endif /* TWR_REACTION_INTERNAL_H */

@@ -332,8 +332,8 @@ def c_report_lines(cg: dict, m4: dict, rates: dict, flops_per_step: int) -> list
             f"<= {M4_LFB_TARGET}); twr_lqr_control {m4['lqr_instructions']} instructions, about "
             f"{m4['lqr_cycles']} cycles (target < {M4_LQR_TARGET}); the reaction plant's law "
             f"twr_lfb_reaction_control {m4['lfb_reaction_instructions']} instructions, about "
-            f"{m4['lfb_reaction_cycles']} cycles (its constants not folded yet: it divides "
-            f"several times). Text size of the exported "
+            f"{m4['lfb_reaction_cycles']} cycles (folded the same way, one division). Text "
+            f"size of the exported "
             f"controller objects (params.c, status.c, lfb.c, lqr.c at -O2): "
             f"{m4['controller_text_bytes']} bytes."
         )

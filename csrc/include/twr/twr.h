@@ -177,6 +177,11 @@ typedef struct twr_lfb_reaction {
     twr_real rho;            /**< r / l, 1 */
     twr_real theta_tilde;    /**< certified tilt min(singularity, pi/2), rad */
     twr_real omega1_level;   /**< K of Omega_1 = kd (1 - cos theta_tilde)/(1+a), 1 */
+    /* folded by twr_lfb_reaction_init() for the float build's one-division law */
+    twr_real inv_speed; /**< 1 / speed_scale, s/m */
+    twr_real inv1a;     /**< 1 / (1 + a), 1 */
+    twr_real e;         /**< 1 + delta + b, 1 */
+    twr_real re;        /**< rho e, 1 */
 } twr_lfb_reaction;
 
 /** A controller of any kind, for the rollout. Fill with twr_controller_lfb(),
