@@ -17,7 +17,7 @@ SETUP = [
     ("l", 4, 1, "centre-of-mass height above the axle, m"),
     ("r", 5, 1, "wheel radius, m"),
     ("g", 6, 1, "gravitational acceleration, m/s^2"),
-    ("KIND", 7, 1, "controller kind: 0 LFB, 1 LQR"),
+    ("KIND", 7, 1, "controller kind: 0 LFB of eqs. 1-2, 1 LQR, 2 LFB of the reaction plant"),
     ("K1", 8, 1, "LFB k1, 1"),
     ("KD", 9, 1, "LFB kd, 1"),
     ("KV", 10, 1, "LFB kv, 1"),
@@ -32,6 +32,7 @@ SETUP = [
     ("VARIANT", 21, 1, "LFB variant (a twr_lfb_variant, 0 corrected)"),
     ("POSITION", 22, 1, "LQR on the position too: 0 uses K3, 1 uses K4"),
     ("K4", 23, 4, "LQR gain on (x, xdot, theta, thetadot)"),
+    ("PLANT", 27, 1, "plant integrated: 0 paper (eqs. 1-2), 1 reaction (the body feels -T)"),
 ]
 
 #: Where web_set_state() reads and web_get_state(), web_dynamics(), web_rk4_step() write the

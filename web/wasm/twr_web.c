@@ -12,6 +12,7 @@
  * (web_io, web_states, web_torques, web_saturated): no allocation, no libc I/O.
  */
 #include "twr/twr.h"
+#include "twr/twr_reaction.h"
 #include "twr_web_io.h"
 
 /** Robots the page can show side by side. */
@@ -55,38 +56,51 @@ static web_robot *slot(int i) { return (i >= 0 && i < WEB_SLOTS) ? &robots[i] : 
 
 /*
  * Set up slot i from io[], laid out as twr_web_io.h says (generated from web/tools/web_abi.py):
- * the robot (SI), the controller (LFB gains and guard, or an LQR gain), dt, torque limit, hold
- * steps, fall angle and speed reference. The state is set to zero. Returns TWR_OK or the
- * library's negative error code.
+ * the robot (SI), the plant (0 paper, 1 reaction), the controller (the LFB gains and guard of
+ * the paper's law or of the reaction plant's, or an LQR gain), dt, torque limit, hold steps,
+ * fall angle and speed reference. The state is set to zero. Returns TWR_OK or the library's
+ * negative error code (TWR_ERR_CONFIG for an unknown plant or controller kind).
  */
 int web_setup(int i) {
     web_robot *w = slot(i), tmp;
+    twr_real kind = io[WEB_IO_KIND], plant = io[WEB_IO_PLANT];
     int err;
     if (!w) return TWR_ERR_NULL;
+    if (plant != TWR_PLANT_PAPER && plant != TWR_PLANT_REACTION) return TWR_ERR_CONFIG;
     err = twr_params_init(&tmp.plant, io[WEB_IO_M], io[WEB_IO_m], io[WEB_IO_I], io[WEB_IO_Ip],
                           io[WEB_IO_l], io[WEB_IO_r], io[WEB_IO_g]);
     if (err) return err;
-    if (io[WEB_IO_KIND] == 0) {
-        twr_lfb lfb;
+    if (kind == TWR_CONTROLLER_LFB || kind == TWR_CONTROLLER_LFB_REACTION) {
         twr_lfb_gains g;
         g.k1 = io[WEB_IO_K1];
         g.kd = io[WEB_IO_KD];
         g.kv = io[WEB_IO_KV];
         g.kw = io[WEB_IO_KW];
-        err = twr_lfb_init(&lfb, &tmp.plant, &g, (int)io[WEB_IO_VARIANT], io[WEB_IO_GUARD]);
-        if (!err) err = twr_controller_lfb(&tmp.ctrl, &lfb);
-    } else {
+        if (kind == TWR_CONTROLLER_LFB) {
+            twr_lfb lfb;
+            err = twr_lfb_init(&lfb, &tmp.plant, &g, (int)io[WEB_IO_VARIANT], io[WEB_IO_GUARD]);
+            if (!err) err = twr_controller_lfb(&tmp.ctrl, &lfb);
+        } else {
+            twr_lfb_reaction lfbr;
+            err = twr_lfb_reaction_init(&lfbr, &tmp.plant, &g, io[WEB_IO_GUARD]);
+            if (!err) err = twr_controller_lfb_reaction(&tmp.ctrl, &lfbr);
+        }
+    } else if (kind == TWR_CONTROLLER_LQR) {
         twr_lqr lqr;
         int position = io[WEB_IO_POSITION] != 0;
         err = twr_lqr_init(&lqr, position ? &io[WEB_IO_K4] : &io[WEB_IO_K3], position);
         if (!err) err = twr_controller_lqr(&tmp.ctrl, &lqr);
+    } else {
+        return TWR_ERR_CONFIG;
     }
     if (err) return err;
+    /* every field of the rollout's settings is set: tmp is not zeroed */
     tmp.cfg.dt = io[WEB_IO_DT];
     tmp.cfg.torque_limit = io[WEB_IO_TORQUE_LIMIT];
     tmp.cfg.hold_steps = (long)io[WEB_IO_HOLD_STEPS];
     tmp.cfg.fall_angle = io[WEB_IO_FALL_ANGLE];
     tmp.cfg.speed_ref = io[WEB_IO_SPEED_REF];
+    tmp.cfg.plant = plant == TWR_PLANT_REACTION ? TWR_PLANT_REACTION : TWR_PLANT_PAPER;
     tmp.cfg.n_steps = 1;
     tmp.cfg.record_every = 1;
     tmp.state[0] = tmp.state[1] = tmp.state[2] = tmp.state[3] = 0;
@@ -152,18 +166,27 @@ int web_advance(int i, long n_chunks, long chunk_steps) {
     return status;
 }
 
-/** Is slot i's state in Omega_1 (LFB only; 0 for LQR)? (twr_lfb_in_region) */
+/** Is slot i's state in Omega_1 of its LFB law (twr_lfb_in_region, or
+ *  twr_lfb_reaction_in_region for the reaction plant's law)? 0 for LQR. */
 int web_in_region(int i) {
     web_robot *w = slot(i);
-    if (!w || !w->ready || w->ctrl.kind != TWR_CONTROLLER_LFB) return 0;
-    return twr_lfb_in_region(&w->ctrl.lfb, w->state, w->cfg.speed_ref);
+    if (!w || !w->ready) return 0;
+    if (w->ctrl.kind == TWR_CONTROLLER_LFB)
+        return twr_lfb_in_region(&w->ctrl.lfb, w->state, w->cfg.speed_ref);
+    if (w->ctrl.kind == TWR_CONTROLLER_LFB_REACTION)
+        return twr_lfb_reaction_in_region(&w->ctrl.lfb_reaction, w->state, w->cfg.speed_ref);
+    return 0;
 }
 
-/** V1 at slot i's state (LFB only; 0 for LQR). (twr_lfb_v1) */
+/** V1 of slot i's LFB law at its state (twr_lfb_v1 or twr_lfb_reaction_v1); 0 for LQR. */
 twr_real web_v1(int i) {
     web_robot *w = slot(i);
-    if (!w || !w->ready || w->ctrl.kind != TWR_CONTROLLER_LFB) return 0;
-    return twr_lfb_v1(&w->ctrl.lfb, w->state, w->cfg.speed_ref);
+    if (!w || !w->ready) return 0;
+    if (w->ctrl.kind == TWR_CONTROLLER_LFB)
+        return twr_lfb_v1(&w->ctrl.lfb, w->state, w->cfg.speed_ref);
+    if (w->ctrl.kind == TWR_CONTROLLER_LFB_REACTION)
+        return twr_lfb_reaction_v1(&w->ctrl.lfb_reaction, w->state, w->cfg.speed_ref);
+    return 0;
 }
 
 /*
@@ -179,7 +202,7 @@ int web_control(int i) {
     return twr_control(&w->ctrl, w->state, w->cfg.speed_ref, &io[WEB_IO_TORQUE]);
 }
 
-/** v of eq. 16 at slot i's state (twr_lfb_v, no guard; LFB only, 0 for LQR). */
+/** v of eq. 16 at slot i's state (twr_lfb_v, no guard; the paper's LFB only, 0 otherwise). */
 twr_real web_lfb_v(int i) {
     web_robot *w = slot(i);
     twr_real n[4];
@@ -188,20 +211,27 @@ twr_real web_lfb_v(int i) {
     return twr_lfb_v(&w->ctrl.lfb, n, w->cfg.speed_ref / w->ctrl.lfb.params.speed_scale);
 }
 
-/** Time derivative of slot i's state under a torque (N m), to io[WEB_IO_STATE..+3]
- *  (twr_dynamics). */
+/** Time derivative of slot i's state under a torque (N m) on the slot's plant, to
+ *  io[WEB_IO_STATE..+3] (twr_dynamics or twr_reaction_dynamics). */
 int web_dynamics(int i, twr_real torque) {
     web_robot *w = slot(i);
     if (!w || !w->ready) return TWR_ERR_NULL;
-    twr_dynamics(&w->plant, w->state, torque, &io[WEB_IO_STATE]);
+    if (w->cfg.plant == TWR_PLANT_REACTION)
+        twr_reaction_dynamics(&w->plant, w->state, torque, &io[WEB_IO_STATE]);
+    else
+        twr_dynamics(&w->plant, w->state, torque, &io[WEB_IO_STATE]);
     return TWR_OK;
 }
 
-/** Slot i's state after one RK4 step of dt (s) with the torque (N m) held, to io[WEB_IO_STATE..]
- *  (twr_rk4_step); the slot's state is unchanged. */
+/** Slot i's state after one RK4 step of dt (s) with the torque (N m) held, on the slot's
+ *  plant, to io[WEB_IO_STATE..] (twr_rk4_step or twr_reaction_rk4_step); the slot's state is
+ *  unchanged. */
 int web_rk4_step(int i, twr_real torque, twr_real dt) {
     web_robot *w = slot(i);
     if (!w || !w->ready) return TWR_ERR_NULL;
-    twr_rk4_step(&w->plant, w->state, torque, dt, &io[WEB_IO_STATE]);
+    if (w->cfg.plant == TWR_PLANT_REACTION)
+        twr_reaction_rk4_step(&w->plant, w->state, torque, dt, &io[WEB_IO_STATE]);
+    else
+        twr_rk4_step(&w->plant, w->state, torque, dt, &io[WEB_IO_STATE]);
     return TWR_OK;
 }

@@ -17,7 +17,7 @@
 #define WEB_IO_r 5
 /** gravitational acceleration, m/s^2 */
 #define WEB_IO_g 6
-/** controller kind: 0 LFB, 1 LQR */
+/** controller kind: 0 LFB of eqs. 1-2, 1 LQR, 2 LFB of the reaction plant */
 #define WEB_IO_KIND 7
 /** LFB k1, 1 */
 #define WEB_IO_K1 8
@@ -47,6 +47,8 @@
 #define WEB_IO_POSITION 22
 /** LQR gain on (x, xdot, theta, thetadot) (4 reals) */
 #define WEB_IO_K4 23
+/** plant integrated: 0 paper (eqs. 1-2), 1 reaction (the body feels -T) */
+#define WEB_IO_PLANT 27
 /** state x, xdot, theta, thetadot (m, m/s, rad, rad/s) (4 reals) */
 #define WEB_IO_STATE 0
 /** torque of web_control(), N m */

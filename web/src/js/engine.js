@@ -11,6 +11,14 @@ export const SIM = { RUNNING: 0, FELL: 1, SINGULAR: 2, NONFINITE: 3 };
 
 const ROBOT_KEYS = ['M', 'm', 'I', 'Ip', 'l', 'r', 'g'];
 
+/** The plants of the library (twr_plant_kind, = twr.plants.PLANTS): 'paper' is eqs. 1-2 as
+ * printed, 'reaction' the motor between body and wheels (the body feels -T). */
+export const PLANTS = { paper: 0, reaction: 1 };
+
+/** Controller kinds of the glue (twr_controller_kind): the paper's LFB law, the LQR and the
+ * LFB law re-derived for the reaction plant. */
+const KINDS = { lfb: 0, lqr: 1, lfb_reaction: 2 };
+
 /** Instantiate the module from its bytes (an ArrayBuffer or a typed array). */
 export async function createEngine(bytes) {
   const { instance } = await WebAssembly.instantiate(bytes, {});
@@ -56,23 +64,28 @@ export class Robot {
   }
 
   /**
-   * Configure: params {M, m, I, Ip, l, r, g}; controller {kind: 'lfb', gains, guard, variant
-   * (0 corrected, the default; 1 as printed)} or {kind: 'lqr', K (3 gains on xdot - xdot_ref,
-   * theta, thetadot, or 4 with the position first)}; dt (s), torqueLimit (N m, 0 none), holdSteps (0 continuous), fallAngle
-   * (rad), speedRef (m/s). Throws an Error with the library's message when it refuses.
+   * Configure: params {M, m, I, Ip, l, r, g}; plant ('paper', the default, or 'reaction');
+   * controller {kind: 'lfb', gains, guard, variant (0 corrected, the default; 1 as printed)},
+   * {kind: 'lfb_reaction', gains, guard} (the reaction plant's law) or {kind: 'lqr', K (3
+   * gains on xdot - xdot_ref, theta, thetadot, or 4 with the position first)}; dt (s),
+   * torqueLimit (N m, 0 none), holdSteps (0 continuous), fallAngle (rad), speedRef (m/s).
+   * Any law runs on either plant. Throws an Error with the library's message when it refuses.
    */
-  configure({ params, controller, dt, torqueLimit, holdSteps, fallAngle, speedRef }) {
+  configure({ params, plant = 'paper', controller, dt, torqueLimit, holdSteps, fallAngle, speedRef }) {
+    if (!Object.hasOwn(PLANTS, plant) || !Object.hasOwn(KINDS, controller.kind)) {
+      throw new Error(`unknown plant ${plant} or controller kind ${controller.kind}`);
+    }
     const io = this.engine.io();
     io.fill(0);
     for (const k of ROBOT_KEYS) io[IO[k]] = params[k];
-    if (controller.kind === 'lfb') {
-      io[IO.KIND] = 0;
+    io[IO.PLANT] = PLANTS[plant];
+    io[IO.KIND] = KINDS[controller.kind];
+    if (controller.kind !== 'lqr') {
       const g = controller.gains;
       io[IO.K1] = g.k1; io[IO.KD] = g.kd; io[IO.KV] = g.kv; io[IO.KW] = g.kw;
       io[IO.GUARD] = controller.guard;
       io[IO.VARIANT] = controller.variant ?? 0;
     } else {
-      io[IO.KIND] = 1;
       const position = controller.K.length === 4;
       io[IO.POSITION] = position ? 1 : 0;
       io.set(controller.K, position ? IO.K4 : IO.K3);
@@ -82,6 +95,7 @@ export class Robot {
     const err = this.engine.x.web_setup(this.slot);
     if (err !== 0) throw new Error(`the library refused the settings: ${this.engine.errorMessage(err)}`);
     this.kind = controller.kind;
+    this.plant = plant;
   }
 
   setState(state) {
@@ -118,12 +132,12 @@ export class Robot {
     };
   }
 
-  /** Whether the current state is in Omega_1 (LFB), by the library's monitor. */
+  /** Whether the current state is in Omega_1 of the LFB law (either), by the library's monitor. */
   inRegion() {
     return this.engine.x.web_in_region(this.slot) === 1;
   }
 
-  /** V1 at the current state (LFB). */
+  /** V1 of the LFB law (either) at the current state. */
   v1() {
     return this.engine.x.web_v1(this.slot);
   }
@@ -134,18 +148,19 @@ export class Robot {
     return { status, torque: this.engine.io()[IO.TORQUE] };
   }
 
-  /** v of eq. 16 at the current state (LFB; unguarded, it overflows at theta_tilde). */
+  /** v of eq. 16 at the current state (the paper's LFB; unguarded, it overflows at theta_tilde). */
   lfbV() {
     return this.engine.x.web_lfb_v(this.slot);
   }
 
-  /** Time derivative of the current state under a torque (N m). */
+  /** Time derivative of the current state under a torque (N m), on the robot's plant. */
   dynamics(torque) {
     this.engine.x.web_dynamics(this.slot, torque);
     return Array.from(this.engine.io().subarray(IO.STATE, IO.STATE + 4));
   }
 
-  /** The current state after one RK4 step of dt (s) with the torque held (state unchanged). */
+  /** The current state after one RK4 step of dt (s) with the torque held, on the robot's plant
+   * (state unchanged). */
   rk4Step(torque, dt) {
     this.engine.x.web_rk4_step(this.slot, torque, dt);
     return Array.from(this.engine.io().subarray(IO.STATE, IO.STATE + 4));
