@@ -1,6 +1,7 @@
 """Write the test vectors of the page's own logic (web/test/vectors/web.json) from the Python
 library, the oracle: derived groups, LFB gain design and region levels, LQR gains for several
-weights and robots, the control laws at sampled states, and short closed-loop trajectories.
+weights and robots, the control laws at sampled states, and short closed-loop trajectories;
+for the reaction plant the same from ``reaction_vectors.py`` (key ``reaction``).
 
 The page's unit tests read this file; ``--check`` regenerates it in memory and fails when the
 committed file has drifted from what the library now computes.
@@ -28,7 +29,13 @@ import scipy.linalg
 from twr.controllers import LFBController, LFBGains, LQRController
 from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD, V0, V1, omega0_level, omega1_level
 from twr.controllers.lqr import reduced_linearisation
-from twr.design import DEFAULT_THETA_TILDE_DEG, design_lfb, lfb_poles, lqr_default_weights
+from twr.design import (
+    DEFAULT_REACTION_THETA_TILDE_DEG,
+    DEFAULT_THETA_TILDE_DEG,
+    design_lfb,
+    lfb_poles,
+    lqr_default_weights,
+)
 from twr.model import linearise
 from twr.params import PRESETS, RobotParams
 from twr.simulate import simulate
@@ -36,15 +43,16 @@ from twr.simulate import simulate
 WEB = Path(__file__).resolve().parent.parent
 
 
-def _load_abi():
-    """web_abi.py beside this file (loaded by path: this script is also imported by the tests)."""
-    spec = importlib.util.spec_from_file_location("web_abi", Path(__file__).with_name("web_abi.py"))
+def _load(name: str):
+    """A module beside this file (loaded by path: this script is also imported by the tests)."""
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-web_abi = _load_abi()
+web_abi = _load("web_abi")
+reaction_vectors = _load("reaction_vectors")
 DEFAULT_OUT = WEB / "test" / "vectors" / "web.json"
 #: The generated sources of the page: its defaults and the wasm argument layout.
 GENERATED_JS = WEB / "src" / "js" / "generated.js"
@@ -72,12 +80,17 @@ LQR_STABLE_MARGIN = 1e-12
 
 
 def page_defaults() -> dict:
-    """The page's defaults, taken from the library in this one place: the certified tilt and
-    the gain preset of the LFB, the robot, the singular guard. The default LQR weights are
+    """The page's defaults, taken from the library in this one place: the certified tilt of
+    the LFB on each plant and its gain preset, the robot, the singular guard. The page's plant
+    is ``paper`` (its robot is the preset or the preset with fields changed, like the CLI's
+    options, which stay on the paper plant; only robot files default to ``reaction``). The
+    default LQR weights are
     twr.design.lqr_default_weights of the page's robot (lqr.js defaultLqrWeights, checked on
     every robot of the vectors)."""
     return {
         "theta_tilde_deg": DEFAULT_THETA_TILDE_DEG,
+        "reaction_theta_tilde_deg": DEFAULT_REACTION_THETA_TILDE_DEG,
+        "plant": "paper",
         # the page designs its gains with twr.design.design_lfb (the CLI's --gains designed)
         "gains": "designed",
         "robot": PRESETS["paper"].to_dict(),
@@ -412,6 +425,9 @@ def generate() -> dict:
         "trajectories": {"paper": trajectory_entries(paper)},
         "lqr_sweep": lqr_sweep_entries(),
         "region_grids": region_grid_entries(),
+        "reaction": reaction_vectors.generate(
+            {"paper": paper, "small": SMALL_ROBOT}, LQR_WEIGHTS, np.random.default_rng(20261216)
+        ),
         "error_codes": error_codes(),
         "io_size": web_abi.SIZE,
     }

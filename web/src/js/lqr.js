@@ -364,9 +364,9 @@ function isStabilising(A, B, K) {
   return eig3(F).every((e) => e.re < 0);
 }
 
-/** (A 3x3, B 3) of the linearisation on z = (xdot - xdot_ref, theta, thetadot). */
-export function reducedLinearisation(p) {
-  const { A, B } = linearise(p);
+/** (A 3x3, B 3) of the plant's linearisation on z = (xdot - xdot_ref, theta, thetadot). */
+export function reducedLinearisation(p, plant = 'paper') {
+  const { A, B } = linearise(p, plant);
   const keep = [1, 2, 3];
   return { A: keep.map((i) => keep.map((j) => A[i][j])), B: keep.map((i) => B[i]) };
 }
@@ -401,13 +401,14 @@ export function defaultLqrWeights(p) {
  * exists (Q speed = 0 leaves the speed, an integrator, out of the cost) or the solver cannot
  * reach one. The equation is solved in the robot's normalised units (speed sqrt(g l), time
  * sqrt(l/g), torque M g r) with R scaled to 1, where robots of every size are alike; the
- * gain is mapped back.
+ * gain is mapped back. plant: 'paper' (eqs. 1-2) or 'reaction', whose linearisation it is
+ * designed on (LQRController.lqr(..., plant=)).
  */
-export function lqrGain(p, q, r) {
+export function lqrGain(p, q, r, plant = 'paper') {
   if (!(q[0] > 0)) {
     return { ok: false, K: null, P: null, eig: null, message: NO_SPEED_WEIGHT };
   }
-  const { A, B } = reducedLinearisation(p);
+  const { A, B } = reducedLinearisation(p, plant);
   const d = derived(p);
   const S = [d.speedScale, 1, 1 / d.timeScale]; // z = diag(S) zn
   const T = d.timeScale;

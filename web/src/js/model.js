@@ -6,6 +6,13 @@
 //
 // State layout (physical, as in twr.model): index 0 x (m), 1 xdot (m/s), 2 theta (rad, 0 upright,
 // + leaning forward), 3 thetadot (rad/s).
+//
+// The region functions take the plant ('paper', the default, or 'reaction') whose LFB law they
+// describe: V0 and W have the same shape on both (V0 = P theta'^2/2 + (1 - c)/(1+a),
+// W = e/(1+a) + mu theta'), with P and mu of the paper's law here and of the reaction plant's
+// law in reaction.js.
+
+import * as reaction from './reaction.js';
 
 export const X = 0;
 export const XDOT = 1;
@@ -24,8 +31,9 @@ export function derived(p) {
   };
 }
 
-/** Jacobians (A 4x4, B 4) of the dimensional dynamics at the upright (twr.model.linearise). */
-export function linearise(p) {
+/** Jacobians (A 4x4, B 4) of the dimensional dynamics at the upright (twr.model.linearise):
+ * A is the same on both plants; on the reaction plant B gains the column of the body's -T. */
+export function linearise(p, plant = 'paper') {
   const { M, m, I, Ip, l, r, g } = p;
   const a11 = M * l;
   const a12 = M * l * l + Ip;
@@ -38,7 +46,8 @@ export function linearise(p) {
     [0, 0, 0, 1],
     [0, 0, (-a21 * M * g * l) / det, 0],
   ];
-  const B = [0, -a12 / det, 0, a11 / det];
+  const k = plant === 'reaction' ? 1 : 0;
+  const B = [0, (-a12 - k * a22) / det, 0, (a11 + k * a21) / det];
   return { A, B };
 }
 
@@ -81,55 +90,92 @@ export function omega1Level(gains, a) {
 }
 
 /**
- * Largest |thetadot| (rad/s) inside Omega_0 at the pitch theta (rad): V0 < omega0Level with
- * |theta| < theta_tilde, solved for theta'. null where no rate is inside.
+ * The shape of the LFB law of a plant for its region: P(theta) and mu(theta), the certified
+ * tilt (rad) and the Omega_0 level. Paper: P = k1 c^2 - 1, mu = k1 c, tilt arccos(1/sqrt(k1)).
  */
-export function omega0RateBound(p, k1, theta) {
-  const { a, timeScale } = derived(p);
-  if (!(Math.abs(theta) < thetaTilde(k1))) return null;
+export function lawShape(p, k1, plant = 'paper') {
+  if (plant === 'reaction') {
+    return {
+      a: reaction.groups(p).a,
+      P: (th) => reaction.kineticCoefficient(th, k1, p),
+      mu: (th) => reaction.mu(th, k1, p),
+      tilt: reaction.certifiedTilt(k1, p),
+      level0: reaction.omega0Level(k1, p),
+    };
+  }
+  const { a } = derived(p);
+  return {
+    a,
+    P: (th) => k1 * Math.cos(th) * Math.cos(th) - 1,
+    mu: (th) => k1 * Math.cos(th),
+    tilt: thetaTilde(k1),
+    level0: omega0Level(k1, a),
+  };
+}
+
+/** The certified tilt (rad) of the LFB law of the plant. */
+export function certifiedTilt(p, k1, plant = 'paper') {
+  return plant === 'reaction' ? reaction.certifiedTilt(k1, p) : thetaTilde(k1);
+}
+
+/** Level K of Omega_1 of the LFB law of the plant. */
+export function omega1LevelOf(p, gains, plant = 'paper') {
+  return plant === 'reaction' ? reaction.omega1Level(gains, p) : omega1Level(gains, derived(p).a);
+}
+
+/**
+ * Largest |thetadot| (rad/s) inside Omega_0 at the pitch theta (rad): V0 < omega0Level with
+ * |theta| < the certified tilt, solved for theta'. null where no rate is inside.
+ */
+export function omega0RateBound(p, k1, theta, plant = 'paper') {
+  const { timeScale } = derived(p);
+  const law = lawShape(p, k1, plant);
+  if (!(Math.abs(theta) < law.tilt)) return null;
   const c = Math.cos(theta);
-  const num = 2 * (omega0Level(k1, a) - (1 - c) / (1 + a));
-  const den = k1 * c * c - 1;
+  const num = 2 * (law.level0 - (1 - c) / (1 + law.a));
+  const den = law.P(theta);
   if (!(num > 0 && den > 0)) return null;
   return Math.sqrt(num / den) / timeScale;
 }
 
 /**
  * The thetadot (rad/s) inside Omega_1 at the pitch theta (rad) and the normalised speed error
- * e = q' - q'_ref: V1 < omega1Level is a quadratic A t^2 + B t + C < 0 in t = theta'. Returns
- * [lo, hi] (open interval, rad/s), or null where it is empty or |theta| >= theta_tilde.
+ * e = q' - q'_ref: V1 < the Omega_1 level is a quadratic A t^2 + B t + C < 0 in t = theta'.
+ * Returns [lo, hi] (open interval, rad/s), or null where it is empty or |theta| >= the tilt.
  */
-export function omega1RateInterval(p, gains, e, theta) {
-  const { a, timeScale } = derived(p);
-  const { k1, kd, kw } = gains;
-  if (!(Math.abs(theta) < thetaTilde(k1))) return null;
+export function omega1RateInterval(p, gains, e, theta, plant = 'paper') {
+  const { timeScale } = derived(p);
+  const { kd, kw } = gains;
+  const law = lawShape(p, gains.k1, plant);
+  const a = law.a;
+  if (!(Math.abs(theta) < law.tilt)) return null;
   const c = Math.cos(theta);
-  const A = 0.5 * kd * (k1 * c * c - 1) + 0.5 * kw * k1 * k1 * c * c;
-  const B = (kw * e * k1 * c) / (1 + a);
-  const C = (kd * (1 - c)) / (1 + a) + (0.5 * kw * e * e) / ((1 + a) * (1 + a)) - omega1Level(gains, a);
+  const m = law.mu(theta);
+  const A = 0.5 * kd * law.P(theta) + 0.5 * kw * m * m;
+  const B = (kw * e * m) / (1 + a);
+  const C = (kd * (1 - c)) / (1 + a) + (0.5 * kw * e * e) / ((1 + a) * (1 + a)) - kd * law.level0;
   const disc = B * B - 4 * A * C;
   if (!(disc > 0 && A > 0)) return null;
   const sq = Math.sqrt(disc);
   return [(-B - sq) / (2 * A) / timeScale, (-B + sq) / (2 * A) / timeScale];
 }
 
-/** n pitches spread over the open interval (-theta_tilde, theta_tilde), rad (cell centres). */
-function pitchSamples(k1, n) {
-  const tt = thetaTilde(k1);
-  return Array.from({ length: n }, (_, i) => -tt + (2 * tt * (i + 0.5)) / n);
+/** n pitches spread over the open interval (-tilt, tilt), rad (cell centres). */
+function pitchSamples(tilt, n) {
+  return Array.from({ length: n }, (_, i) => -tilt + (2 * tilt * (i + 0.5)) / n);
 }
 
-/** Upper boundary of Omega_0 for drawing: [[theta rad, thetadot rad/s]] over (-tt, tt). */
-export function omega0Boundary(p, k1, n = 241) {
-  return pitchSamples(k1, n).map((th) => [th, omega0RateBound(p, k1, th) ?? 0]);
+/** Upper boundary of Omega_0 for drawing: [[theta rad, thetadot rad/s]] over (-tilt, tilt). */
+export function omega0Boundary(p, k1, n = 241, plant = 'paper') {
+  return pitchSamples(certifiedTilt(p, k1, plant), n).map((th) => [th, omega0RateBound(p, k1, th, plant) ?? 0]);
 }
 
 /** The slice of Omega_1 at the normalised speed error e for drawing: [[theta, lo, hi]] (rad,
  * rad/s) at the pitches where it is not empty. */
-export function omega1Slice(p, gains, e, n = 241) {
+export function omega1Slice(p, gains, e, n = 241, plant = 'paper') {
   const out = [];
-  for (const th of pitchSamples(gains.k1, n)) {
-    const iv = omega1RateInterval(p, gains, e, th);
+  for (const th of pitchSamples(certifiedTilt(p, gains.k1, plant), n)) {
+    const iv = omega1RateInterval(p, gains, e, th, plant);
     if (iv) out.push([th, iv[0], iv[1]]);
   }
   return out;
@@ -146,13 +192,16 @@ export function normalise(p, state, speedRef) {
   };
 }
 
-/** V1 of a physical state (dimensionless) and whether it lies in Omega_1 (certified). */
-export function lfbRegion(p, gains, state, speedRef) {
+/** V1 of a physical state (dimensionless) and whether it lies in Omega_1 (certified), for the
+ * LFB law of the plant. */
+export function lfbRegion(p, gains, state, speedRef, plant = 'paper') {
   const { a } = derived(p);
   const n = normalise(p, state, speedRef);
-  const v1 = V1(n.qp, n.theta, n.thp, gains, a, n.qpRef);
-  const level = omega1Level(gains, a);
-  const inside = Math.abs(n.theta) < thetaTilde(gains.k1) && v1 < level;
+  const v1 = plant === 'reaction'
+    ? reaction.V1(n.qp, n.theta, n.thp, gains, p, n.qpRef)
+    : V1(n.qp, n.theta, n.thp, gains, a, n.qpRef);
+  const level = omega1LevelOf(p, gains, plant);
+  const inside = Math.abs(n.theta) < certifiedTilt(p, gains.k1, plant) && v1 < level;
   return { V1: v1, level, certified: inside };
 }
 

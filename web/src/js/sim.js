@@ -1,5 +1,5 @@
-// The page's simulation: one or two robots (LFB, LQR) from the same start, advanced in whole
-// chunks by the WebAssembly engine, with their recorded samples, status and metrics. No DOM
+// The page's simulation: one or two robots (LFB, LQR) from the same start, on the scenario's
+// plant (paper or reaction), advanced in whole chunks by the WebAssembly engine, with their recorded samples, status and metrics. No DOM
 // here: the unit tests drive it in node against the Python library's trajectories.
 
 import { SIM } from './engine.js';
@@ -113,12 +113,13 @@ export class Simulation {
     this.speedRef = sc.speedRef;
     this.runs = sc.controllers.map((name, slot) => {
       const robot = this.engine.robot(slot);
+      // the LFB robot runs the law of its plant: the paper's, or the reaction plant's own
       const controller =
         name === 'lfb'
-          ? { kind: 'lfb', gains: sc.lfb.gains, guard: sc.lfb.guard }
+          ? { kind: sc.lfb.kind ?? 'lfb', gains: sc.lfb.gains, guard: sc.lfb.guard }
           : { kind: 'lqr', K: sc.lqr.K };
       robot.configure({
-        params: sc.params, controller, dt: sc.dt, torqueLimit: sc.torqueLimit,
+        params: sc.params, plant: sc.plant ?? 'paper', controller, dt: sc.dt, torqueLimit: sc.torqueLimit,
         holdSteps: sc.holdSteps, fallAngle: sc.fallAngle, speedRef: sc.speedRef,
       });
       robot.setState(sc.x0);
