@@ -1,10 +1,11 @@
 // The page: settings form, URL state, the animation loop and the status of each robot.
 
-import { FIELDS, PRESETS, ROBOT_FIELDS, PLAY_SPEEDS, formatValue, rangeText, toQuery, validateField } from './spec.js';
+import { FIELDS, PLANT_THETA_TILDE, PRESETS, ROBOT_FIELDS, PLAY_SPEEDS, formatValue, rangeText, thetaTildeRange, thetaTildeRangeText, toQuery, validateField } from './spec.js';
 import { buildScenario, resolveLink } from './scenario.js';
 import { createEngine, SIM } from './engine.js';
 import { OUT_OF_RANGE, Simulation } from './sim.js';
-import { derived, slowestRateBound } from './model.js';
+import { derived } from './model.js';
+import { groups as reactionGroups } from './reaction.js';
 import { drawPhase, drawPlots, drawRobot, NAMES } from './draw.js';
 
 const DEG = 180 / Math.PI;
@@ -18,7 +19,7 @@ const PLOT_WINDOW_S = 10;
 
 const GROUPS = [
   { id: 'start', title: 'Start and drive', fields: ['ctrl', 'pitch0', 'pitch_rate0', 'speed_ref', 'push'] },
-  { id: 'robot', title: 'Robot', fields: ['preset', ...ROBOT_FIELDS] },
+  { id: 'robot', title: 'Robot', fields: ['preset', 'plant', ...ROBOT_FIELDS] },
   { id: 'lfb', title: 'LFB gains', fields: ['theta_tilde', 'k1', 'kv', 'kd', 'kw'] },
   { id: 'lqr', title: 'LQR weights', fields: ['q_speed', 'q_pitch', 'q_rate', 'lqr_r'] },
   { id: 'act', title: 'Actuator and sampling', fields: ['torque_limit', 'control_rate'] },
@@ -27,6 +28,7 @@ const GROUPS = [
 const CHOICE_TEXT = {
   ctrl: { both: 'LFB and LQR', lfb: 'LFB only', lqr: 'LQR only' },
   preset: { paper: 'paper (Table I)', custom: 'custom' },
+  plant: { paper: 'paper (eqs. 1-2 as printed)', reaction: 'reaction (the body feels −T)' },
   control_rate: { cont: 'continuous', 1000: '1000 Hz', 500: '500 Hz', 200: '200 Hz', 100: '100 Hz', 50: '50 Hz', 20: '20 Hz', 10: '10 Hz' },
 };
 
@@ -73,7 +75,9 @@ function buildForm() {
       } else {
         control = `<input id="${id}" name="${name}" type="text" inputmode="decimal" spellcheck="false" aria-describedby="e-${name} h-${name}">`;
       }
-      const hint = f.type === 'number' ? `<small class="hint" id="h-${name}">${f.doc}; ${rangeText(name)}${f.optional ? ', or empty' : ''}</small>` : '';
+      const hint = f.type === 'number'
+        ? `<small class="hint" id="h-${name}">${f.doc}; ${rangeText(name)}${f.optional ? ', or empty' : ''}</small>`
+        : f.doc ? `<small class="hint" id="h-${name}">${f.doc}</small>` : '';
       row.innerHTML = `<label for="${id}" title="${f.doc ?? ''}">${fieldLabel(name)}</label>${control}${hint}<div class="error" id="e-${name}" role="alert"></div>`;
       fs.appendChild(row);
     }
@@ -122,7 +126,10 @@ function updatePlaceholders() {
   $('#f-lqr_r').placeholder = `robot's default: ${sc.lqr.r.toPrecision(4)}`;
   const tt = $('#f-theta_tilde');
   tt.disabled = page.values.k1 !== null;
-  if (page.values.k1 !== null) tt.value = (g.thetaTilde * DEG).toFixed(2);
+  if (page.values.k1 !== null) tt.value = (g.singularity * DEG).toFixed(2);
+  // the range of theta_tilde is the plant's (on the reaction plant the robot's)
+  const range = thetaTildeRange(page.values.plant, sc.params);
+  if (range) $('#h-theta_tilde').textContent = `${FIELDS.theta_tilde.doc}; ${thetaTildeRangeText(range)} on the ${page.values.plant} plant`;
 }
 
 function onInput(ev) {
@@ -153,6 +160,8 @@ function setValue(name, value) {
   if (name === 'preset' && value === 'paper') Object.assign(next, PRESETS.paper);
   if (ROBOT_FIELDS.includes(name)) next.preset = 'custom';
   if (name === 'theta_tilde') next.k1 = null;
+  // each plant's LFB design has its own default tilt (the library's)
+  if (name === 'plant') next.theta_tilde = PLANT_THETA_TILDE[value];
   apply(next, name);
 }
 
@@ -190,13 +199,13 @@ function apply(next, changed) {
     return;
   }
   page.values = next;
-  if (changed === 'preset' || ROBOT_FIELDS.includes(changed) || changed === 'k1' || changed === 'theta_tilde') fillFormKeepFocus();
+  if (['preset', 'plant', 'k1', 'theta_tilde'].includes(changed) || ROBOT_FIELDS.includes(changed)) fillFormKeepFocus();
   writeUrl();
 }
 
 function fillFormKeepFocus() {
   const active = document.activeElement;
-  for (const name of ['preset', ...ROBOT_FIELDS]) {
+  for (const name of ['preset', 'plant', 'theta_tilde', ...ROBOT_FIELDS]) {
     const el = document.getElementById(`f-${name}`);
     if (el !== active) el.value = formatValue(name, page.values[name]);
   }
@@ -221,16 +230,21 @@ function startScenario(scenario) {
 function updateDerived() {
   const sc = page.scenario;
   const d = derived(sc.params);
-  $('#d-robot').innerHTML = `a = ${d.a.toPrecision(3)}, δ = ${d.delta.toPrecision(3)}, b = ${d.b.toPrecision(3)};
+  const onReaction = sc.plant === 'reaction';
+  const rho = onReaction ? `, ρ = r/l = ${reactionGroups(sc.params).rho.toPrecision(3)}` : '';
+  $('#d-robot').innerHTML = `a = ${d.a.toPrecision(3)}, δ = ${d.delta.toPrecision(3)}, b = ${d.b.toPrecision(3)}${rho};
     √(l/g) = ${(d.timeScale * 1e3).toPrecision(3)} ms, Mgr = ${d.torqueScale.toPrecision(3)} N m`;
   const g = sc.lfb.gains;
-  const rate = slowestRateBound(sc.params, g.k1);
+  const rate = sc.lfb.rateBound;
+  const law = onReaction
+    ? `the law re-derived for the reaction plant (docs/reaction-plant.md): singular at ${(sc.lfb.singularity * DEG).toFixed(2)}°, certified tilt ${(sc.lfb.thetaTilde * DEG).toFixed(2)}° (at most 90°)`
+    : `θ̃ = ${(sc.lfb.thetaTilde * DEG).toFixed(2)}°`;
   $('#d-lfb').innerHTML = `k1 = ${g.k1.toPrecision(5)}, kd = ${g.kd.toPrecision(4)}, kv = ${g.kv}, kw = ${g.kw.toPrecision(4)};
-    θ̃ = ${(sc.lfb.thetaTilde * DEG).toFixed(2)}°, Ω1: V1 &lt; ${sc.lfb.omega1Level.toPrecision(4)};
+    ${law}, Ω1: V1 &lt; ${sc.lfb.omega1Level.toPrecision(4)};
     no LFB gains with this θ̃ decay faster than ${rate.toPrecision(3)} s⁻¹`;
   const K = sc.lqr.K;
   const slow = Math.max(...sc.lqr.eig.map((e) => e.re));
-  $('#d-lqr').innerHTML = `K = [${K.map((k) => k.toPrecision(4)).join(', ')}] on (ẋ − ẋref, θ, θ̇);
+  $('#d-lqr').innerHTML = `K = [${K.map((k) => k.toPrecision(4)).join(', ')}] on (ẋ − ẋref, θ, θ̇), designed on the ${sc.plant} plant's linearisation;
     slowest pole ${slow.toPrecision(3)} s⁻¹`;
   $('#d-act').textContent = sc.holdSteps ? `torque held ${sc.holdSteps} ms between updates` : 'law evaluated at every RK4 stage (1 ms step)';
 }
@@ -242,7 +256,9 @@ function buildCards() {
     const el = document.createElement('article');
     el.className = `robot ${run.name}`;
     el.dataset.robot = run.name;
-    el.innerHTML = `<header><h2>${NAMES[run.name]} <small>${run.name === 'lfb' ? 'Lyapunov-function-based' : 'linear quadratic regulator'}</small></h2>
+    const what = run.name === 'lfb' ? 'Lyapunov-function-based' : 'linear quadratic regulator';
+    const onPlant = page.scenario.plant === 'reaction' ? ', reaction plant' : '';
+    el.innerHTML = `<header><h2>${NAMES[run.name]} <small>${what}${onPlant}</small></h2>
       <span class="badge" data-status="">…</span><span class="chip" data-on="0">torque saturated</span></header>
       <canvas></canvas>
       <div class="metrics">

@@ -403,12 +403,14 @@ export function drawPhase(canvas, { runs, params, lfb, showRegion, speedRef, ran
   const top = 8;
   const right = 10;
   const tt = lfb.thetaTilde;
-  const boundary = omega0Boundary(params, lfb.gains.k1);
+  // the region of the LFB law of the scenario's plant (model.js lawShape)
+  const plant = lfb.plant ?? 'paper';
+  const boundary = omega0Boundary(params, lfb.gains.k1, 241, plant);
   const lfbRun = runs.find((r) => r.name === 'lfb');
   let slice = [];
   if (showRegion && lfbRun && lfbRun.state) {
     const d = derived(params);
-    slice = omega1Slice(params, lfb.gains, (lfbRun.state[1] - speedRef) / d.speedScale);
+    slice = omega1Slice(params, lfb.gains, (lfbRun.state[1] - speedRef) / d.speedScale, 241, plant);
   }
   let xPeak = showRegion ? tt * DEG * 1.12 : 10;
   let yPeak = showRegion ? Math.max(...boundary.map((p) => p[1])) * DEG * 1.15 : 20;

@@ -4,8 +4,9 @@
 // Riccati equation without stabilising solution, ...) come back as errors keyed by field.
 
 import { DEFAULTS } from './generated.js';
-import { FIELDS, PRESETS, GRAVITY, ROBOT_FIELDS, defaults, inRange, parseQuery, rangeText, shortNumber } from './spec.js';
-import { designLfb, derived, k1ForThetaTilde, omega0Level, omega1Level, thetaTilde } from './model.js';
+import { FIELDS, PRESETS, GRAVITY, ROBOT_FIELDS, defaults, inRange, parseQuery, rangeText, shortNumber, thetaTildeProblem } from './spec.js';
+import { designLfb, derived, k1ForThetaTilde, lawShape, omega1LevelOf, slowestRateBound, thetaTilde } from './model.js';
+import * as reaction from './reaction.js';
 import { defaultLqrWeights, lqrGain } from './lqr.js';
 
 /** Physics step of the page, s (the library's default dt). */
@@ -36,20 +37,36 @@ export function buildScenario(v) {
   const badGroups = derivedProblems(d);
   if (badGroups) errors.robot = badGroups;
 
-  const k1 = v.k1 ?? k1ForThetaTilde((v.theta_tilde * Math.PI) / 180);
-  const designed = designLfb(params, k1, v.kv);
+  // The LFB law of the plant: the paper's (eq. 16) or the one re-derived for the reaction
+  // plant, with the gains of its own design (twr.design.design_lfb / design_lfb_reaction).
+  const plant = v.plant ?? 'paper';
+  const onReaction = plant === 'reaction';
+  const ttRad = (v.theta_tilde * Math.PI) / 180;
+  if (v.k1 === null && !badGroups) {
+    const problem = thetaTildeProblem(plant, params, v.theta_tilde);
+    if (problem) errors.theta_tilde = problem;
+  }
+  const k1 = v.k1 ?? (onReaction ? reaction.k1ForThetaTilde(ttRad, params) : k1ForThetaTilde(ttRad));
+  const designed = onReaction ? reaction.designLfbReaction(params, { k1 }, v.kv) : designLfb(params, k1, v.kv);
   const gains = { k1, kv: v.kv, kd: v.kd ?? designed.kd, kw: v.kw ?? designed.kw };
-  if (!(gains.k1 - 1 > SINGULAR_GUARD)) errors.k1 = `k1 must exceed 1 + ${SINGULAR_GUARD}`;
+  const singularity = onReaction ? reaction.thetaTilde(k1, params) : thetaTilde(k1);
+  if (!errors.theta_tilde && !badGroups) {
+    if (!onReaction && !(gains.k1 - 1 > SINGULAR_GUARD)) errors.k1 = `k1 must exceed 1 + ${SINGULAR_GUARD}`;
+    // the reaction law's guard must lie below P(0) (twr_lfb_reaction_init)
+    const p0 = onReaction ? reaction.kineticCoefficient(0, k1, params) : null;
+    if (onReaction && !(p0 > SINGULAR_GUARD)) errors.k1 = `k1 = ${shortNumber(k1)} gives P(0) = ${shortNumber(p0)} on the reaction plant: it must exceed ${SINGULAR_GUARD}`;
+  }
   // Designed gains are held to the ranges of typed ones (kv = 1e-320 designs kd = inf).
   for (const name of ['kd', 'kw']) {
-    if (v[name] === null && !badGroups && !inRange(name, designed[name])) {
-      errors[name] = `the designed ${FIELDS[name].label} = ${shortNumber(designed[name])} is outside ${rangeText(name)} (with kv = ${shortNumber(v.kv)}, θ̃ = ${shortNumber((thetaTilde(k1) * 180) / Math.PI)}°): change kv or θ̃, or give ${FIELDS[name].label}`;
+    if (v[name] === null && !badGroups && !errors.theta_tilde && !errors.k1 && !inRange(name, designed[name])) {
+      errors[name] = `the designed ${FIELDS[name].label} = ${shortNumber(designed[name])} is outside ${rangeText(name)} (with kv = ${shortNumber(v.kv)}, θ̃ = ${shortNumber((singularity * 180) / Math.PI)}°): change kv or θ̃, or give ${FIELDS[name].label}`;
     }
   }
-  const level = omega1Level(gains, d.a);
-  if (!badGroups && !errors.kd && !errors.kw && !(Number.isFinite(level) && level > 0)) {
+  const level = omega1LevelOf(params, gains, plant);
+  if (!badGroups && !errors.kd && !errors.kw && !errors.theta_tilde && !errors.k1 && !(Number.isFinite(level) && level > 0)) {
     errors.lfb = `the certified level K = ${shortNumber(level)} of these gains is not a positive number: change kd or θ̃`;
   }
+  const shape = badGroups || errors.theta_tilde ? null : lawShape(params, k1, plant);
 
   // Empty weights are the robot's default ones (twr.design.lqr_default_weights).
   const auto = badGroups ? { q: [1, 1, 1], r: 1 } : defaultLqrWeights(params);
@@ -57,7 +74,7 @@ export function buildScenario(v) {
   const lqrWeights = { q: typed.map((w, i) => w ?? auto.q[i]), r: v.lqr_r ?? auto.r };
   const lqr = badGroups
     ? { ok: true, K: [0, 0, 0], eig: [] }
-    : lqrGain(params, lqrWeights.q, lqrWeights.r);
+    : lqrGain(params, lqrWeights.q, lqrWeights.r, plant);
   if (!lqr.ok) errors.lqr = lqr.message;
 
   const holdSteps = v.control_rate === 'cont' ? 0 : Math.round(1 / (Number(v.control_rate) * DT));
@@ -67,13 +84,20 @@ export function buildScenario(v) {
   const deg = Math.PI / 180;
   const scenario = {
     params,
+    plant,
     derived: d,
     lfb: {
+      plant,
+      kind: onReaction ? 'lfb_reaction' : 'lfb',
       gains,
       designed,
-      thetaTilde: thetaTilde(k1),
-      omega0Level: omega0Level(k1, d.a),
-      omega1Level: omega1Level(gains, d.a),
+      // the certified tilt (drawn as +-theta_tilde) and the angle where the law is singular:
+      // equal on the paper plant, min(singularity, 90 deg) on the reaction plant
+      thetaTilde: shape ? shape.tilt : 0,
+      singularity,
+      omega0Level: shape ? shape.level0 : 0,
+      omega1Level: level,
+      rateBound: onReaction ? reaction.slowestRateBound(params, k1) : slowestRateBound(params, k1),
       guard: SINGULAR_GUARD,
     },
     lqr: { K: lqr.K, eig: lqr.eig, q: lqrWeights.q, r: lqrWeights.r },

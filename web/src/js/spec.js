@@ -5,6 +5,7 @@
 // certified tilt, the LQR weights) come from it through generated.js.
 
 import { DEFAULTS } from './generated.js';
+import { thetaTildeRangeDeg } from './reaction.js';
 
 /** Table I of the paper (twr.params.PRESETS["paper"]), SI units. */
 export const PRESETS = {
@@ -23,6 +24,19 @@ export const CONTROL_RATES = ['cont', '1000', '500', '200', '100', '50', '20', '
 
 export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
 
+/** The plants (twr.plants.PLANTS) and what each means, for the help text of the switch. */
+export const PLANTS = ['paper', 'reaction'];
+export const PLANT_HELP =
+  'paper: eqs. 1-2 as printed; the body does not feel the wheel torque. ' +
+  'reaction: the motor\'s stator is fixed to the body, so the body feels −T, as on a real robot';
+
+/** The default certified tilt (degrees) of each plant's LFB design, from the library
+ * (twr.design.DEFAULT_THETA_TILDE_DEG and DEFAULT_REACTION_THETA_TILDE_DEG). */
+export const PLANT_THETA_TILDE = { paper: DEFAULTS.theta_tilde_deg, reaction: DEFAULTS.reaction_theta_tilde_deg };
+
+/** The range of theta_tilde on the paper plant, degrees (k1 = 1/cos^2 theta_tilde). */
+export const PAPER_THETA_TILDE = { low: 2, high: 89.9 };
+
 const num = (def, low, high, extra = {}) => ({
   type: 'number', def, low, high, lowOpen: false, highOpen: false, ...extra,
 });
@@ -33,6 +47,7 @@ const num = (def, low, high, extra = {}) => ({
  */
 export const FIELDS = {
   preset: { type: 'choice', def: 'paper', choices: ['paper', 'custom'], label: 'robot' },
+  plant: { type: 'choice', def: DEFAULTS.plant, choices: PLANTS, label: 'plant', doc: PLANT_HELP },
   M: num(PRESETS.paper.M, 1e-3, 1e4, { lowOpen: true, unit: 'kg', label: 'M', doc: 'body mass' }),
   m: num(PRESETS.paper.m, 1e-4, 1e4, { lowOpen: true, unit: 'kg', label: 'm', doc: 'mass of both wheels' }),
   I: num(PRESETS.paper.I, 1e-10, 1e3, { lowOpen: true, unit: 'kg m²', label: 'I', doc: 'inertia of both wheels about the axle' }),
@@ -40,7 +55,8 @@ export const FIELDS = {
   l: num(PRESETS.paper.l, 1e-3, 100, { lowOpen: true, unit: 'm', label: 'l', doc: 'centre-of-mass height above the axle' }),
   r: num(PRESETS.paper.r, 1e-3, 10, { lowOpen: true, unit: 'm', label: 'r', doc: 'wheel radius' }),
   ctrl: { type: 'choice', def: 'both', choices: ['both', 'lfb', 'lqr'], label: 'controllers' },
-  theta_tilde: num(DEFAULTS.theta_tilde_deg, 2, 89.9, { unit: '°', label: 'θ̃', doc: 'certified tilt (sets k1 = 1/cos²θ̃)' }),
+  // the range of either plant; thetaTildeProblem() holds a value to its plant's own range
+  theta_tilde: num(DEFAULTS.theta_tilde_deg, 2, 179.9, { unit: '°', label: 'θ̃', doc: 'where the LFB law is singular (paper: k1 = 1/cos²θ̃; reaction: certified up to min(θ̃, 90°))' }),
   k1: num(null, 1.01, 1e6, { optional: true, unit: '', label: 'k1', doc: 'shape of V0 (overrides θ̃)' }),
   kv: num(1, 0, 1e6, { lowOpen: true, unit: '', label: 'kv', doc: 'damping gain of the law' }),
   kd: num(null, 0, 1e6, { lowOpen: true, optional: true, unit: '', label: 'kd', doc: 'weight of V0 in V1' }),
@@ -62,9 +78,40 @@ export const FIELDS = {
 /** URL names in the order they are written. */
 export const FIELD_NAMES = Object.keys(FIELDS);
 
-/** The default value of every field. */
-export function defaults() {
-  return Object.fromEntries(FIELD_NAMES.map((k) => [k, FIELDS[k].def]));
+/** The default value of every field on the plant (the certified tilt depends on it). */
+export function defaults(plant = FIELDS.plant.def) {
+  return { ...Object.fromEntries(FIELD_NAMES.map((k) => [k, FIELDS[k].def])), plant, theta_tilde: PLANT_THETA_TILDE[plant] };
+}
+
+/**
+ * The allowed theta_tilde (degrees) on a plant for a robot: [2, 89.9] on the paper plant; on
+ * the reaction plant past the robot's k1 = 1 angle (twr.controllers.lfb_reaction
+ * .k1_for_theta_tilde), up to the field's 179.9. {low, high, lowOpen}, or null when the robot's
+ * groups give no angle (a robot whose groups overflow, reported on its own).
+ */
+export function thetaTildeRange(plant, params) {
+  if (plant !== 'reaction') return { ...PAPER_THETA_TILDE, lowOpen: false };
+  const { low } = thetaTildeRangeDeg(params);
+  if (!Number.isFinite(low)) return null;
+  return low >= 2 ? { low, high: FIELDS.theta_tilde.high, lowOpen: true } : { low: 2, high: FIELDS.theta_tilde.high, lowOpen: false };
+}
+
+/** The range text of thetaTildeRange, e.g. "(78.14, 179.9] °". */
+export function thetaTildeRangeText(range) {
+  return `${range.lowOpen ? '(' : '['}${Number(range.low.toPrecision(4))}, ${range.high}] °`;
+}
+
+/** A message when theta_tilde (degrees) is outside its plant's range for the robot, else null. */
+export function thetaTildeProblem(plant, params, deg) {
+  const range = thetaTildeRange(plant, params);
+  if (!range) return null;
+  if (!(range.low < range.high)) {
+    return `θ̃ on the reaction plant: this robot's law is singular at no tilt for any k1 > 1 (P > 0 everywhere), so no θ̃ sets it; give k1 instead; got ${deg}`;
+  }
+  const ok = (range.lowOpen ? deg > range.low : deg >= range.low) && deg <= range.high;
+  if (ok) return null;
+  const where = plant === 'reaction' ? 'on the reaction plant for this robot' : 'on the paper plant';
+  return `θ̃ ${where} must be in ${thetaTildeRangeText(range)}; got ${deg}`;
 }
 
 const DECIMAL = /^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$/;
@@ -137,9 +184,11 @@ export function formatValue(name, value) {
  * A robot field given without preset makes the preset "custom".
  */
 export function parseQuery(search) {
-  const values = defaults();
-  const warnings = [];
   const params = new URLSearchParams(search);
+  // the plant first: the default certified tilt is the plant's
+  const plantRes = params.has('plant') ? validateField('plant', params.get('plant')) : { ok: true, value: FIELDS.plant.def };
+  const values = defaults(plantRes.ok ? plantRes.value : FIELDS.plant.def);
+  const warnings = [];
   let robotGiven = false;
   for (const [key, raw] of params) {
     if (key === 'lqr_q') {
@@ -169,6 +218,13 @@ export function parseQuery(search) {
   }
   if (values.preset === 'paper' && !params.has('preset') && robotGiven) values.preset = 'custom';
   if (values.preset === 'paper') Object.assign(values, robotOf(PRESETS.paper));
+  if (params.has('theta_tilde') && values.theta_tilde !== PLANT_THETA_TILDE[values.plant]) {
+    const problem = thetaTildeProblem(values.plant, { ...robotOf(values), g: GRAVITY }, values.theta_tilde);
+    if (problem) {
+      warnings.push(`URL parameter theta_tilde: ${problem}; the default is used`);
+      values.theta_tilde = PLANT_THETA_TILDE[values.plant];
+    }
+  }
   return { values, warnings };
 }
 
@@ -178,7 +234,8 @@ function robotOf(p) {
 
 /** The query string (without "?") of a page state: the values that differ from the defaults. */
 export function toQuery(values) {
-  const d = defaults();
+  // the tilt is compared with its plant's default, the plant with the page's
+  const d = { ...defaults(values.plant), plant: FIELDS.plant.def };
   const params = new URLSearchParams();
   const custom = values.preset !== 'paper';
   for (const name of FIELD_NAMES) {

@@ -146,3 +146,18 @@ test('the issue 9 blow-up (kd = kw = kv = 1e6 at 10 Hz) ends within a second of 
   assert.ok(lfb.endTime < 1, `ended at ${lfb.endTime}`);
   assert.ok(lfb.state.every(Number.isFinite) && Math.abs(lfb.state[0]) <= 1e5, `shown state ${lfb.state}`);
 });
+
+test('the reaction plant\'s scenario runs both robots on that plant: the LFB with its own law, certified from 85 degrees', () => {
+  const { ok, errors, scenario } = buildScenario({ ...defaults('reaction'), pitch0: 85 });
+  assert.ok(ok, JSON.stringify(errors));
+  // the paper's law at its default tilt does not certify that start (first: the slots are shared)
+  const paper = new Simulation(engine, buildScenario({ ...defaults(), pitch0: 85 }).scenario);
+  assert.equal(paper.runs[0].certified, false);
+  const sim = new Simulation(engine, scenario);
+  assert.deepEqual(sim.runs.map((r) => [r.robot.plant, r.robot.kind]), [['reaction', 'lfb_reaction'], ['reaction', 'lqr']]);
+  assert.equal(sim.runs[0].certified, true, 'the 85 degree start is inside the reaction law\'s Omega_1');
+  sim.advanceTo(10);
+  assert.equal(sim.runs[0].status, SIM.RUNNING);
+  assert.ok(sim.runs[0].settleTime !== null && sim.runs[0].settleTime < 10, 'the LFB settles');
+  assert.equal(sim.runs[0].certified, true);
+});

@@ -75,3 +75,64 @@ test('k1 overrides theta_tilde; kd and kw override the design', () => {
   assert.equal(scenario.lfb.gains.kd, 3);
   assert.equal(scenario.lfb.gains.kw, 0.5);
 });
+
+// The plant switch: paper (the default) or reaction, whose LFB law, tilt range, default tilt and
+// LQR linearisation are its own.
+test('the plant is a URL setting with the library\'s default tilt of each plant', () => {
+  assert.deepEqual(FIELDS.plant.choices, ['paper', 'reaction']);
+  assert.equal(defaults().plant, 'paper');
+  assert.match(FIELDS.plant.doc, /paper: eqs\. 1-2 as printed; the body does not feel the wheel torque/);
+  assert.match(FIELDS.plant.doc, /reaction: the motor's stator is fixed to the body, so the body feels −T, as on a real robot/);
+  const r = parseQuery('?plant=reaction');
+  assert.deepEqual(r.warnings, []);
+  assert.equal(r.values.plant, 'reaction');
+  assert.equal(r.values.theta_tilde, vectors.reaction.default_theta_tilde_deg);
+  assert.equal(toQuery(r.values), 'plant=reaction');
+  const v = { ...defaults('reaction'), theta_tilde: 120, pitch0: 85 };
+  assert.deepEqual(parseQuery(`?${toQuery(v)}`).values, v);
+  // a tilt outside the plant's range is refused with the range, and the plant's default used
+  const bad = parseQuery('?plant=reaction&theta_tilde=70');
+  assert.equal(bad.values.theta_tilde, vectors.reaction.default_theta_tilde_deg);
+  assert.match(bad.warnings.join(), /theta_tilde: θ̃ on the reaction plant for this robot must be in \(78\.14, 179\.9\] °; got 70/);
+  const paper = parseQuery('?theta_tilde=95');
+  assert.equal(paper.values.theta_tilde, defaults().theta_tilde);
+  assert.match(paper.warnings.join(), /θ̃ on the paper plant must be in \[2, 89\.9\] °; got 95/);
+  for (const q of ['?plant=mars', '?plant=', '?plant=Reaction']) {
+    const res = parseQuery(q);
+    assert.equal(res.values.plant, 'paper', q);
+    assert.match(res.warnings.join(), /plant must be one of paper, reaction/, q);
+  }
+});
+
+test('on the reaction plant the scenario runs the re-derived law with design_lfb_reaction\'s gains and an LQR on its linearisation', () => {
+  const entry = vectors.reaction.robots.paper;
+  const want = entry.design.by_theta_tilde.find((e) => e.theta_tilde_deg === 89 && e.kv === 1);
+  const { ok, errors, scenario } = buildScenario(defaults('reaction'));
+  assert.ok(ok, JSON.stringify(errors));
+  assert.equal(scenario.plant, 'reaction');
+  assert.equal(scenario.lfb.kind, 'lfb_reaction');
+  for (const k of ['k1', 'kd', 'kw']) assert.ok(Math.abs(scenario.lfb.gains[k] - want[k]) <= 1e-12 * Math.abs(want[k]), k);
+  assert.ok(Math.abs(scenario.lfb.thetaTilde - want.certified_tilt_rad) <= 1e-12);
+  assert.ok(Math.abs(scenario.lfb.omega1Level - want.omega1_level) <= 1e-12 * want.omega1_level);
+  // the LQR is the page's Riccati solution on the reaction plant: not the paper plant's gain
+  const paper = buildScenario(defaults()).scenario;
+  assert.ok(Math.abs(scenario.lqr.K[1] - paper.lqr.K[1]) > 1e-3 * Math.abs(paper.lqr.K[1]));
+  // a singularity past 90 degrees certifies up to 90 degrees
+  const wide = buildScenario({ ...defaults('reaction'), theta_tilde: 120 }).scenario;
+  assert.equal(wide.lfb.thetaTilde, Math.PI / 2);
+  assert.ok(Math.abs((wide.lfb.singularity * 180) / Math.PI - 120) < 1e-9);
+  // a typed tilt outside the plant's range is an error next to the field
+  const typed = buildScenario({ ...defaults('reaction'), theta_tilde: 60 });
+  assert.equal(typed.ok, false);
+  assert.match(typed.errors.theta_tilde, /\(78\.14, 179\.9\] °/);
+  assert.match(buildScenario({ ...defaults(), theta_tilde: 100 }).errors.theta_tilde, /\[2, 89\.9\] °/);
+});
+
+test('a small robot has no reaction-plant tilt below 92 degrees: the default 89 is refused with the range', () => {
+  const small = robot('small').params;
+  const v = { ...defaults('reaction'), preset: 'custom', ...small };
+  const { ok, errors } = buildScenario(v);
+  assert.equal(ok, false);
+  assert.match(errors.theta_tilde, /\(92\.01, 179\.9\] °; got 89/);
+  assert.ok(buildScenario({ ...v, theta_tilde: 95 }).ok);
+});
