@@ -66,8 +66,12 @@ def design_entries(p: RobotParams) -> dict:
             lr.k1_for_theta_tilde(math.radians(tt), p)
         except ValueError as exc:
             refused.append({"theta_tilde_deg": tt, "message": str(exc)})
-    return {"theta_tilde_low_deg": low, "by_theta_tilde": by_tilt, "by_k1": by_k1,
-            "refused": refused}
+    return {
+        "theta_tilde_low_deg": low,
+        "by_theta_tilde": by_tilt,
+        "by_k1": by_k1,
+        "refused": refused,
+    }
 
 
 def law_entries(p: RobotParams, rng: np.random.Generator) -> list:
@@ -136,8 +140,14 @@ def lqr_entries(p: RobotParams, weights) -> list:
         ctrl = LQRController.lqr(p, q=q, r=r, plant="reaction")
         eig = np.sort_complex(ctrl.closed_loop_eigenvalues())
         out.append(
-            {"q": list(q), "r": r, "K": floats(ctrl.K), "P": [floats(row) for row in ctrl.P],
-             "eig_re": floats(eig.real), "eig_im": floats(eig.imag)}
+            {
+                "q": list(q),
+                "r": r,
+                "K": floats(ctrl.K),
+                "P": [floats(row) for row in ctrl.P],
+                "eig_re": floats(eig.real),
+                "eig_im": floats(eig.imag),
+            }
         )
     return out
 
@@ -154,22 +164,47 @@ def trajectory_entries(p: RobotParams) -> list:
         ("reaction lfb continuous from 85 deg", "lfb", lfb, [0, 0, math.radians(85), 0], {}),
         (
             "reaction lfb 100 Hz, torque limit 150 N m, speed ref 0.5",
-            "lfb", lfb, [0, 0.2, math.radians(40), -0.3],
+            "lfb",
+            lfb,
+            [0, 0.2, math.radians(40), -0.3],
             {"control_period": 1e-2, "torque_limit": 150.0, "speed_ref": 0.5},
         ),
-        ("reaction lfb falls from 85 deg at 15 rad/s", "lfb", lfb, [0, 0, math.radians(85), 15.0], {}),
-        ("reaction lfb k1 1.1 reaches its singularity", "lfb", near, [0, 0, math.radians(75), 10.0], {}),
+        (
+            "reaction lfb falls from 85 deg at 15 rad/s",
+            "lfb",
+            lfb,
+            [0, 0, math.radians(85), 15.0],
+            {},
+        ),
+        (
+            "reaction lfb k1 1.1 reaches its singularity",
+            "lfb",
+            near,
+            [0, 0, math.radians(75), 10.0],
+            {},
+        ),
         ("reaction lqr continuous from 30 deg", "lqr", lqr, [0, 0, math.radians(30), 0], {}),
         (
             "reaction lqr 200 Hz, torque limit 60 N m, speed ref -0.7",
-            "lqr", lqr, [0.1, 0, math.radians(-25), 0.5],
+            "lqr",
+            lqr,
+            [0.1, 0, math.radians(-25), 0.5],
             {"control_period": 5e-3, "torque_limit": 60.0, "speed_ref": -0.7},
         ),
     ]
     out = []
     for name, kind, ctrl, x0, kw in cases:
-        tr = simulate(params=p, controller=ctrl, initial_state=x0, t_final=1.5, dt=1e-3,
-                      record_every=10, engine="numpy", plant="reaction", **kw)
+        tr = simulate(
+            params=p,
+            controller=ctrl,
+            initial_state=x0,
+            t_final=1.5,
+            dt=1e-3,
+            record_every=10,
+            engine="numpy",
+            plant="reaction",
+            **kw,
+        )
         out.append(
             {
                 "name": name,
@@ -196,8 +231,11 @@ def trajectory_entries(p: RobotParams) -> list:
 
 def generate(robots: dict[str, RobotParams], lqr_weights, rng: np.random.Generator) -> dict:
     """The ``reaction`` key of web.json for the named robots (the first one's trajectories)."""
-    out = {"default_theta_tilde_deg": DEFAULT_REACTION_THETA_TILDE_DEG,
-           "singular_guard": DEFAULT_SINGULAR_GUARD, "robots": {}}
+    out = {
+        "default_theta_tilde_deg": DEFAULT_REACTION_THETA_TILDE_DEG,
+        "singular_guard": DEFAULT_SINGULAR_GUARD,
+        "robots": {},
+    }
     for i, (name, p) in enumerate(robots.items()):
         A, B = linearise(p, "reaction")
         design = design_entries(p)
