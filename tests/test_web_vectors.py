@@ -11,7 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from twr.design import DEFAULT_THETA_TILDE_DEG, lqr_default_weights
+from twr.design import (
+    DEFAULT_REACTION_THETA_TILDE_DEG,
+    DEFAULT_THETA_TILDE_DEG,
+    lqr_default_weights,
+)
 from twr.params import RobotParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,6 +51,9 @@ def test_page_defaults_are_the_library_s(fresh):
     text = next(t for p, t in fresh.items() if p.name == "generated.js")
     defaults = json.loads(re.search(r"DEFAULTS = Object.freeze\((.*?)\);", text).group(1))
     assert defaults["theta_tilde_deg"] == DEFAULT_THETA_TILDE_DEG
+    # each plant's LFB design has its own default tilt; the page starts on the paper plant
+    assert defaults["reaction_theta_tilde_deg"] == DEFAULT_REACTION_THETA_TILDE_DEG
+    assert defaults["plant"] == "paper"
     # the page's default LQR weights follow the robot by the rule of the library (the vectors
     # hold it for each robot; lqr.test.js checks the page's defaultLqrWeights against them)
     assert "lqr_q" not in defaults and "lqr_r" not in defaults
