@@ -4,7 +4,9 @@ page's end-to-end test compares the page against.
 
 Input (argv[1], JSON): {"params": {M, m, I, Ip, l, r, g}, "lfb": {k1, kd, kv, kw},
 "lqr": {"q": [Q1, Q2, Q3], "r": R}, "x0": [x, xdot, theta, thetadot], "t_final": s,
-"dt": s, "record_every": n, "band_deg": deg}. The LQR gain is solved here by python-control,
+"dt": s, "record_every": n, "band_deg": deg, "plant": "paper" or "reaction" (default paper)}:
+on the reaction plant the LFB is the law re-derived for it and the LQR is designed on its
+linearisation. The LQR gain is solved here by python-control,
 independently of the page's own Riccati solver, and the trajectory by the numpy engine, the
 readable reference (not the C code that the page runs as WebAssembly).
 
@@ -21,6 +23,7 @@ import sys
 import numpy as np
 
 from twr.controllers import LFBController, LFBGains, LQRController
+from twr.controllers.lfb_reaction import LFBReactionController
 from twr.params import RobotParams
 from twr.simulate import SimStatus, simulate
 
@@ -36,9 +39,13 @@ def settle_time(t: np.ndarray, theta: np.ndarray, band: float) -> float | None:
 def main(argv: list[str]) -> int:
     spec = json.loads(argv[1])
     params = RobotParams(**spec["params"])
+    plant = spec.get("plant", "paper")
+    lfb = LFBReactionController if plant == "reaction" else LFBController
     controllers = {
-        "lfb": LFBController(params, LFBGains(**spec["lfb"])),
-        "lqr": LQRController.lqr(params, q=tuple(spec["lqr"]["q"]), r=spec["lqr"]["r"]),
+        "lfb": lfb(params, LFBGains(**spec["lfb"])),
+        "lqr": LQRController.lqr(
+            params, q=tuple(spec["lqr"]["q"]), r=spec["lqr"]["r"], plant=plant
+        ),
     }
     band = math.radians(spec.get("band_deg", 1.0))
     out = {}
@@ -51,6 +58,7 @@ def main(argv: list[str]) -> int:
             dt=spec.get("dt", 1e-3),
             record_every=spec.get("record_every", 10),
             engine="numpy",
+            plant=plant,
         )
         ok = traj.status == SimStatus.COMPLETED
         out[name] = settle_time(traj.t, traj.theta, band) if ok else None

@@ -1,5 +1,6 @@
 // The page in a real headless Chromium: recovery from 30 degrees in the time the Python library
-// says, a push and its recovery, a refused invalid mass, a linked scenario, a screenshot.
+// says, a push and its recovery, a refused invalid mass, a linked scenario, the plant switch
+// (the reaction plant's recovery in the library's time), a screenshot.
 import { after, before, describe, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
@@ -151,6 +152,47 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
     assert.equal(await page.inputValue('#f-pitch0'), '30', 'the defaults are shown');
     await page.waitForFunction(() => window.twrPage.time > 0.3);
     assert.doesNotMatch(await page.textContent('body'), /NaN|Infinity|undefined/);
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  });
+
+  test('the plant switch: a reaction-plant link runs the re-derived law, certified from 85 degrees, back within 1 degree when the library says', async () => {
+    const { scenario } = buildScenario({ ...defaults('reaction'), pitch0: 85 });
+    const expected = librarySettleTimes({
+      params: scenario.params, lfb: scenario.lfb.gains, plant: 'reaction',
+      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: 8,
+      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1,
+    });
+    assert.ok(expected.lfb > 0 && expected.lqr > 0, `library settle times ${JSON.stringify(expected)}`);
+    const page = await open('?plant=reaction&pitch0=85&play_speed=8');
+    assert.equal(await page.inputValue('#f-plant'), 'reaction');
+    assert.equal(await page.inputValue('#f-theta_tilde'), '89', "the reaction plant's default tilt");
+    assert.match(await page.textContent('#h-plant'), /the body feels −T, as on a real robot/);
+    assert.match(await page.textContent('#d-lfb'), /re-derived for the reaction plant/);
+    assert.match(await page.textContent('#d-lqr'), /designed on the reaction plant/);
+    assert.equal(await page.getAttribute('.robot.lfb .badge', 'data-status'), 'certified');
+    const until = Math.max(expected.lfb, expected.lqr) + 0.5;
+    await page.waitForFunction((t) => window.twrPage.time > t, until, { timeout: 60000 });
+    const runs = await page.evaluate(() => window.twrPage.runs());
+    for (const run of runs) {
+      assert.ok(run.running, `${run.name} still running`);
+      assert.ok(Math.abs(run.settleTime - expected[run.name]) <= SAMPLE_S + 1e-9,
+        `${run.name}: back within 1 degree at ${run.settleTime} s on the page, ${expected[run.name]} s in the library`);
+    }
+    await page.screenshot({ path: path.join(ARTIFACTS, 'web-reaction.png') });
+    // switching back to the paper plant takes its default tilt and leaves the URL empty of both
+    await page.selectOption('#f-plant', 'paper');
+    await page.waitForFunction(() => !location.search.includes('plant='));
+    assert.equal(await page.inputValue('#f-theta_tilde'), '70');
+    assert.doesNotMatch(await page.evaluate(() => location.search), /theta_tilde/);
+    // a tilt the reaction plant refuses is shown next to the field, the running scenario kept
+    await page.selectOption('#f-plant', 'reaction');
+    await page.waitForFunction(() => location.search.includes('plant=reaction'));
+    await page.fill('#f-theta_tilde', '60');
+    await page.press('#f-theta_tilde', 'Tab');
+    await page.waitForFunction(() => document.querySelector('#e-theta_tilde').textContent !== '');
+    assert.match(await page.textContent('#e-theta_tilde'), /on the reaction plant for this robot must be in \(78\.14, 179\.9\] °/);
+    assert.equal((await page.evaluate(() => window.twrPage.values)).theta_tilde, 89);
     assert.deepEqual(page.errors, []);
     await page.close();
   });
