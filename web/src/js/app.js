@@ -49,6 +49,9 @@ const page = {
   stepsPerFrame: 0,
   perfSince: 0,
   pendingApply: null,
+  // settings refused together (a plant whose default tilt this robot does not allow, groups
+  // that overflow): kept, so that the next typed value can complete them
+  draft: null,
 };
 
 function fieldLabel(name) {
@@ -156,7 +159,8 @@ function onInput(ev) {
 }
 
 function setValue(name, value) {
-  const next = { ...page.values, [name]: value };
+  const base = LIVE.has(name) ? page.values : (page.draft ?? page.values);
+  const next = { ...base, [name]: value };
   if (name === 'preset' && value === 'paper') Object.assign(next, PRESETS.paper);
   if (ROBOT_FIELDS.includes(name)) next.preset = 'custom';
   if (name === 'theta_tilde') next.k1 = null;
@@ -188,7 +192,13 @@ function apply(next, changed) {
   }
   const built = buildScenario(next);
   showGroupErrors(built.errors);
-  if (!built.ok) return;
+  if (!built.ok) {
+    page.draft = next;
+    // the tilt a refused plant switch asked for is shown with its message
+    if (changed === 'plant') $('#f-theta_tilde').value = formatValue('theta_tilde', next.theta_tilde);
+    return;
+  }
+  page.draft = null;
   const previous = page.scenario;
   try {
     startScenario(built.scenario);

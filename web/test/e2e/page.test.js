@@ -197,6 +197,26 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
     await page.close();
   });
 
+  test('a small robot has no reaction-plant tilt at the default: the switch says so and the next tilt typed completes it', async () => {
+    const page = await open('?M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04');
+    await page.selectOption('#f-plant', 'reaction');
+    await page.waitForFunction(() => document.querySelector('#e-theta_tilde').textContent !== '');
+    assert.match(await page.textContent('#e-theta_tilde'), /must be in \(92\.01, 179\.9\] °; got 89/);
+    assert.equal(await page.inputValue('#f-theta_tilde'), '89');
+    assert.equal((await page.evaluate(() => window.twrPage.values)).plant, 'paper', 'the running scenario is kept');
+    await page.fill('#f-theta_tilde', '95');
+    await page.press('#f-theta_tilde', 'Tab');
+    await page.waitForFunction(() => location.search.includes('plant=reaction'));
+    const values = await page.evaluate(() => window.twrPage.values);
+    assert.equal(values.plant, 'reaction');
+    assert.equal(values.theta_tilde, 95);
+    assert.equal(await page.textContent('#e-theta_tilde'), '');
+    await page.waitForFunction(() => window.twrPage.time > 0.5);
+    assert.doesNotMatch(await page.textContent('body'), /NaN|Infinity|undefined/);
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  });
+
   test('screenshot of the default scenario (test artefact)', async () => {
     const page = await open('?play_speed=2');
     await page.waitForFunction(() => window.twrPage.time > 4, null, { timeout: 60000 });
