@@ -111,3 +111,24 @@ def test_classify_separates_converged_transit_and_failed():
     )
     traj = simulate(params=PARAMS, controller=ctrl, initial_state=states, t_final=1.0, dt=2e-3)
     assert classify(traj).tolist() == [Outcome.CONVERGED, Outcome.TRANSIT, Outcome.FAILED]
+
+
+def test_the_reaction_plants_region_is_sound_on_its_plant_and_drawn():
+    """The re-derived law's Omega_1, simulated on the reaction plant: no certified start fails
+    and V1 never rises along a certified run; the same law on the paper's plant is another
+    loop (a different outcome somewhere on the grid)."""
+    from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+    from twr.region_plot import region_figure
+
+    ctrl = LFBReactionController(PARAMS, design_lfb_reaction(PARAMS, math.radians(89.0)))
+    grid = dict(t_final=4.0, dt=2e-3, record_every=10)
+    theta, rate = np.linspace(-88, 88, 12), np.linspace(-300, 300, 7)
+    roa = empirical_roa(PARAMS, ctrl, theta, rate, plant_model="reaction", **grid)
+    assert roa.confusion["certified_failed"] == 0 and roa.confusion["certified_converged"] > 20
+    assert roa.max_v1_increase_certified <= V1_INCREASE
+    other = empirical_roa(PARAMS, ctrl, theta, rate, **grid)  # the paper's plant
+    assert (other.outcome != roa.outcome).any()
+    fig = region_figure(ctrl, roa=roa)
+    labels = [h.get_label() for h in fig.axes[0].get_legend().legend_handles]
+    assert not any("printed" in label for label in labels)
+    assert any("certified tilt" in label for label in labels)

@@ -93,10 +93,15 @@ def level_set_grid(
     speed_ref: float = 0.0,
 ) -> dict[str, np.ndarray]:
     """V0 and V1 on the grid theta_deg x rate_deg_s (physical units) at wheel speed ``speed``
-    (m/s), and whether each point is certified (in Omega_1) with each constant."""
+    (m/s), and whether each point is certified (in Omega_1) with each constant (for the
+    reaction plant's law, which has no printed constant, ``certified_printed`` is None)."""
     states = _plane_states(theta_deg, rate_deg_s, speed)
     thetap = states[..., THETADOT] * params.time_scale
-    v0 = V0(states[..., THETA], thetap, lfb.gains.k1, params.a)
+    reaction = isinstance(lfb, lfb_reaction.LFBReactionController)
+    if reaction:
+        v0 = lfb_reaction.V0(states[..., THETA], thetap, lfb.gains.k1, params)
+    else:
+        v0 = V0(states[..., THETA], thetap, lfb.gains.k1, params.a)
     return {
         "theta_deg": np.asarray(theta_deg, dtype=float),
         "rate_deg_s": np.asarray(rate_deg_s, dtype=float),
@@ -105,7 +110,7 @@ def level_set_grid(
             np.abs(states[..., THETA]) < lfb.theta_tilde, lfb.lyapunov(states, speed_ref), np.nan
         ),
         "certified": lfb.in_region(states, speed_ref),
-        "certified_printed": lfb.in_region(states, speed_ref, "printed"),
+        "certified_printed": None if reaction else lfb.in_region(states, speed_ref, "printed"),
     }
 
 
@@ -206,11 +211,13 @@ def empirical_roa(
     ball: dict | None = None,
     engine: str | None = None,
     plant=None,
+    plant_model: str = "paper",
 ) -> RoaResult:
-    """Simulate every grid state as one batch and classify it. For an LFB controller the
-    certified mask (corrected constants) and the confusion matrix are included; a certified
-    state that fails is a bug of the certificate and shows in ``confusion["certified_failed"]``.
-    ``plant`` (default ``params``) is the simulated robot."""
+    """Simulate every grid state as one batch and classify it. For an LFB controller (either
+    plant's law) the certified mask (corrected constants) and the confusion matrix are
+    included; a certified state that fails is a bug of the certificate and shows in
+    ``confusion["certified_failed"]``. ``plant`` (default ``params``) is the simulated robot,
+    ``plant_model`` its plant model (a key of :data:`twr.plants.PLANTS`)."""
     states = _plane_states(theta_deg, rate_deg_s, speed)
     shape = states.shape[:-1]
     kwargs = {} if engine is None else {"engine": engine}
@@ -222,6 +229,7 @@ def empirical_roa(
         dt=dt,
         record_every=record_every,
         speed_ref=speed_ref,
+        plant=plant_model,
         **kwargs,
     )
     outcome = classify(traj, ball).reshape(shape)
@@ -233,7 +241,7 @@ def empirical_roa(
         converged_fraction=conv / outcome.size,
         interval=wilson_interval(conv, outcome.size),
     )
-    if isinstance(controller, LFBController):
+    if isinstance(controller, LFBController | lfb_reaction.LFBReactionController):
         cert = controller.in_region(states, speed_ref)
         result.certified = cert
         result.confusion = confusion_matrix(cert, outcome)

@@ -1,5 +1,6 @@
 """The LFB law's stability region in the (theta, thetadot) plane at a given wheel speed: the
-certified set Omega_1 (corrected constants) with the printed constants' larger set, the
+certified set Omega_1 (corrected constants) with the printed constants' larger set (the paper's
+law; the reaction plant's law has no printed constant), the
 boundary of Omega_0 (which does not depend on the speed), the singular lines |theta| =
 theta_tilde, and optionally the empirical region of attraction
 (:func:`twr.region.empirical_roa`) as coloured grid points."""
@@ -11,6 +12,7 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from .controllers import lfb_reaction
 from .controllers.lfb import LFBController, omega0_level
 from .region import Outcome, RoaResult, level_set_grid
 
@@ -42,21 +44,31 @@ def region_figure(
     fig = Figure(figsize=(6.4, 4.8), layout="constrained")
     ax = fig.add_subplot()
     T, R = np.meshgrid(theta, rate, indexing="ij")
-    ax.contourf(T, R, g["certified_printed"].astype(float), levels=[0.5, 1.5],
-                colors=["tab:orange"], alpha=0.25)  # fmt: skip
+    reaction = isinstance(lfb, lfb_reaction.LFBReactionController)
+    handles = [ax.fill([], [], color="tab:green", alpha=0.45, label="Ω1 certified (corrected)")[0]]
+    if not reaction:  # the reaction plant's law has no printed constant
+        ax.contourf(T, R, g["certified_printed"].astype(float), levels=[0.5, 1.5],
+                    colors=["tab:orange"], alpha=0.25)  # fmt: skip
+        handles.append(
+            ax.fill([], [], color="tab:orange", alpha=0.25, label="Ω1 with the printed constants")[
+                0
+            ]
+        )
     ax.contourf(T, R, g["certified"].astype(float), levels=[0.5, 1.5], colors=["tab:green"],
                 alpha=0.45)  # fmt: skip
-    level0 = omega0_level(lfb.gains.k1, lfb.params.a)
+    if reaction:
+        level0 = lfb_reaction.omega0_level(lfb.gains.k1, lfb.params)
+    else:
+        level0 = omega0_level(lfb.gains.k1, lfb.params.a)
     if np.nanmin(g["V0"]) < level0:
         ax.contour(T, R, g["V0"], levels=[level0], colors=["tab:purple"], linewidths=1.2)
     tt = math.degrees(lfb.theta_tilde)
     for sign in (-1, 1):
         ax.axvline(sign * tt, color="k", ls="--", lw=1)
-    handles = [
-        ax.fill([], [], color="tab:green", alpha=0.45, label="Ω1 certified (corrected)")[0],
-        ax.fill([], [], color="tab:orange", alpha=0.25, label="Ω1 with the printed constants")[0],
+    why = "certified tilt: its singularity or the floor" if reaction else "singular"
+    handles += [
         ax.plot([], [], color="tab:purple", lw=1.2, label="Ω0 boundary (V0 = its level)")[0],
-        ax.plot([], [], "k--", lw=1, label=f"θ̃ = ±{tt:.1f}° (singular)")[0],
+        ax.plot([], [], "k--", lw=1, label=f"θ̃ = ±{tt:.1f}° ({why})")[0],
     ]
     if roa is not None:
         RT, RR = np.meshgrid(roa.theta_deg, roa.rate_deg_s, indexing="ij")

@@ -69,10 +69,8 @@ def run(args) -> int:
             out["certified_printed_constants"] = bool(printed)
     if args.roa is not None and not args.plot:
         raise CliError("--roa draws on the plot: give --plot OUT.png too")
-    if args.plot and plant != "paper":
-        raise CliError("--plot draws the paper plant's region; drop it with --plant reaction")
     if args.plot:
-        out["plot"] = _plot(params, ctrl, args)
+        out["plot"] = _plot(params, ctrl, args, plant)
     if args.json:
         print_json(out)
         return 0
@@ -95,7 +93,7 @@ def run(args) -> int:
     return 0
 
 
-def _plot(params, ctrl, args) -> str:
+def _plot(params, ctrl, args, plant: str) -> str:
     from ..plotting import figure_png
     from ..region import empirical_roa
     from ..region_plot import plane_grid, region_figure
@@ -106,7 +104,7 @@ def _plot(params, ctrl, args) -> str:
     if args.roa is not None:
         roa = empirical_roa(
             params, ctrl, theta[::8], rate[::8], t_final=args.roa, speed=args.speed0,
-            speed_ref=args.speed_ref,
+            speed_ref=args.speed_ref, plant_model=plant,
         )  # fmt: skip
     fig = region_figure(ctrl, speed=args.speed0, speed_ref=args.speed_ref, roa=roa)
     write_atomic(args.plot, figure_png(fig, dpi=120, fmt=args.plot.suffix[1:].lower()))
