@@ -20,10 +20,10 @@ from twr.model import linearise
 from twr.params import RobotParams
 from twr.simulate import simulate
 
-#: Singularity angles of the designs, degrees: those above the robot's k1 = 1 angle are used.
-THETA_TILDES_DEG = (80.0, 85.0, 89.0, 93.0, 95.0, 100.0, 120.0, 150.0)
+#: Singularity angles of the designs, degrees: those inside the robot's range (tilt_range) are used.
+THETA_TILDES_DEG = (10.0, 30.0, 60.0, 80.0, 85.0, 89.0, 93.0, 95.0, 100.0, 120.0, 150.0)
 #: k1 values of designs by k1: large ones put the singularity below 90 degrees.
-K1S = (1.05, 1.2, 1.5, 4.0, 20.0)
+K1S = (0.8, 1.05, 1.2, 1.5, 4.0, 20.0)
 
 
 def floats(a) -> list:
@@ -50,7 +50,7 @@ def _design(p: RobotParams, g: LFBGains, **given) -> dict:
 
 
 def design_entries(p: RobotParams) -> dict:
-    low = math.degrees(lr.theta_tilde(1.0 + 1e-12, p))
+    low, high = (math.degrees(x) for x in lr.tilt_range(p))
     by_tilt = []
     for tt in THETA_TILDES_DEG:
         if tt <= low:
@@ -59,9 +59,10 @@ def design_entries(p: RobotParams) -> dict:
             g = lr.design_lfb_reaction(p, math.radians(tt), kv=kv)
             by_tilt.append(_design(p, g, theta_tilde_deg=tt))
     by_k1 = [_design(p, lr.design_lfb_reaction(p, k1=k1)) for k1 in K1S]
-    # angles the design refuses (k1 would not exceed 1), with the library's message
+    # angles the design refuses (P(0) within the guard, or past the upper end), with the
+    # library's message
     refused = []
-    for tt in (low - 5.0, 180.0, 185.0):
+    for tt in (low - 1.0 if low > 1.0 else 0.5 * low, high, high + 5.0):
         try:
             lr.k1_for_theta_tilde(math.radians(tt), p)
         except ValueError as exc:
@@ -75,7 +76,7 @@ def design_entries(p: RobotParams) -> dict:
 
 
 def law_entries(p: RobotParams, rng: np.random.Generator) -> list:
-    low = math.degrees(lr.theta_tilde(1.0 + 1e-12, p))
+    low = math.degrees(lr.tilt_range(p)[0])
     tilts = [max(DEFAULT_REACTION_THETA_TILDE_DEG, low + 3.0), 120.0]
     gains = [lr.design_lfb_reaction(p, math.radians(t)) for t in tilts]
     gains.append(LFBGains(k1=1.1, kd=0.7, kv=1.3, kw=0.2))  # singular below 90 degrees (paper)

@@ -12,6 +12,8 @@
 //
 // No import of model.js: model.js draws the region of either law through this module.
 
+import { DEFAULTS } from './generated.js';
+
 /** Tilt (rad) at which the body reaches the floor: the certificate never extends past it. */
 export const FALL_TILT = Math.PI / 2;
 
@@ -77,14 +79,26 @@ export function certifiedTilt(k1, p) {
   return Math.min(thetaTilde(k1, p), FALL_TILT);
 }
 
-/** The open range (degrees) of singularity angles the design accepts for this robot: k1 > 1
- * puts the singularity past the lower end (twr.controllers.lfb_reaction.k1_for_theta_tilde). */
-export function thetaTildeRangeDeg(p) {
-  return { low: (thetaTilde(1 + 1e-12, p) * 180) / Math.PI, high: 180 };
+/** k1_min = (1 + a + 2 rho + rho^2 e)/((1+a)(1 + rho e)^2): P(0) = (k1 - k1_min)(1 + rho e)^2,
+ * so V0 is positive definite for k1 > k1_min only; below 1 for every rho > 0
+ * (twr.controllers.lfb_reaction.k1_lower_bound). */
+export function k1LowerBound(p) {
+  const { a, e, rho } = groups(p);
+  return (1 + a + 2 * rho + rho * rho * e) / ((1 + a) * (1 + rho * e) ** 2);
 }
 
-/** The k1 whose singularity sits at tt (rad): P = 0 there, solved for k1. NaN outside the
- * range of thetaTildeRangeDeg (where that k1 would not exceed 1). */
+/** The open range (degrees) of singularity angles the design accepts for this robot: above the
+ * angle of the k1 at which P(0) equals the singularity guard, below 180 degrees or the angle
+ * where c + rho e vanishes (twr.controllers.lfb_reaction.tilt_range). */
+export function thetaTildeRangeDeg(p, guard = DEFAULTS.singular_guard) {
+  const { e, rho } = groups(p);
+  const floor = k1LowerBound(p) + guard / (1 + rho * e) ** 2;
+  const high = rho * e >= 1 ? Math.PI : Math.acos(-rho * e);
+  return { low: (thetaTilde(floor, p) * 180) / Math.PI, high: (high * 180) / Math.PI };
+}
+
+/** The k1 whose singularity sits at tt (rad): P = 0 there, solved for k1, the smallest that
+ * keeps the singularity outside |theta| < tt. NaN outside the range of thetaTildeRangeDeg. */
 export function k1ForThetaTilde(tt, p) {
   const { low, high } = thetaTildeRangeDeg(p);
   const deg = (tt * 180) / Math.PI;

@@ -85,15 +85,17 @@ export function defaults(plant = FIELDS.plant.def) {
 
 /**
  * The allowed theta_tilde (degrees) on a plant for a robot: [2, 89.9] on the paper plant; on
- * the reaction plant past the robot's k1 = 1 angle (twr.controllers.lfb_reaction
- * .k1_for_theta_tilde), up to the field's 179.9. {low, high, lowOpen}, or null when the robot's
+ * the reaction plant above the robot's lowest designable angle (P(0) at the singularity
+ * guard: twr.controllers.lfb_reaction.tilt_range), up to the field's 179.9 or the robot's own
+ * upper end. {low, high, lowOpen}, or null when the robot's
  * groups give no angle (a robot whose groups overflow, reported on its own).
  */
 export function thetaTildeRange(plant, params) {
   if (plant !== 'reaction') return { ...PAPER_THETA_TILDE, lowOpen: false };
-  const { low } = thetaTildeRangeDeg(params);
+  const { low, high: top } = thetaTildeRangeDeg(params);
   if (!Number.isFinite(low)) return null;
-  return low >= 2 ? { low, high: FIELDS.theta_tilde.high, lowOpen: true } : { low: 2, high: FIELDS.theta_tilde.high, lowOpen: false };
+  const high = Math.min(FIELDS.theta_tilde.high, top);
+  return low >= 2 ? { low, high, lowOpen: true } : { low: 2, high, lowOpen: false };
 }
 
 /** The range text of thetaTildeRange, e.g. "(78.14, 179.9] °". */
@@ -106,7 +108,7 @@ export function thetaTildeProblem(plant, params, deg) {
   const range = thetaTildeRange(plant, params);
   if (!range) return null;
   if (!(range.low < range.high)) {
-    return `θ̃ on the reaction plant: this robot's law is singular at no tilt for any k1 > 1 (P > 0 everywhere), so no θ̃ sets it; give k1 instead; got ${deg}`;
+    return `θ̃ on the reaction plant: this robot's law is singular at no designable tilt (P > 0 everywhere), so no θ̃ sets it; give k1 instead; got ${deg}`;
   }
   const ok = (range.lowOpen ? deg > range.low : deg >= range.low) && deg <= range.high;
   if (ok) return null;

@@ -1,6 +1,6 @@
 // The page in a real headless Chromium: recovery from 30 degrees in the time the Python library
 // says, a push and its recovery, a refused invalid mass, a linked scenario, the plant switch
-// (the reaction plant's recovery in the library's time), a screenshot.
+// (the reaction plant's recovery in the library's time, a small robot's switch), a screenshot.
 import { after, before, describe, test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
@@ -188,28 +188,22 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
     // a tilt the reaction plant refuses is shown next to the field, the running scenario kept
     await page.selectOption('#f-plant', 'reaction');
     await page.waitForFunction(() => location.search.includes('plant=reaction'));
-    await page.fill('#f-theta_tilde', '60');
+    await page.fill('#f-theta_tilde', '2.1');
     await page.press('#f-theta_tilde', 'Tab');
     await page.waitForFunction(() => document.querySelector('#e-theta_tilde').textContent !== '');
-    assert.match(await page.textContent('#e-theta_tilde'), /on the reaction plant for this robot must be in \(78\.14, 179\.9\] °/);
+    assert.match(await page.textContent('#e-theta_tilde'), /on the reaction plant for this robot must be in \(2\.131, 179\.9\] °/);
     assert.equal((await page.evaluate(() => window.twrPage.values)).theta_tilde, 89);
     assert.deepEqual(page.errors, []);
     await page.close();
   });
 
-  test('a small robot has no reaction-plant tilt at the default: the switch says so and the next tilt typed completes it', async () => {
+  test('a small robot switches to the reaction plant at the default tilt (its k1 below 1)', async () => {
     const page = await open('?M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04');
     await page.selectOption('#f-plant', 'reaction');
-    await page.waitForFunction(() => document.querySelector('#e-theta_tilde').textContent !== '');
-    assert.match(await page.textContent('#e-theta_tilde'), /must be in \(92\.01, 179\.9\] °; got 89/);
-    assert.equal(await page.inputValue('#f-theta_tilde'), '89');
-    assert.equal((await page.evaluate(() => window.twrPage.values)).plant, 'paper', 'the running scenario is kept');
-    await page.fill('#f-theta_tilde', '95');
-    await page.press('#f-theta_tilde', 'Tab');
     await page.waitForFunction(() => location.search.includes('plant=reaction'));
     const values = await page.evaluate(() => window.twrPage.values);
     assert.equal(values.plant, 'reaction');
-    assert.equal(values.theta_tilde, 95);
+    assert.equal(values.theta_tilde, 89);
     assert.equal(await page.textContent('#e-theta_tilde'), '');
     await page.waitForFunction(() => window.twrPage.time > 0.5);
     assert.doesNotMatch(await page.textContent('body'), /NaN|Infinity|undefined/);

@@ -35,17 +35,18 @@ const CORPUS = [
   ['?M=1e4&m=1e4&I=1e3&Ip=1e4&l=100&r=10', 'ok'], ['?k1=1e6', 'ok'], ['?theta_tilde=89.9&pitch0=89', 'ok'],
   ['?kd=1e-300&kw=1e-300', 'ok'], ['?M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3', 'ok'],
   // the plant switch and the tilt range of each plant
-  ['?plant=mars', 'field'], ['?plant=', 'field'], ['?plant=<b>', 'field'], ['?plant=reaction&theta_tilde=70', 'field'],
+  ['?plant=mars', 'field'], ['?plant=', 'field'], ['?plant=<b>', 'field'], ['?plant=reaction&theta_tilde=2.1', 'field'],
   ['?theta_tilde=95', 'field'], ['?plant=reaction&theta_tilde=180', 'field'],
   ['?plant=reaction', 'ok'], ['?plant=reaction&pitch0=85', 'ok'], ['?plant=reaction&theta_tilde=120&pitch0=89', 'ok'],
-  ['?plant=reaction&theta_tilde=78.2', 'ok'], ['?plant=reaction&theta_tilde=179.9', 'ok'], ['?plant=reaction&k1=1e6', 'ok'],
+  ['?plant=reaction&theta_tilde=78.2', 'ok'], ['?plant=reaction&theta_tilde=30', 'ok'], ['?plant=reaction&theta_tilde=179.9', 'ok'], ['?plant=reaction&k1=1e6', 'ok'],
   ['?plant=reaction&k1=1.01&torque_limit=100&control_rate=10', 'ok'],
   ['?plant=reaction&M=1e4&m=1e4&I=1e3&Ip=1e4&l=100&r=10', 'ok'],
-  // a robot whose reaction law is singular nowhere (r = l): no tilt sets k1, k1 does
-  ['?plant=reaction&M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3&theta_tilde=120', 'fallback'],
+  // a tiny robot with r = l: its reaction law designs from 2.94 degrees on, k1 below 1 too
+  ['?plant=reaction&M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3&theta_tilde=120', 'ok'],
+  ['?plant=reaction&M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3&theta_tilde=2.5', 'field'],
   ['?plant=reaction&M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3&k1=1.5', 'ok'],
-  // a small robot whose reaction-plant tilts all lie past 92 degrees: the default 89 is unusable
-  ['?plant=reaction&M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04', 'fallback'],
+  // a small robot: the default 89 degrees designs too (its k1, 0.86, is below 1)
+  ['?plant=reaction&M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04', 'ok'],
   ['?plant=reaction&M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04&theta_tilde=95', 'ok'],
 ];
 

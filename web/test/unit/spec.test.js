@@ -91,9 +91,11 @@ test('the plant is a URL setting with the library\'s default tilt of each plant'
   const v = { ...defaults('reaction'), theta_tilde: 120, pitch0: 85 };
   assert.deepEqual(parseQuery(`?${toQuery(v)}`).values, v);
   // a tilt outside the plant's range is refused with the range, and the plant's default used
-  const bad = parseQuery('?plant=reaction&theta_tilde=70');
+  const bad = parseQuery('?plant=reaction&theta_tilde=2.1');
   assert.equal(bad.values.theta_tilde, vectors.reaction.default_theta_tilde_deg);
-  assert.match(bad.warnings.join(), /theta_tilde: θ̃ on the reaction plant for this robot must be in \(78\.14, 179\.9\] °; got 70/);
+  assert.match(bad.warnings.join(), /theta_tilde: θ̃ on the reaction plant for this robot must be in \(2\.131, 179\.9\] °; got 2\.1/);
+  // below 90 degrees on this plant k1 may be below 1 (P(0) > 0 is the bound)
+  assert.deepEqual(parseQuery('?plant=reaction&theta_tilde=70').warnings, []);
   const paper = parseQuery('?theta_tilde=95');
   assert.equal(paper.values.theta_tilde, defaults().theta_tilde);
   assert.match(paper.warnings.join(), /θ̃ on the paper plant must be in \[2, 89\.9\] °; got 95/);
@@ -122,17 +124,21 @@ test('on the reaction plant the scenario runs the re-derived law with design_lfb
   assert.equal(wide.lfb.thetaTilde, Math.PI / 2);
   assert.ok(Math.abs((wide.lfb.singularity * 180) / Math.PI - 120) < 1e-9);
   // a typed tilt outside the plant's range is an error next to the field
-  const typed = buildScenario({ ...defaults('reaction'), theta_tilde: 60 });
+  const typed = buildScenario({ ...defaults('reaction'), theta_tilde: 2.1 });
   assert.equal(typed.ok, false);
-  assert.match(typed.errors.theta_tilde, /\(78\.14, 179\.9\] °/);
+  assert.match(typed.errors.theta_tilde, /\(2\.131, 179\.9\] °/);
+  const low = buildScenario({ ...defaults('reaction'), theta_tilde: 60 });
+  assert.ok(low.ok && low.scenario.lfb.gains.k1 < 1, 'a 60 degree design has k1 below 1');
   assert.match(buildScenario({ ...defaults(), theta_tilde: 100 }).errors.theta_tilde, /\[2, 89\.9\] °/);
 });
 
-test('a small robot has no reaction-plant tilt below 92 degrees: the default 89 is refused with the range', () => {
+test('a small robot designs the reaction law at the default 89 degrees (k1 below 1) and refuses a tilt below its range', () => {
   const small = robot('small').params;
   const v = { ...defaults('reaction'), preset: 'custom', ...small };
-  const { ok, errors } = buildScenario(v);
-  assert.equal(ok, false);
-  assert.match(errors.theta_tilde, /\(92\.01, 179\.9\] °; got 89/);
-  assert.ok(buildScenario({ ...v, theta_tilde: 95 }).ok);
+  const { ok, errors, scenario } = buildScenario(v);
+  assert.ok(ok, JSON.stringify(errors));
+  assert.ok(scenario.lfb.gains.k1 < 1);
+  const low = buildScenario({ ...v, theta_tilde: 2.2 });
+  assert.equal(low.ok, false);
+  assert.match(low.errors.theta_tilde, /\(2\.405, 179\.9\] °; got 2\.2/);
 });
