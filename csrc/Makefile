@@ -14,7 +14,7 @@ OPT     := -O2 -ffp-contract=off -fno-trapping-math
 CFLAGS  ?=
 include sources.mk
 SRCS    := $(addprefix src/,$(TWR_CORE_SRCS) $(TWR_THREAD_SRCS))
-HDRS    := include/twr/twr.h include/twr/twr_reaction.h $(addprefix src/,$(TWR_INTERNAL_HDRS)) sources.mk
+HDRS    := include/twr/twr.h include/twr/twr_reaction.h include/twr/twr_sensed.h $(addprefix src/,$(TWR_INTERNAL_HDRS)) sources.mk
 VECTORS := ../tests/vectors
 TOLS    := ../tests/tolerances.py
 tol      = $(shell sed -n 's/^$(1) *= *\([^ #]*\).*/\1/p' $(TOLS))

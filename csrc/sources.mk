@@ -3,7 +3,7 @@
 # Names are relative to csrc/src. Plain `NAME := a.c b.c` lines only (Python parses them).
 
 # Core: no threads, no allocation, no I/O; builds for the host, WebAssembly and bare metal.
-TWR_CORE_SRCS := params.c status.c lfb.c lqr.c dynamics.c rollout_common.c rollout.c rollout_fast.c reaction.c
+TWR_CORE_SRCS := params.c status.c lfb.c lqr.c dynamics.c rollout_common.c rollout.c rollout_fast.c reaction.c sensed.c rollout_sensed.c
 # Host only: twr_rollout_parallel() and twr_rollout_threads() over POSIX threads.
 TWR_THREAD_SRCS := rollout_threads.c
 # Internal headers of csrc/src.

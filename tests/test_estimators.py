@@ -139,8 +139,13 @@ def test_bad_feedback_paths_are_refused(change, words):
 
 def test_other_engines_refuse_the_estimator():
     run = {**LOOP, "initial_state": STARTS[0], "t_final": 0.1}
-    with pytest.raises(ValueError, match="engine='c' has no instruments or estimators"):
-        simulate(**run, engine="c")
+
+    class OwnFilter(KalmanFilter):
+        pass
+
+    with pytest.raises(ValueError, match="engine='c' implements the estimators .* got OwnFilter"):
+        simulate(**{**run, "estimator": OwnFilter()}, engine="c")
+    assert simulate(**{**run, "estimator": OwnFilter()}).meta["engine"] == "numpy"
     with pytest.raises(ValueError, match="estimator run with method='rk4' only"):
         simulate(**run, method="reference")
 

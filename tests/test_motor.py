@@ -164,7 +164,7 @@ def test_an_unsaturated_motor_without_inertia_delivers_the_continuous_law():
     loop without a motor."""
     common = dict(params=PARAMS, controller=LFB, initial_state=START, t_final=2.0)
     plain = simulate(**common, engine="numpy")
-    driven = simulate(**common, motor=STRONG)
+    driven = simulate(**common, motor=STRONG, engine="numpy")
     assert driven.status == SimStatus.COMPLETED and not np.any(driven.saturated)
     assert driven.meta["motor"] == STRONG.to_dict() and driven.meta["engine"] == "numpy"
     assert np.max(np.abs(driven.state - plain.state)) < EQUIVALENT_FORMULATIONS
@@ -219,12 +219,10 @@ def test_a_small_inductance_is_close_to_none():
     assert 0 < gap < INDUCTANCE_STEP_HOLD * np.max(np.abs(instant.state))
 
 
-def test_other_engines_refuse_the_motor_with_a_reason():
+def test_the_reference_method_refuses_the_motor_with_a_reason():
     common = dict(params=PARAMS, controller=LFB, initial_state=START, t_final=0.1, motor=MOTOR)
-    with pytest.raises(ValueError, match="engine='c' has no motor model"):
-        simulate(**common, engine="c")
     with pytest.raises(ValueError, match="motor and estimator run with method=.rk4. only"):
         simulate(**common, method="reference")
-    assert simulate(**common).meta["engine"] == "numpy"
+    assert simulate(**common).meta["engine"] == "c"  # auto: libtwr has the motors
     with pytest.raises(ValueError, match="motor must be a twr.motor.MotorModel"):
         LoopSpec(params=PARAMS, controller=LFB, t_final=1.0, motor={"resistance": 1.0})

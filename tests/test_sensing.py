@@ -30,12 +30,15 @@ def _run(**kw):
     return simulate(**args)
 
 
-def test_an_ideal_sensor_changes_nothing():
-    plain = _run(engine="numpy")
-    ideal = _run(sensor=SensorModel())
+@pytest.mark.parametrize("engine", ["numpy", "c"])
+def test_an_ideal_sensor_changes_nothing(engine):
+    """On either engine (the C engine's sampled loop with the hardware against its batch
+    kernel: the same inline law and plant, bit for bit)."""
+    plain = _run(engine=engine)
+    ideal = _run(sensor=SensorModel(), engine=engine)
     np.testing.assert_array_equal(ideal.state, plain.state)
     np.testing.assert_array_equal(ideal.torque, plain.torque)
-    assert ideal.meta["engine"] == "numpy" and ideal.meta["sensor"]["delay_periods"] == 0
+    assert ideal.meta["engine"] == engine and ideal.meta["sensor"]["delay_periods"] == 0
 
 
 @pytest.mark.parametrize("controller", [LFB, LQR], ids=["lfb", "lqr"])
@@ -92,7 +95,6 @@ def test_delay_destabilises_the_lqr_before_the_lfb():
         (lambda: SensorModel(delay_periods=-1), "delay_periods must be an integer >= 0"),
         (lambda: SensorModel(delay_periods=1.5), "delay_periods must be an integer >= 0"),
         (lambda: _run(control_period=None, sensor=SensorModel()), "sensor needs a sampled"),
-        (lambda: _run(sensor=SensorModel(), engine="c"), "engine='c' has no sensor model"),
     ],
 )
 def test_bad_sensor_settings_are_named(make, message):

@@ -152,3 +152,15 @@ ESTIMATOR_C_VS_PYTHON = 1e-12
 #: pitch and bias carry such errors over the 2000 periods of the test (measured 3.9e-6 m/s on
 #: the speed, 1.5e-6 rad on the pitch); 2e-5 leaves a margin of 5.
 ESTIMATOR_FLOAT = 2e-5
+#: The C engine's sampled loop with instruments and an estimator (exact encoders) against the
+#: numpy engine, relative to max(1, |value|): the Kalman filter's products are BLAS's in numpy
+#: (another summation order) and libm's sin, cos and atan2 may differ from numpy's by an ulp;
+#: the estimated loop carries that (measured 7.3e-13 over 10 s on the hobby robot, with and
+#: without motors).
+ESTIMATED_C_VS_PYTHON = 1e-11
+#: The same with encoders that count (1920 per turn), over 3 s: the floor of the wheel angle
+#: makes the loop a discontinuous map, along which rounding differences grow (measured about
+#: 3 per second once the hobby robot has settled into its count-sized limit cycle) instead of
+#: fading, and a count can flip where a reading lies within rounding of a count's edge;
+#: measured 2.1e-9 over 3 s (Kalman filter, motors), 1e-2 and more after 6-10 s.
+ENCODER_C_VS_PYTHON = 1e-7

@@ -30,8 +30,9 @@ def _csources():
 
 SOURCES = _csources().library_sources(path=ROOT / "csrc" / "sources.mk")
 
-#: Headers beside twr.h whose marked blocks the binding declares too (the reaction plant).
-EXTRA_HEADERS = [ROOT / "csrc" / "include" / "twr" / "twr_reaction.h"]
+#: Headers beside twr.h whose marked blocks the binding declares too (the reaction plant; the
+#: sensors, estimators and motors of the sampled loop).
+EXTRA_HEADERS = [ROOT / "csrc" / "include" / "twr" / h for h in ("twr_reaction.h", "twr_sensed.h")]
 
 
 def header_declarations(text: str) -> str:

@@ -254,6 +254,11 @@ twr_real twr__control_point(const twr_controller *c, const twr_real x[4], twr_re
     return twr__saturate(torque, limit, sat);
 }
 
+void twr__member_open(const twr__sink *s, size_t i, twr__acc *a) {
+    twr__member_begin(s, i);
+    acc_start(s, i, a);
+}
+
 int twr__member_start(const twr__sink *s, const twr_controller *c, twr_real speed_ref,
                       size_t i, const twr_real x[4], twr_real *torque, twr_real *sat,
                       twr__acc *a) {

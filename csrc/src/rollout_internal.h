@@ -68,6 +68,10 @@ twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out)
 /** Fill member i's samples with NaN (saturated 0) before it runs. */
 void twr__member_begin(const twr__sink *s, size_t i);
 
+/** Member i's samples filled with NaN and its metrics started (a kernel that starts its
+ *  members itself, as twr_rollout_sensed() does). */
+void twr__member_open(const twr__sink *s, size_t i, twr__acc *a);
+
 /** Sample member i at step k if k is a sample step: the state, and the torque and
  *  saturation flag when with_torque. */
 void twr__record(const twr__sink *s, size_t i, long k, const twr_real x[4], twr_real torque,

@@ -78,12 +78,13 @@ def complementary_header(
 ) -> str:
     """The text of ``twr_complementary.h`` for the filter ``spec`` on wheels of ``radius`` (m)
     at the control ``period`` (s), the accelerometer ``height`` m above the axle."""
+    blend, speed_blend = spec.blends(period)
     defines = {
         "PERIOD": period,
         "RADIUS": radius,
         "HEIGHT": height,
-        "BLEND": period / (spec.time_constant + period),
-        "SPEED_BLEND": period / (spec.speed_time_constant + period),
+        "BLEND": blend,
+        "SPEED_BLEND": speed_blend,
         "BIAS_GAIN": spec.bias_gain,
     }
     lines = [

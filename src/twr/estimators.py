@@ -15,7 +15,8 @@
   angle ``x / r - theta`` (noise: the quantisation, one count squared over 12). Its process
   noise is a torque disturbance held over each period and the gyro's bias walk.
 
-Both run in the numpy engine's sampled loop (``simulate(..., instruments=..., estimator=...)``):
+Both run in the sampled loop of either engine (``simulate(..., instruments=..., estimator=...)``;
+the C engine's twins are in ``twr/twr_sensed.h``):
 at each control instant sensor -> estimator -> controller. The estimator knows what the
 controller commanded over the previous period (what firmware knows): the torque, or with
 motors the driver's voltage, which the Kalman filter turns into torque with the motor model
@@ -120,13 +121,17 @@ class ComplementaryFilter(Estimator):
         """The filter of ``n`` members (it does not use the input)."""
         return _ComplementaryRun(self, params, period, instruments)
 
+    def blends(self, period: float) -> tuple[float, float]:
+        """(pitch blend, speed blend) of one update at the control ``period`` (s):
+        ``period / (time constant + period)`` of each low-pass."""
+        return period / (self.time_constant + period), period / (self.speed_time_constant + period)
+
 
 class _ComplementaryRun:
     def __init__(self, spec: ComplementaryFilter, params, period: float, instruments):
         self.spec, self.period, self.radius = spec, period, params.r
         self.height = instruments.accelerometer.height
-        self.blend = period / (spec.time_constant + period)
-        self.speed_blend = period / (spec.speed_time_constant + period)
+        self.blend, self.speed_blend = spec.blends(period)
         self.theta = None
 
     def _tilt(self, readings: Readings, rate) -> np.ndarray:

@@ -138,26 +138,37 @@ class Instruments:
         """The instruments of ``n`` members for ``n_samples`` readings every ``period`` s."""
         return InstrumentRun(self, n, n_samples, period, radius, g)
 
+    def draws(self, n: int, n_samples: int, period: float) -> np.ndarray:
+        """Every random number of ``n`` members' ``n_samples`` readings every ``period`` s,
+        shape (n, n_samples, 4): per sample the gyro's bias (initial bias, its spread and the
+        walk so far), the gyro's noise, the accelerometer's forward and up noise. Both
+        engines read them from here (the C engine gets this array)."""
+        gyro = self.gyro
+        # Per member: the initial-bias draw, then per sample gyro noise, bias step, two axes.
+        normal = np.zeros((n, n_samples, 4))
+        spread = np.zeros(n)
+        for i in range(n):
+            rng = np.random.default_rng((int(self.seed), i))
+            spread[i] = rng.standard_normal()
+            normal[i] = rng.standard_normal((n_samples, 4))
+        walk = gyro.bias_walk * math.sqrt(period) * normal[:, :, 1]
+        # the bias at sample j has taken j steps of the walk
+        walk = np.concatenate([np.zeros((n, 1)), np.cumsum(walk[:, :-1], axis=1)], axis=1)
+        out = np.empty((n, n_samples, 4))
+        out[:, :, 0] = gyro.bias + gyro.bias_std * spread[:, None] + walk
+        out[:, :, 1] = gyro.noise_std * normal[:, :, 0]
+        out[:, :, 2:] = self.accelerometer.noise_std * normal[:, :, 2:]
+        return out
+
 
 class InstrumentRun:
     """The instruments of a batch during a run: :meth:`read` gives the next reading."""
 
     def __init__(self, spec: Instruments, n: int, n_samples: int, period: float, radius, g):
         self.spec, self.radius, self.g = spec, radius, g
-        gyro = spec.gyro
-        # Per member: the initial-bias draw, then per sample gyro noise, bias step, two axes.
-        draws = np.zeros((n, n_samples, 4))
-        spread = np.zeros(n)
-        for i in range(n):
-            rng = np.random.default_rng((int(spec.seed), i))
-            spread[i] = rng.standard_normal()
-            draws[i] = rng.standard_normal((n_samples, 4))
-        walk = gyro.bias_walk * math.sqrt(period) * draws[:, :, 1]
-        # the bias at sample j has taken j steps of the walk
-        walk = np.concatenate([np.zeros((n, 1)), np.cumsum(walk[:, :-1], axis=1)], axis=1)
-        self.bias = gyro.bias + gyro.bias_std * spread[:, None] + walk
-        self.gyro_noise = gyro.noise_std * draws[:, :, 0]
-        self.accel_noise = spec.accelerometer.noise_std * draws[:, :, 2:]
+        draws = spec.draws(n, n_samples, period)
+        self.bias, self.gyro_noise = draws[:, :, 0], draws[:, :, 1]
+        self.accel_noise = draws[:, :, 2:]
         self.sample = 0
 
     def read(self, state, xddot, thetaddot) -> Readings:

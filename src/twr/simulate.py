@@ -104,12 +104,12 @@ def simulate(
         evaluates the law continuously (at every RK4 stage).
     sensor : SensorModel, optional
         Measurement noise and transport delay of the sampled controller
-        (:mod:`twr.sensing`); needs ``control_period``. Runs on the numpy engine.
+        (:mod:`twr.sensing`); needs ``control_period``.
     method : {"rk4", "reference"}
         Fixed-step RK4, or scipy DOP853 with ``rtol``/``atol`` (output on the same grid).
     engine : {"auto", "numpy", "c"}
-        Implementation of the fixed-step method: ``"c"`` is libtwr (the fast path; the
-        paper's plant, LFB and LQR controllers only), ``"numpy"`` the readable reference,
+        Implementation of the fixed-step method: ``"c"`` is libtwr (the fast path; its
+        plants, laws and estimators only), ``"numpy"`` the readable reference,
         ``"auto"`` (default) C when it supports the loop and numpy otherwise. Both give the
         same trajectories (same operation order, to about 1e-12).
     threads : int
@@ -122,10 +122,10 @@ def simulate(
         Tolerances of ``method="reference"``.
     motor : MotorModel, optional
         DC motors and driver between the law's torque request and the wheels
-        (:mod:`twr.motor`); runs on the numpy engine with ``method="rk4"``.
+        (:mod:`twr.motor`); runs with ``method="rk4"`` (either engine).
     instruments : Instruments, optional
         Gyro, accelerometer and encoders read at each control instant (:mod:`twr.instruments`);
-        needs ``control_period`` and an ``estimator``. Runs on the numpy engine.
+        needs ``control_period`` and an ``estimator``. Runs with ``method="rk4"``.
     estimator : Estimator, optional
         Complementary or Kalman filter from the readings to the state the controller sees
         (:mod:`twr.estimators`).
@@ -169,7 +169,7 @@ def simulate(
         engine = resolve_engine(engine, spec)
         result = (libtwr.run if engine == "c" else numpy_rk4.run)(x0, spec)
     elif motor is not None or estimator is not None:
-        raise ValueError("motor and estimator run with method='rk4' only (the numpy engine)")
+        raise ValueError("motor and estimator run with method='rk4' only (engine numpy or c)")
     else:
         engine = "scipy"
         result = scipy_reference.run(x0, spec)
@@ -212,7 +212,7 @@ def _size(n: int) -> str:
 
 def resolve_engine(engine: str, spec: LoopSpec) -> str:
     """The fixed-step engine that runs ``spec``: "auto" picks C when it is built and
-    implements the loop (plant, controller, no sensor model), numpy otherwise.
+    implements the loop (plant, controller, estimator), numpy otherwise.
 
     Raises
     ------

@@ -4,7 +4,9 @@ The same fixed-step method as :mod:`twr.engines.numpy_rk4` in the same operation
 the two agree to ``C_VS_PYTHON``. It implements both plants (the paper's and the reaction
 plant), the exact :class:`~twr.controllers.lfb.LFBController`,
 :class:`~twr.controllers.lfb_reaction.LFBReactionController` and
-:class:`~twr.controllers.lqr.LQRController` laws, and no sensor model.
+:class:`~twr.controllers.lqr.LQRController` laws, and the hardware of the sampled loop
+(:mod:`twr.engines.libtwr_sensed`): the sensor model's noise and delay, the instruments read
+through the complementary or Kalman filter, and the DC motors.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import numpy as np
 
 from .. import cengine
 from ..loop import EngineResult, LoopSpec
+from .libtwr_sensed import ESTIMATORS, needs_sensed, run_sensed
 
 __all__ = ["run", "unsupported", "usable", "PLANTS"]
 
@@ -22,14 +25,14 @@ PLANTS = tuple(cengine.PLANT_CODES)
 
 def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=None) -> str:
     """Why the C engine cannot run this loop ("" when it can), whether or not it is built."""
-    if estimator is not None:
-        return "engine='c' has no instruments or estimators; use engine='numpy'"
-    if motor is not None:
-        return "engine='c' has no motor model (voltage, back-EMF, current limit); use 'numpy'"
+    if estimator is not None and type(estimator) not in ESTIMATORS:
+        names = ", ".join(e.__name__ for e in ESTIMATORS)
+        return (
+            f"engine='c' implements the estimators {names} only; got "
+            f"{type(estimator).__name__} (use engine='numpy')"
+        )
     if plant not in PLANTS:
         return f"engine='c' implements the plants {PLANTS} only; got plant={plant!r}"
-    if sensor is not None:
-        return "engine='c' has no sensor model (noise, delay); use engine='numpy'"
     if not cengine.supports(controller):
         return (
             f"engine='c' implements {', '.join(c.__name__ for c in cengine.CONTROLLERS)} only; "
@@ -54,6 +57,8 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     reason = unsupported(spec.controller, spec.plant, spec.sensor, spec.motor, spec.estimator)
     if reason:
         raise ValueError(reason)
+    if needs_sensed(spec):  # noise and delay, instruments and estimator, motors
+        return EngineResult(*run_sensed(x0, spec))
     return EngineResult(
         *cengine.rk4_batch(
             x0,

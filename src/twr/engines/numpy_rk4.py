@@ -5,7 +5,8 @@ repeats its operation order. The law is evaluated at every RK4 stage (continuous
 over each control period (sampled, with the spec's sensor model, or its instruments read
 through its estimator), and each member ends with its own :class:`~twr.loop.SimStatus`.
 With a motor (:mod:`twr.motor`) the held command is the driver's voltage and the torque
-follows from it at every stage. The C engine implements neither motors nor estimators.
+follows from it at every stage. The C engine repeats this loop with the hardware in
+:mod:`twr.engines.libtwr_sensed`.
 """
 
 from __future__ import annotations

@@ -1,0 +1,147 @@
+"""The C engine's sampled loop with the hardware: ``twr_rollout_sensed`` (``twr/twr_sensed.h``).
+
+Python draws every random number exactly as the numpy engine does (the sensor model's noise,
+:meth:`twr.instruments.Instruments.draws`), designs the Kalman filter
+(:func:`twr.estimators.kalman_design`) and folds the motor's constants; C runs the loop with
+the semantics of :func:`twr.engines.numpy_rk4.run`, one member at a time (sampled loops are not
+the hot path), so both engines give the same noisy, delayed, estimated trajectories.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import cengine
+from ..cengine import _check, _config, _lib, _long_array, _ptr, c_controller, c_params, ffi
+from ..estimators import ComplementaryFilter, KalmanFilter, kalman_design
+from ..stepmetrics import FIELDS
+
+__all__ = ["ESTIMATORS", "needs_sensed", "run_sensed", "c_motor", "c_kalman"]
+
+#: The estimators the C engine implements (exactly these classes), by ``twr_estimator_kind``.
+ESTIMATORS = {ComplementaryFilter: 1, KalmanFilter: 2}
+
+
+def needs_sensed(spec) -> bool:
+    """Whether ``spec`` runs through ``twr_rollout_sensed`` (a sensor, instruments, motor)."""
+    return spec.sensor is not None or spec.estimator is not None or spec.motor is not None
+
+
+def c_motor(motor, dt: float):
+    """A filled ``twr_motor *`` for a :class:`~twr.motor.MotorModel` at the RK4 step ``dt``."""
+    m = ffi.new("twr_motor *")
+    m.torque_per_amp = motor.wheel_torque_per_amp
+    m.emf_per_speed = motor.back_emf_per_wheel_speed
+    m.resistance = motor.resistance
+    m.current_limit = motor.current_limit
+    m.supply_voltage = motor.supply_voltage
+    m.inductive = int(motor.inductance > 0.0)
+    # the decay of MotorModel.current_after over one step
+    m.decay = math.exp(-dt * motor.resistance / motor.inductance) if m.inductive else 0.0
+    return m
+
+
+def c_kalman(design: dict, radius: float, target) -> None:
+    """Fill a ``twr_kalman_config`` from :func:`~twr.estimators.kalman_design`'s matrices."""
+    for name, rows in (("A", 5), ("C", 3), ("K", 5)):
+        matrix = np.asarray(design[name], dtype=float)
+        field = getattr(target, name)
+        for i in range(rows):
+            for j in range(matrix.shape[1]):
+                field[i][j] = float(matrix[i, j])
+    for name, size in (("B", 5), ("D", 3)):
+        column = np.asarray(design[name], dtype=float).reshape(-1)
+        field = getattr(target, name)
+        for i in range(size):
+            field[i] = float(column[i])
+    target.radius = radius
+
+
+def _feedback(spec, ss, n: int, n_samples: int, keep: list) -> None:
+    """The sensor model's noise, or the instruments' draws and the estimator, into ``ss``."""
+    period, params = spec.control_period, spec.params
+    if spec.estimator is None:
+        if spec.sensor is not None and any(spec.sensor.noise_std):
+            noise = np.ascontiguousarray(spec.sensor.noise(n, n_samples))
+            keep.append(noise)
+            ss.noise = _ptr("twr_real *", noise)
+        return
+    ins = spec.instruments
+    draws = np.ascontiguousarray(ins.draws(n, n_samples, period))
+    keep.append(draws)
+    ss.draws = _ptr("twr_real *", draws)
+    ss.estimator = ESTIMATORS[type(spec.estimator)]
+    ss.instruments.accel_height = ins.accelerometer.height
+    ss.instruments.encoder_step = ins.encoder.resolution
+    if type(spec.estimator) is KalmanFilter:
+        design = kalman_design(params, period, ins, spec.estimator.torque_std, spec.motor)
+        c_kalman(design, params.r, ss.kalman)
+    else:
+        cf = ss.complementary
+        cf.period, cf.radius, cf.height = period, params.r, ins.accelerometer.height
+        cf.blend, cf.speed_blend = spec.estimator.blends(period)
+        cf.bias_gain = spec.estimator.bias_gain
+        cf.compensate = int(spec.estimator.compensate)
+
+
+def run_sensed(x0: np.ndarray, spec) -> tuple:
+    """``twr_rollout_sensed`` of the validated :class:`~twr.loop.LoopSpec` from the (N, 4)
+    states ``x0``: the tuple of :func:`twr.cengine.rk4_batch` (step metrics included)."""
+    lib = _lib()
+    x0 = cengine.c_states(x0, "initial_state")
+    n, hold = len(x0), spec.hold_steps
+    cfg = _config(
+        spec.dt,
+        spec.n_steps,
+        spec.speed_ref,
+        spec.torque_limit,
+        hold,
+        spec.record_every,
+        spec.fall_angle,
+        spec.plant,
+    )
+    n_rec = int(lib.twr_rollout_n_records(cfg))
+    keep: list = []
+    ss = ffi.new("twr_sensed *")
+    ss.n_samples = 0 if hold is None else spec.n_steps // hold + 1
+    delay = 0 if spec.sensor is None else int(spec.sensor.delay_periods)
+    ss.delay_periods = delay
+    line = np.zeros(3 * delay)
+    ss.delay_line = _ptr("twr_real *", line) if delay else ffi.NULL
+    _feedback(spec, ss, n, int(ss.n_samples), keep)
+    motor = None if spec.motor is None else c_motor(spec.motor, spec.dt)
+    ss.motor = ffi.NULL if motor is None else motor
+    arrays = {
+        "states": np.empty((n, n_rec, 4)),
+        "torques": np.empty((n, n_rec)),
+        "saturated": np.zeros((n, n_rec), dtype=np.uint8),
+        "status": np.zeros(n, dtype=np.intc),
+        "end_step": _long_array(n),
+        "metrics": np.empty((n, int(lib.TWR_N_METRICS))),
+    }
+    out = ffi.new("twr_rollout_output *")
+    for key, array in arrays.items():
+        ctype = {"saturated": "unsigned char *", "status": "int *", "end_step": "long *"}
+        setattr(out, key, _ptr(ctype.get(key, "twr_real *"), array))
+    out.final_state = out.metrics_carry = ffi.NULL
+    code = lib.twr_rollout_sensed(
+        c_params(spec.params),
+        c_controller(spec.controller),
+        cfg,
+        ss,
+        n,
+        ffi.cast("twr_real *", ffi.from_buffer(x0)),
+        out,
+    )
+    _check(code, "sensed rollout")
+    return (
+        spec.record_times,
+        arrays["states"],
+        arrays["torques"],
+        arrays["saturated"].astype(bool),
+        arrays["status"].astype(np.int8),
+        arrays["end_step"] * spec.dt,
+        dict(zip(FIELDS, arrays["metrics"].T.copy(), strict=True)),
+    )

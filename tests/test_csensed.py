@@ -1,0 +1,144 @@
+"""The C engine's sampled loop with the hardware (twr_rollout_sensed) against the numpy engine:
+noise and delay, instruments through either estimator, DC motors, on both plants and for the
+three C laws; the same seed gives the same noisy, delayed, estimated trajectory."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from test_cengine import assert_same
+from tolerances import C_VS_PYTHON, ENCODER_C_VS_PYTHON, ESTIMATED_C_VS_PYTHON
+from twr import LFBController, LQRController, SimStatus, cengine, preset, simulate
+from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+from twr.design import design_lfb
+from twr.engines import libtwr
+from twr.estimators import ComplementaryFilter, KalmanFilter
+from twr.instruments import INSTRUMENT_PRESETS
+from twr.motor import PRESET_MOTORS
+from twr.sensing import SensorModel
+
+pytestmark = pytest.mark.skipif(not cengine.available(), reason="the C engine is not built")
+
+P, H = preset("paper"), preset("hobby")
+LFB = LFBController(P, design_lfb(P, math.radians(60.0)))
+LQR = LQRController.lqr(P, q=(1.0, 1e4, 1.0), r=1e-2)
+REACTION = LFBReactionController(P, design_lfb_reaction(P, math.radians(89.0)))
+HOBBY_LFB = LFBController(H, design_lfb(H, math.radians(60.0)))
+NOISE = (0.0, 0.05, math.radians(0.5), math.radians(5.0))
+STARTS = [[0.0, 0.0, math.radians(d), 0.0] for d in (2.0, 10.0, 30.0, 55.0)]
+HOBBY_STARTS = [[0.0, 0.0, math.radians(d), 0.0] for d in (2.0, 5.0, 10.0, 20.0)]
+MOTOR = PRESET_MOTORS["hobby"]
+IMU = replace(INSTRUMENT_PRESETS["mpu6050"], seed=1)
+#: The same instruments with encoders that read the angle exactly.
+EXACT_ENCODERS = replace(IMU, encoder=replace(IMU.encoder, counts_per_rev=0))
+
+
+def both(**kw):
+    a = simulate(engine="numpy", **kw)
+    b = simulate(engine="c", **kw)
+    assert a.meta["engine"] == "numpy" and b.meta["engine"] == "c"
+    return a, b
+
+
+def assert_close(a, b, tol):
+    """Equal statuses, end times, NaN patterns and flags; states, torques and step metrics
+    within ``tol`` relative to max(1, |value|)."""
+    np.testing.assert_array_equal(a.status, b.status)
+    np.testing.assert_array_equal(a.end_time, b.end_time)
+    np.testing.assert_array_equal(np.isnan(a.state), np.isnan(b.state))
+    np.testing.assert_array_equal(a.saturated, b.saturated)
+    pairs = [(a.state, b.state), (a.torque, b.torque)]
+    pairs += [(a.step_metrics[k], b.step_metrics[k]) for k in a.step_metrics]
+    for x, y in pairs:
+        np.testing.assert_array_equal(np.isnan(x), np.isnan(y))
+        gap = np.abs(x - y) / np.maximum(1.0, np.abs(x))
+        assert np.all(np.isnan(x) | (gap <= tol)), f"max deviation {np.nanmax(gap)}"
+
+
+CASES = [
+    ("lfb", LFB, "paper"),
+    ("lqr", LQR, "paper"),
+    ("reaction-lfb", REACTION, "reaction"),
+    ("lfb-on-reaction", LFB, "reaction"),
+]
+
+
+@pytest.mark.parametrize("delay", [0, 2])
+@pytest.mark.parametrize("name, controller, plant", CASES, ids=[c[0] for c in CASES])
+def test_the_noisy_delayed_loop_is_the_numpy_engines(name, controller, plant, delay):
+    sensor = SensorModel(noise_std=NOISE, delay_periods=delay, seed=3)
+    kw = dict(params=P, controller=controller, plant=plant, initial_state=STARTS, t_final=2.0)
+    a, b = both(**kw, control_period=0.01, sensor=sensor, torque_limit=400.0)
+    assert_same(a, b)
+    assert_close(a, b, C_VS_PYTHON)
+    # the noise reaches the law: the run differs from the noiseless one
+    quiet = simulate(**kw, control_period=0.01, torque_limit=400.0, engine="c")
+    assert np.nanmax(np.abs(quiet.state - b.state)) > 1e-4
+
+
+def test_a_singular_output_ends_the_member_when_it_reaches_the_wheels():
+    """The law's SINGULAR status travels down the delay line with its output: the member
+    ends ``delay`` periods after the sample that was singular."""
+    wide = LFBController(P, design_lfb(P, math.radians(60.0)), singular_guard=0.5)
+    starts = [[0.0, 0.0, math.radians(d), 1.0] for d in (55.0, 58.0)]
+    ends = {}
+    for delay in (0, 3):
+        sensor = SensorModel(noise_std=NOISE, delay_periods=delay, seed=5)
+        kw = dict(params=P, controller=wide, initial_state=starts, t_final=1.0)
+        a, b = both(**kw, control_period=0.01, sensor=sensor)
+        assert_close(a, b, C_VS_PYTHON)
+        assert np.all(b.status == SimStatus.SINGULAR)
+        ends[delay] = b.end_time
+    assert np.all(ends[3] >= ends[0] + 0.03 - 1e-12)
+
+
+@pytest.mark.parametrize("motor", [None, MOTOR], ids=["ideal", "motors"])
+@pytest.mark.parametrize("estimator", [KalmanFilter(), ComplementaryFilter()], ids=["kf", "cf"])
+def test_the_estimated_loop_is_the_numpy_engines(estimator, motor):
+    kw = dict(params=H, controller=HOBBY_LFB, initial_state=HOBBY_STARTS, t_final=3.0)
+    a, b = both(
+        **kw, control_period=0.005, instruments=EXACT_ENCODERS, estimator=estimator, motor=motor
+    )
+    assert_close(a, b, ESTIMATED_C_VS_PYTHON)
+
+
+@pytest.mark.parametrize("estimator", [KalmanFilter(), ComplementaryFilter()], ids=["kf", "cf"])
+def test_counting_encoders_agree_to_their_named_tolerance(estimator):
+    kw = dict(params=H, controller=HOBBY_LFB, initial_state=HOBBY_STARTS, t_final=3.0)
+    a, b = both(**kw, control_period=0.005, instruments=IMU, estimator=estimator, motor=MOTOR)
+    assert_close(a, b, ENCODER_C_VS_PYTHON)
+
+
+def test_a_delayed_estimated_loop_on_the_reaction_plant():
+    kw = dict(params=H, controller=HOBBY_LFB, plant="reaction", initial_state=HOBBY_STARTS)
+    a, b = both(
+        **kw,
+        t_final=2.0,
+        control_period=0.005,
+        instruments=EXACT_ENCODERS,
+        estimator=KalmanFilter(),
+        sensor=SensorModel(delay_periods=1),
+    )
+    assert np.all(a.status == SimStatus.COMPLETED)
+    assert_close(a, b, ESTIMATED_C_VS_PYTHON)
+
+
+@pytest.mark.parametrize("inductance", [0.0, 1e-3], ids=["instant", "inductive"])
+@pytest.mark.parametrize("period", [None, 0.005], ids=["continuous", "sampled"])
+def test_the_motor_loop_is_the_numpy_engines(period, inductance):
+    motor = MOTOR.replace(inductance=inductance)
+    starts = HOBBY_STARTS + [[0.0, 0.0, math.radians(35.0), 0.0]]
+    kw = dict(params=H, controller=HOBBY_LFB, initial_state=starts, t_final=3.0)
+    a, b = both(**kw, control_period=period, motor=motor)
+    assert a.saturated.any()  # the supply or the current limit is reached
+    assert_close(a, b, C_VS_PYTHON)
+
+
+def test_the_c_engine_refuses_only_what_it_lacks():
+    class OwnFilter(ComplementaryFilter):
+        pass
+
+    assert libtwr.unsupported(LFB, "paper", SensorModel(), MOTOR, KalmanFilter()) == ""
+    assert "OwnFilter" in libtwr.unsupported(LFB, estimator=OwnFilter())
