@@ -38,7 +38,7 @@ def add_motor_option(p, text: str) -> None:
 def add_hardware_options(p) -> None:
     """Add --motor, --sensors and --estimator to the parser ``p``."""
     g = p.add_argument_group(
-        "hardware (numpy engine; --sensors and --estimator need --control-period)"
+        "hardware (--sensors and --estimator need --control-period)"
     )
     add_motor_option(
         g,

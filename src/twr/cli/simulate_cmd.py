@@ -8,7 +8,7 @@ from ..margins import controller_margins
 from ..metrics import SUMMARY_LABELS, summary
 from ..plotting import figure_png, plot_transient
 from ..serialise import write_atomic, write_json
-from ..simulate import simulate
+from ..simulate import ENGINES, simulate
 from .common import (
     add_plant_option,
     add_robot_options,
@@ -45,6 +45,13 @@ def register(sub) -> None:
     add_run_options(p)
     add_hardware_options(p)
     p.add_argument(
+        "--engine",
+        choices=ENGINES,
+        default="auto",
+        help="fixed-step engine: libtwr (c), the numpy reference, or auto (default: c when it "
+        "implements the loop); metrics.json records the one used",
+    )
+    p.add_argument(
         "--out",
         metavar="DIR",
         default=None,
@@ -63,7 +70,9 @@ def run(args) -> int:
     outside = start_outside_certified_tilt(controller, state0, args.speed_ref)
     hardware = hardware_kwargs(args)
     run_args = {**run_kwargs(args), **hardware}
-    traj = simulate(params=params, controller=controller, initial_state=state0, **run_args)
+    traj = simulate(
+        params=params, controller=controller, initial_state=state0, engine=args.engine, **run_args
+    )
     traj = traj.until_end()
     metrics = summary(traj)
     gains = controller.describe()
@@ -78,6 +87,8 @@ def run(args) -> int:
         report["start_certified"] = not outside
     report["inputs"] = run_inputs(args, params, [controller])
     report["inputs"]["hardware"] = hardware_inputs(args, hardware)
+    report["inputs"]["run"]["engine"] = args.engine
+    report["engine"] = traj.meta["engine"]
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         traj.to_csv(out / "trajectory.csv")
