@@ -37,9 +37,7 @@ def add_motor_option(p, text: str) -> None:
 
 def add_hardware_options(p) -> None:
     """Add --motor, --sensors and --estimator to the parser ``p``."""
-    g = p.add_argument_group(
-        "hardware (--sensors and --estimator need --control-period)"
-    )
+    g = p.add_argument_group("hardware (--sensors and --estimator need --control-period)")
     add_motor_option(
         g,
         "DC motors and driver between the law and the wheels: a motor preset, or without "
