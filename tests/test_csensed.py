@@ -2,20 +2,24 @@
 noise and delay, instruments through either estimator, DC motors, on both plants and for the
 three C laws; the same seed gives the same noisy, delayed, estimated trajectory."""
 
+import importlib.util
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from test_cengine import assert_same
-from tolerances import C_VS_PYTHON, ENCODER_C_VS_PYTHON, ESTIMATED_C_VS_PYTHON
+from tolerances import C_VS_PYTHON, ENCODER_C_VS_PYTHON, ESTIMATED_C_VS_PYTHON, ROLLOUT_GROWTH
 from twr import LFBController, LQRController, SimStatus, cengine, preset, simulate
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.design import design_lfb
 from twr.engines import libtwr
+from twr.engines.libtwr_sensed import run_sensed
 from twr.estimators import ComplementaryFilter, KalmanFilter
 from twr.instruments import INSTRUMENT_PRESETS
+from twr.loop import LoopSpec
 from twr.motor import PRESET_MOTORS
 from twr.sensing import SensorModel
 
@@ -142,3 +146,44 @@ def test_the_c_engine_refuses_only_what_it_lacks():
 
     assert libtwr.unsupported(LFB, "paper", SensorModel(), MOTOR, KalmanFilter()) == ""
     assert "OwnFilter" in libtwr.unsupported(LFB, estimator=OwnFilter())
+
+
+def _blocks(text):
+    """(config-through-case records) of each block of sensed_rollout.txt."""
+    blocks, current = [], None
+    for line in text.splitlines():
+        if line.startswith("robot"):
+            current = []
+            blocks.append(current)
+        if current is not None and line.strip() and not line.startswith("#"):
+            current.append(line.split())
+    return blocks
+
+
+def test_the_shared_vectors_hold_the_numbers_the_engines_draw():
+    """sensed_rollout.txt's random numbers are those the C engine is handed (the numpy
+    engine's own draws), and the C engine through its binding gives the file's ends."""
+    root = Path(__file__).resolve().parents[1]
+    spec_ = importlib.util.spec_from_file_location("gen_vectors", root / "tools" / "gen_vectors.py")
+    gen = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(gen)
+    blocks = _blocks((root / "tests" / "vectors" / "sensed_rollout.txt").read_text())
+    runs = gen.sensed_runs()
+    assert len(blocks) == len(runs) == 6
+    for block, run in zip(blocks, runs, strict=True):
+        run = dict(run)
+        starts = run.pop("starts")
+        numbers = [r for r in block if r[0] in ("noise", "draw")]
+        if run.get("estimator") is not None:
+            period = run["control_period"]
+            n_samples = int(round(run["t_final"] / 1e-3)) // int(round(period / 1e-3)) + 1
+            drawn = run["instruments"].draws(len(starts), n_samples, period)
+            assert np.array_equal(np.array([r[1:] for r in numbers], float), drawn.reshape(-1, 4))
+        spec = LoopSpec(**run, dt=1e-3)
+        _, states, _, _, status, end_time, _ = run_sensed(np.array(starts), spec)
+        cases = np.array([r[1:] for r in block if r[0] == "case"], float)
+        np.testing.assert_array_equal(status, cases[:, 4])
+        np.testing.assert_array_equal(np.round(end_time / 1e-3), cases[:, 5])
+        final = states[np.arange(len(starts)), cases[:, 5].astype(int)]
+        gap = np.abs(final - cases[:, 6:]) / np.maximum(1.0, np.abs(cases[:, 6:]))
+        assert np.max(gap) <= C_VS_PYTHON * ROLLOUT_GROWTH

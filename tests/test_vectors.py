@@ -24,6 +24,7 @@ FILES = (
     "reaction_dynamics.txt",
     "reaction_lfb.txt",
     "reaction_rollout.txt",
+    "sensed_rollout.txt",
 )
 
 
@@ -59,6 +60,7 @@ RECORDS = {
     "reaction_dynamics.txt": 82,
     "reaction_lfb.txt": 276,
     "reaction_rollout.txt": 126,
+    "sensed_rollout.txt": 18,
 }
 
 

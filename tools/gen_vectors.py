@@ -18,6 +18,14 @@ inf, -inf as such):
   rollout settings (torque_limit 0: none; hold_steps 0: continuous);
 - ``case ...`` is one evaluation; its columns are listed in the file's header.
 
+The sampled loop with the hardware (sensed_rollout.txt, ``twr_rollout_sensed``) adds, after
+``config``: ``sensed n_samples delay_periods estimator accel_height encoder_step`` (estimator
+0 none, 1 complementary, 2 Kalman), ``motor`` with the fields of ``twr_motor``, ``cf`` with
+those of ``twr_complementary_config``, ``kalA kalB kalC kalD kalK kalr`` with the Kalman
+design (row-major) and the wheel radius, and the random numbers of every member and sample
+(member-major): ``noise`` (added to the state the law sees) or ``draw`` (gyro bias, gyro
+noise, accelerometer forward and up noise), drawn exactly as the numpy engine draws them.
+
 Every case ends with ``cond``: a finite-difference estimate of the relative condition
 number of its outputs with respect to its inputs. An implementation that differs from the
 reference by an ulp in sin/cos behaves like an input perturbed by an ulp, so comparisons
@@ -27,6 +35,7 @@ scale their tolerance by ``max(1, cond)``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -38,9 +47,14 @@ from twr.controllers import ControlOutput, ControlStatus, LFBController, LFBGain
 from twr.controllers.lfb import law_v
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.controllers.lfb_reaction import theta_tilde as reaction_theta_tilde
-from twr.design import PAPER_THETA_TILDE_DEG, paper_scaling_gains
+from twr.design import PAPER_THETA_TILDE_DEG, design_lfb, paper_scaling_gains
+from twr.engines.libtwr_sensed import ESTIMATORS, complementary_constants, motor_constants
+from twr.estimators import ComplementaryFilter, KalmanFilter, kalman_design
+from twr.instruments import INSTRUMENT_PRESETS, Encoder
 from twr.model import THETA, XDOT, to_normalised_speed, to_normalised_state
+from twr.motor import PRESET_MOTORS
 from twr.params import RobotParams, preset
+from twr.sensing import SensorModel
 from twr.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -433,6 +447,100 @@ def reaction_lfb_file(rng) -> str:
     return "\n".join(lines) + "\n"
 
 
+def sensed_runs() -> list[dict]:
+    """Short runs of the sampled loop with the hardware (keywords of :func:`simulate` and the
+    starts): noise and delay on both plants and for the three laws; the Kalman filter with
+    exact encoders through the motors; the complementary filter with counting encoders; an
+    inductive motor under continuous control."""
+    p, h = preset("paper"), preset("hobby")
+    noise = (0.0, 0.05, math.radians(0.5), math.radians(5.0))
+    paper = dict(params=p, starts=[[0.0, 0.0, math.radians(d), 0.0] for d in (5.0, 20.0, 40.0)])
+    hobby = dict(params=h, starts=[[0.0, 0.0, math.radians(d), 0.0] for d in (2.0, 8.0, 15.0)])
+    hobby_lfb = LFBController(h, design_lfb(h, math.radians(60.0)))
+    imu = dataclasses.replace(INSTRUMENT_PRESETS["mpu6050"], seed=2)
+    exact = dataclasses.replace(imu, encoder=Encoder(counts_per_rev=0))
+    motor = PRESET_MOTORS["hobby"]
+    common = dict(t_final=0.5, control_period=0.01)
+    estimated = dict(controller=hobby_lfb, t_final=0.3, control_period=0.005)
+    return [
+        dict(**paper, **common, controller=lfb_setups(p)[0][0], sensor=SensorModel(noise, 2, 3)),
+        dict(
+            **paper,
+            **common,
+            controller=LQRController.lqr(p),
+            torque_limit=60.0,
+            sensor=SensorModel(noise, 1, 4),
+        ),
+        dict(
+            **paper,
+            **common,
+            plant="reaction",
+            sensor=SensorModel(noise, 1, 5),
+            controller=LFBReactionController(p, design_lfb_reaction(p, math.radians(89.0))),
+        ),
+        dict(**hobby, **estimated, instruments=exact, estimator=KalmanFilter(), motor=motor),
+        dict(**hobby, **estimated, instruments=imu, estimator=ComplementaryFilter()),
+        dict(**hobby, controller=hobby_lfb, t_final=0.3, motor=motor.replace(inductance=1e-3)),
+    ]
+
+
+def _sensed_records(run: dict, n: int) -> list[str]:
+    """The records after ``config`` of one run: its feedback path, motor and random numbers."""
+    period, sensor, ins = run.get("control_period"), run.get("sensor"), run.get("instruments")
+    estimator, motor, params = run.get("estimator"), run.get("motor"), run["params"]
+    n_samples = (
+        0 if period is None else int(round(run["t_final"] / 1e-3)) // int(round(period / 1e-3)) + 1
+    )
+    delay = 0 if sensor is None else sensor.delay_periods
+    kind = 0 if estimator is None else ESTIMATORS[type(estimator)]
+    height = 0.0 if ins is None else ins.accelerometer.height
+    step = 0.0 if ins is None else ins.encoder.resolution
+    lines = [f"sensed {n_samples} {delay} {kind} " + fmt([height, step])]
+    if motor is not None:
+        lines.append("motor " + fmt(list(motor_constants(motor, 1e-3).values())))
+    if isinstance(estimator, ComplementaryFilter):
+        values = complementary_constants(estimator, params.r, period, height).values()
+        lines.append("cf " + fmt(list(values)))
+    if isinstance(estimator, KalmanFilter):
+        design = kalman_design(params, period, ins, estimator.torque_std, motor)
+        for name in "ABCDK":
+            lines.append(f"kal{name} " + fmt(np.asarray(design[name]).ravel().tolist()))
+        lines.append("kalr " + fmt([params.r]))
+    if estimator is not None:
+        numbers = ("draw", ins.draws(n, n_samples, period))
+    elif sensor is not None and any(sensor.noise_std):
+        numbers = ("noise", sensor.noise(n, n_samples))
+    else:
+        return lines
+    return lines + [numbers[0] + " " + fmt(row) for row in numbers[1].reshape(-1, 4).tolist()]
+
+
+def sensed_file() -> str:
+    """Short runs of the numpy engine's sampled loop with the hardware and their random
+    numbers (twr_rollout_sensed): end status, end step, final state."""
+    cols = "x0 xdot0 theta0 thetadot0 | status end_step | x xdot theta thetadot (at the end)"
+    what = "the sampled loop with noise, delay, instruments, estimators and motors"
+    lines = [HEADER.format(what=what, columns=cols).rstrip("\n")]
+    for run in sensed_runs():
+        run = dict(run)
+        starts, plant = run.pop("starts"), run.get("plant", "paper")
+        period, limit = run.get("control_period"), run.get("torque_limit")
+        n_steps = int(round(run["t_final"] / 1e-3))
+        hold = 0 if period is None else int(round(period / 1e-3))
+        lines += [robot_line(run["params"]), f"plant {PLANT_CODES[plant]}"]
+        lines.append(_controller_line(run["controller"]))
+        config = f"config 0.001 {n_steps} 0.0 " + fmt([limit or 0.0]) + f" {hold} 1 "
+        lines.append(config + fmt([math.pi / 2]))
+        lines += _sensed_records(run, len(starts))
+        traj = simulate(**run, initial_state=np.array(starts), engine="numpy")
+        for i, s in enumerate(starts):
+            end = int(round(traj.end_time[i] / 1e-3))
+            lines.append(
+                "case " + fmt(s) + f" {int(traj.status[i])} {end} " + fmt(traj.state[i, end])
+            )
+    return "\n".join(lines) + "\n"
+
+
 def build() -> dict[str, str]:
     """File name -> text of every vector file (deterministic: seeded)."""
     rng = np.random.default_rng(SEED)
@@ -446,6 +554,7 @@ def build() -> dict[str, str]:
     files["reaction_dynamics.txt"] = dynamics_file(reaction_rng, "reaction")
     files["reaction_lfb.txt"] = reaction_lfb_file(reaction_rng)
     files["reaction_rollout.txt"] = rollout_file("reaction")
+    files["sensed_rollout.txt"] = sensed_file()
     return files
 
 

@@ -22,6 +22,7 @@
 /* the internal sin/cos, to measure its error */
 #include "../src/twr_internal.h"
 #include "twr/twr_reaction.h"
+#include "twr/twr_sensed.h"
 
 #ifndef TWR_EXPECT_BITS
 #error "compile with -DTWR_EXPECT_BITS=64 or 32"
@@ -292,73 +293,209 @@ static void test_reaction_vectors(const char *dir) {
 
 /* Rollout vectors: in double every member (status, end step, final state to tol times
  * growth over the horizon); in float the converging members only. */
-static void test_rollout_vectors(const char *dir, const char *name) {
-    enum { NMAX = 64 };
-    reader r;
+/* What the records of a rollout block set up: the robot, the plant, the law, the settings. */
+typedef struct rollout_setup {
     twr_params p;
     twr_controller ctrl;
     twr_lfb lfb;
     twr_lqr lqr;
     twr_lfb_reaction lfbr;
     twr_rollout_config cfg;
-    twr_plant_kind plant = TWR_PLANT_PAPER;
+    twr_plant_kind plant;
+    int have_cfg;
+} rollout_setup;
+
+/* Apply a setup record to s; returns 0 when r is not one (a case or another record). */
+static int setup_record(const reader *r, rollout_setup *s) {
+    if (!strcmp(r->key, "robot")) robot_from(r, &s->p);
+    else if (!strcmp(r->key, "plant")) s->plant = (twr_plant_kind)(int)r->v[0];
+    else if (!strcmp(r->key, "lfb")) {
+        lfb_from(r, &s->p, &s->lfb);
+        twr_controller_lfb(&s->ctrl, &s->lfb);
+    } else if (!strcmp(r->key, "lfbr")) {
+        lfbr_from(r, &s->p, &s->lfbr);
+        twr_controller_lfb_reaction(&s->ctrl, &s->lfbr);
+    } else if (!strcmp(r->key, "lqr")) {
+        lqr_from(r, &s->lqr);
+        twr_controller_lqr(&s->ctrl, &s->lqr);
+    } else if (!strcmp(r->key, "config")) {
+        s->cfg.dt = (twr_real)r->v[0];
+        s->cfg.n_steps = (long)r->v[1];
+        s->cfg.speed_ref = (twr_real)r->v[2];
+        s->cfg.torque_limit = (twr_real)r->v[3];
+        s->cfg.hold_steps = (long)r->v[4];
+        s->cfg.record_every = (long)r->v[5];
+        s->cfg.fall_angle = (twr_real)r->v[6];
+        s->cfg.plant = s->plant;
+        s->have_cfg = 1;
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+/* The ends of a block's n members against the file's (status, end step, final state):
+ * in double every member; in float the converging ones (unless skip_float). */
+static void check_ends(const reader *r, const char *what, int n, const int *status,
+                       const long *end, const twr_real *fin, double want[][7], int skip_float) {
+    char label[64];
+    int i, q;
+    for (i = 0; i < n; i++) {
+        int converging = (int)want[i][0] == TWR_SIM_COMPLETED;
+        if (is_float && (!converging || skip_float)) continue;
+        if (!is_float) {
+            snprintf(label, sizeof label, "%s status", what);
+            check(status[i] == (int)want[i][0], label, r->name, r->line);
+            snprintf(label, sizeof label, "%s end step", what);
+            check(end[i] == (long)want[i][1], label, r->name, r->line);
+        }
+        snprintf(label, sizeof label, "%s final state", what);
+        for (q = 0; q < 4; q++)
+            check(close_to(fin[i * 4 + q], want[i][2 + q], is_float ? max_cond : growth), label,
+                  r->name, r->line);
+    }
+}
+
+/* An output with the ends only (status, end step, final state). */
+static twr_rollout_output ends_output(int *status, long *end, twr_real *fin) {
+    twr_rollout_output out;
+    memset(&out, 0, sizeof out);
+    out.status = status;
+    out.end_step = end;
+    out.final_state = fin;
+    return out;
+}
+
+/* A case record into slot n of x0 and want (unless full); returns the cases added. */
+static int case_record(const reader *r, twr_real *x0, double want[][7], int n, int nmax) {
+    int q;
+    if (n >= nmax) return 0;
+    to_real(r->v, &x0[n * 4], 4);
+    for (q = 0; q < 6; q++) want[n][q] = r->v[4 + q];
+    return 1;
+}
+
+static void test_rollout_vectors(const char *dir, const char *name) {
+    enum { NMAX = 64 };
+    reader r;
+    static rollout_setup s;
     twr_real x0[NMAX * 4], fin[NMAX * 4];
     double want[NMAX][7];
-    int status[NMAX], n = 0, have_cfg = 0, i, q;
+    int status[NMAX], n = 0;
     long end[NMAX];
+    memset(&s, 0, sizeof s);
     if (!open_vectors(&r, dir, name)) return;
     for (;;) {
         int more = next_record(&r);
-        if (have_cfg && n > 0 && (!more || strcmp(r.key, "case"))) {
-            twr_rollout_output out;
-            memset(&out, 0, sizeof out);
-            out.status = status;
-            out.end_step = end;
-            out.final_state = fin;
-            check(twr_rollout(&p, &ctrl, &cfg, (size_t)n, x0, &out) == TWR_OK, "rollout runs",
-                  r.name, r.line);
-            check_fast_rollout(&p, &ctrl, &cfg, n, x0, want, r.name, r.line);
-            for (i = 0; i < n; i++) {
-                int converging = (int)want[i][0] == TWR_SIM_COMPLETED;
-                if (is_float && !converging) continue;
-                if (!is_float) {
-                    check(status[i] == (int)want[i][0], "rollout status", r.name, r.line);
-                    check(end[i] == (long)want[i][1], "rollout end step", r.name, r.line);
-                }
-                for (q = 0; q < 4; q++)
-                    check(close_to(fin[i * 4 + q], want[i][2 + q], is_float ? max_cond : growth),
-                          "rollout final state", r.name, r.line);
-            }
+        if (s.have_cfg && n > 0 && (!more || strcmp(r.key, "case"))) {
+            twr_rollout_output out = ends_output(status, end, fin);
+            check(twr_rollout(&s.p, &s.ctrl, &s.cfg, (size_t)n, x0, &out) == TWR_OK,
+                  "rollout runs", r.name, r.line);
+            check_fast_rollout(&s.p, &s.ctrl, &s.cfg, n, x0, want, r.name, r.line);
+            check_ends(&r, "rollout", n, status, end, fin, want, 0);
             n = 0;
         }
         if (!more) break;
-        if (!strcmp(r.key, "robot")) robot_from(&r, &p);
-        else if (!strcmp(r.key, "plant")) plant = (twr_plant_kind)(int)r.v[0];
-        else if (!strcmp(r.key, "lfb")) {
-            lfb_from(&r, &p, &lfb);
-            twr_controller_lfb(&ctrl, &lfb);
-        } else if (!strcmp(r.key, "lfbr")) {
-            lfbr_from(&r, &p, &lfbr);
-            twr_controller_lfb_reaction(&ctrl, &lfbr);
-        } else if (!strcmp(r.key, "lqr")) {
-            lqr_from(&r, &lqr);
-            twr_controller_lqr(&ctrl, &lqr);
-        } else if (!strcmp(r.key, "config")) {
-            cfg.dt = (twr_real)r.v[0];
-            cfg.n_steps = (long)r.v[1];
-            cfg.speed_ref = (twr_real)r.v[2];
-            cfg.torque_limit = (twr_real)r.v[3];
-            cfg.hold_steps = (long)r.v[4];
-            cfg.record_every = (long)r.v[5];
-            cfg.fall_angle = (twr_real)r.v[6];
-            cfg.plant = plant;
-            have_cfg = 1;
-        } else if (!strcmp(r.key, "case") && n < NMAX) {
-            to_real(r.v, &x0[n * 4], 4);
-            for (q = 0; q < 6; q++) want[n][q] = r.v[4 + q];
-            n++;
+        if (setup_record(&r, &s)) continue;
+        if (!strcmp(r.key, "case")) {
+            n += case_record(&r, x0, want, n, NMAX);
         }
     }
+}
+
+/* The sampled loop with the hardware (sensed_rollout.txt): a block's records set the
+ * feedback path, motor and random numbers; its cases are run by twr_rollout_sensed() and
+ * compared like the rollout vectors. */
+typedef struct sensed_block {
+    twr_sensed ss;
+    twr_motor motor;
+    twr_real numbers[8 * 64 * 4], line[3 * 8];
+    int n_numbers;
+} sensed_block;
+
+static void sensed_record(const reader *r, sensed_block *b) {
+    int q;
+    twr_real *kal = NULL;
+    if (!strcmp(r->key, "sensed")) {
+        b->ss.n_samples = (long)r->v[0];
+        b->ss.delay_periods = (long)r->v[1];
+        b->ss.delay_line = b->ss.delay_periods > 0 ? b->line : NULL;
+        b->ss.estimator = (int)r->v[2];
+        b->ss.instruments.accel_height = (twr_real)r->v[3];
+        b->ss.instruments.encoder_step = (twr_real)r->v[4];
+        check(b->ss.delay_periods <= 8, "sensed block fits", r->name, r->line);
+    } else if (!strcmp(r->key, "motor")) { /* the fields of twr_motor, in order */
+        twr_motor *m = &b->motor;
+        twr_real *f[] = {&m->torque_per_amp, &m->emf_per_speed, &m->resistance,
+                         &m->current_limit, &m->supply_voltage};
+        for (q = 0; q < 5; q++) *f[q] = (twr_real)r->v[q];
+        m->inductive = (int)r->v[5];
+        m->decay = (twr_real)r->v[6];
+        b->ss.motor = m;
+    } else if (!strcmp(r->key, "cf")) { /* the fields of twr_complementary_config */
+        twr_complementary_config *c = &b->ss.complementary;
+        twr_real *f[] = {&c->period, &c->radius, &c->height, &c->blend, &c->speed_blend,
+                         &c->bias_gain};
+        for (q = 0; q < 6; q++) *f[q] = (twr_real)r->v[q];
+        c->compensate = (int)r->v[6];
+    } else if (!strcmp(r->key, "noise") || !strcmp(r->key, "draw")) {
+        int full = b->n_numbers + 4 > (int)(sizeof b->numbers / sizeof b->numbers[0]);
+        check(!full, "sensed numbers fit", r->name, r->line);
+        if (full) return;
+        to_real(r->v, b->numbers + b->n_numbers, 4);
+        b->n_numbers += 4;
+        if (r->key[0] == 'n') b->ss.noise = b->numbers;
+        else b->ss.draws = b->numbers;
+    } else if (!strcmp(r->key, "kalr")) {
+        b->ss.kalman.radius = (twr_real)r->v[0];
+    } else if (!strncmp(r->key, "kal", 3)) {
+        switch (r->key[3]) {
+        case 'A': kal = &b->ss.kalman.A[0][0]; break;
+        case 'B': kal = b->ss.kalman.B; break;
+        case 'C': kal = &b->ss.kalman.C[0][0]; break;
+        case 'D': kal = b->ss.kalman.D; break;
+        default: kal = &b->ss.kalman.K[0][0]; break;
+        }
+        for (q = 0; q < r->n; q++) kal[q] = (twr_real)r->v[q];
+    }
+}
+
+static void test_sensed_vectors(const char *dir) {
+    enum { NMAX = 8 };
+    static sensed_block b;
+    static rollout_setup s;
+    reader r;
+    twr_real x0[NMAX * 4], fin[NMAX * 4];
+    double want[NMAX][7];
+    int status[NMAX], n = 0, blocks = 0;
+    long end[NMAX];
+    memset(&s, 0, sizeof s);
+    if (!open_vectors(&r, dir, "sensed_rollout.txt")) return;
+    for (;;) {
+        int more = next_record(&r);
+        if (s.have_cfg && n > 0 && (!more || strcmp(r.key, "case"))) {
+            twr_rollout_output out = ends_output(status, end, fin);
+            check(twr_rollout_sensed(&s.p, &s.ctrl, &s.cfg, &b.ss, (size_t)n, x0, &out) ==
+                      TWR_OK,
+                  "sensed rollout runs", r.name, r.line);
+            /* float: not with counting encoders (a count flips where float rounding moves a
+             * reading across a count's edge) */
+            check_ends(&r, "sensed", n, status, end, fin, want,
+                       b.ss.instruments.encoder_step > 0);
+            n = 0;
+            s.have_cfg = 0;
+            blocks++;
+        }
+        if (!more) break;
+        if (!strcmp(r.key, "config")) memset(&b, 0, sizeof b);
+        if (setup_record(&r, &s)) continue;
+        if (!strcmp(r.key, "case")) {
+            n += case_record(&r, x0, want, n, NMAX);
+        } else {
+            sensed_record(&r, &b);
+        }
+    }
+    check(blocks == 6, "sensed vectors: every block run", "sensed_rollout.txt", blocks);
 }
 
 static void test_precision(void) {
@@ -711,6 +848,7 @@ int main(int argc, char **argv) {
     test_rollout_vectors(dir, "rollout.txt");
     test_reaction_vectors(dir);
     test_rollout_vectors(dir, "reaction_rollout.txt");
+    test_sensed_vectors(dir);
     test_rollout_consistency();
     test_metrics_carry();
     test_fast_consistency();

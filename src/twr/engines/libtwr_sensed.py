@@ -18,7 +18,15 @@ from ..cengine import _check, _config, _lib, _long_array, _ptr, c_controller, c_
 from ..estimators import ComplementaryFilter, KalmanFilter, kalman_design
 from ..stepmetrics import FIELDS
 
-__all__ = ["ESTIMATORS", "needs_sensed", "run_sensed", "c_motor", "c_kalman"]
+__all__ = [
+    "ESTIMATORS",
+    "needs_sensed",
+    "run_sensed",
+    "c_motor",
+    "c_kalman",
+    "motor_constants",
+    "complementary_constants",
+]
 
 #: The estimators the C engine implements (exactly these classes), by ``twr_estimator_kind``.
 ESTIMATORS = {ComplementaryFilter: 1, KalmanFilter: 2}
@@ -29,18 +37,40 @@ def needs_sensed(spec) -> bool:
     return spec.sensor is not None or spec.estimator is not None or spec.motor is not None
 
 
+def motor_constants(motor, dt: float) -> dict:
+    """The fields of ``twr_motor`` for a :class:`~twr.motor.MotorModel` at the RK4 step ``dt``
+    (the shared vectors write the same numbers)."""
+    inductive = motor.inductance > 0.0
+    return {
+        "torque_per_amp": motor.wheel_torque_per_amp,
+        "emf_per_speed": motor.back_emf_per_wheel_speed,
+        "resistance": motor.resistance,
+        "current_limit": motor.current_limit,
+        "supply_voltage": motor.supply_voltage,
+        "inductive": int(inductive),
+        # the decay of MotorModel.current_after over one step
+        "decay": math.exp(-dt * motor.resistance / motor.inductance) if inductive else 0.0,
+    }
+
+
+def complementary_constants(estimator, radius: float, period: float, height: float) -> dict:
+    """The fields of ``twr_complementary_config`` for a
+    :class:`~twr.estimators.ComplementaryFilter` at the control ``period``."""
+    blend, speed_blend = estimator.blends(period)
+    return {
+        "period": period,
+        "radius": radius,
+        "height": height,
+        "blend": blend,
+        "speed_blend": speed_blend,
+        "bias_gain": estimator.bias_gain,
+        "compensate": int(estimator.compensate),
+    }
+
+
 def c_motor(motor, dt: float):
     """A filled ``twr_motor *`` for a :class:`~twr.motor.MotorModel` at the RK4 step ``dt``."""
-    m = ffi.new("twr_motor *")
-    m.torque_per_amp = motor.wheel_torque_per_amp
-    m.emf_per_speed = motor.back_emf_per_wheel_speed
-    m.resistance = motor.resistance
-    m.current_limit = motor.current_limit
-    m.supply_voltage = motor.supply_voltage
-    m.inductive = int(motor.inductance > 0.0)
-    # the decay of MotorModel.current_after over one step
-    m.decay = math.exp(-dt * motor.resistance / motor.inductance) if m.inductive else 0.0
-    return m
+    return ffi.new("twr_motor *", motor_constants(motor, dt))
 
 
 def c_kalman(design: dict, radius: float, target) -> None:
@@ -79,11 +109,9 @@ def _feedback(spec, ss, n: int, n_samples: int, keep: list) -> None:
         design = kalman_design(params, period, ins, spec.estimator.torque_std, spec.motor)
         c_kalman(design, params.r, ss.kalman)
     else:
-        cf = ss.complementary
-        cf.period, cf.radius, cf.height = period, params.r, ins.accelerometer.height
-        cf.blend, cf.speed_blend = spec.estimator.blends(period)
-        cf.bias_gain = spec.estimator.bias_gain
-        cf.compensate = int(spec.estimator.compensate)
+        height = ins.accelerometer.height
+        for key, value in complementary_constants(spec.estimator, params.r, period, height).items():
+            setattr(ss.complementary, key, value)
 
 
 def run_sensed(x0: np.ndarray, spec) -> tuple:
