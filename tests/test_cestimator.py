@@ -64,6 +64,17 @@ def _python(readings: np.ndarray) -> np.ndarray:
     return np.array(rows)
 
 
+def run_harness(folder, exe, flags, rows: np.ndarray) -> np.ndarray:
+    """Build the folder's harness.c (strict flags, ``flags``) as ``exe``, feed it ``rows`` one
+    line each and return the estimates it prints."""
+    cc = require_tool("cc", "apt-get install gcc")
+    build = [cc, *STRICT, *flags, "-I", str(folder), str(folder / "harness.c"), "-lm"]
+    subprocess.run([*build, "-o", str(exe)], check=True)
+    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in rows) + "\n"
+    done = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    return np.array([[float(v) for v in line.split()] for line in done.stdout.splitlines()])
+
+
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
     out = tmp_path_factory.mktemp("cf") / "export"
@@ -79,14 +90,8 @@ def folder(tmp_path_factory):
     [("double", [], ESTIMATOR_C_VS_PYTHON), ("float", ["-DTWR_USE_FLOAT"], ESTIMATOR_FLOAT)],
 )
 def test_the_c_filter_gives_the_python_estimates(folder, tmp_path, precision, flags, tolerance):
-    cc = require_tool("cc", "apt-get install gcc")
-    exe = tmp_path / f"harness_{precision}"
-    build = [cc, *STRICT, *flags, "-I", str(folder), str(folder / "harness.c"), "-lm"]
-    subprocess.run([*build, "-o", str(exe)], check=True)
     readings = _readings()
-    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in readings) + "\n"
-    done = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
-    c_estimates = np.array([[float(v) for v in line.split()] for line in done.stdout.splitlines()])
+    c_estimates = run_harness(folder, tmp_path / f"harness_{precision}", flags, readings)
     expected = _python(readings)
     assert c_estimates.shape == expected.shape
     error = np.max(np.abs(c_estimates - expected), axis=0)

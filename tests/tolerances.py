@@ -164,3 +164,12 @@ ESTIMATED_C_VS_PYTHON = 1e-11
 #: fading, and a count can flip where a reading lies within rounding of a count's edge;
 #: measured 2.1e-9 over 3 s (Kalman filter, motors), 1e-2 and more after 6-10 s.
 ENCODER_C_VS_PYTHON = 1e-7
+#: The exported Kalman filter (twr_kalman.h, double build) against the Python one on the same
+#: 2000 readings and inputs, absolute in state units: numpy's matrix products (BLAS) sum in
+#: another order than the C loops; the filter is contracting, so the difference stays at
+#: rounding level (measured 3.3e-15).
+KALMAN_C_VS_PYTHON = 1e-13
+#: The same filter built in float: each update rounds to float (6e-8 relative) and the
+#: estimate carries such errors (measured 2.2e-6 rad/s on the pitch rate, 1.4e-6 m/s on the
+#: speed); 2e-5 leaves a margin of 9.
+KALMAN_FLOAT = 2e-5

@@ -59,12 +59,16 @@ void twr_instruments_read(const twr_instruments *ins, const twr_params *p,
     out->wheel_angle = angle;
 }
 
+/* export-begin: twr export-c --estimator kalman copies the functions from here to export-end
+ * into twr_kalman.h as static inline functions (twr.ckalman) */
 void twr_estimator_reset(twr_estimator_state *e) {
     int q;
     e->started = 0;
     e->theta = e->bias = e->angle = e->speed = e->last_speed = e->last_rate = 0;
     for (q = 0; q < 5; q++) e->z[q] = 0;
 }
+
+/* export-end */
 
 void twr_complementary_update(const twr_complementary_config *c, twr_estimator_state *e,
                               const twr_readings *r, twr_real state[4]) {
@@ -103,6 +107,7 @@ void twr_complementary_update(const twr_complementary_config *c, twr_estimator_s
     state[TWR_THETADOT] = rate;
 }
 
+/* export-begin */
 void twr_kalman_update(const twr_kalman_config *k, twr_estimator_state *e,
                        const twr_readings *r, twr_real u, twr_real state[4]) {
     twr_real prior[5], y[3], innovation[3];
@@ -135,3 +140,4 @@ void twr_kalman_update(const twr_kalman_config *k, twr_estimator_state *e,
     }
     for (i = 0; i < 4; i++) state[i] = e->z[i];
 }
+/* export-end */

@@ -37,6 +37,8 @@ typedef struct twr_motor {
     twr_real decay;           /**< exp(-dt R / L) over one RK4 step (inductive only) */
 } twr_motor;
 
+/* export-begin: twr export-c --estimator kalman copies from here to export-end into
+ * twr_kalman.h (twr.ckalman) */
 /** One reading of the instruments (twr.instruments.Readings). */
 typedef struct twr_readings {
     twr_real gyro;          /**< pitch rate + bias + noise, rad/s */
@@ -80,6 +82,8 @@ typedef struct twr_estimator_state {
     twr_real theta, bias, angle, speed, last_speed, last_rate; /* complementary */
     twr_real z[5];                                             /* Kalman */
 } twr_estimator_state;
+
+/* export-end */
 
 /** What the sampled loop of twr_rollout_sensed() adds to a rollout. Arrays of random numbers
  *  are [n][n_samples][4], member-major; n_samples = n_steps / hold_steps + 1. */

@@ -30,6 +30,7 @@ from .controller_options import (
 from .hardware_options import (
     add_firmware_estimator_options,
     add_motor_option,
+    firmware_estimator_command,
     firmware_estimator_files,
     motor_from_args,
 )
@@ -109,8 +110,7 @@ def _command(args) -> str:
     for name in ("control_period", "torque_limit", "motor", "estimator"):
         if getattr(args, name) is not None:
             parts += ["--" + name.replace("_", "-"), str(getattr(args, name))]
-    if args.estimator is not None:
-        parts += ["--accel-height", repr(args.accel_height)]
+    parts += firmware_estimator_command(args)
     parts += ["--out", args.out]
     return " ".join(shlex.quote(p) for p in parts)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import asdict, replace
 
 from ..cestimator import complementary_header
+from ..ckalman import kalman_export
 from ..estimators import ComplementaryFilter, KalmanFilter
 from ..instruments import INSTRUMENT_PRESETS, load_instruments
 from ..motor import MOTOR_PRESETS, PRESET_MOTORS, load_motor
@@ -101,29 +102,55 @@ def motor_from_args(args):
 
 
 def add_firmware_estimator_options(p) -> None:
-    """Add --estimator complementary and --accel-height to the export-c parser ``p``."""
+    """Add --estimator complementary|kalman, --accel-height and --sensors to export-c."""
     p.add_argument(
         "--estimator",
-        choices=["complementary"],
+        choices=["complementary", "kalman"],
         default=None,
-        help="also write twr_complementary.h, the complementary filter in C (default "
-        "settings; needs --control-period)",
+        help="also write the filter in C: twr_complementary.h (default settings) or "
+        "twr_kalman.h (designed for --sensors and --motor); needs --control-period",
     )
-    text = "the accelerometer's height above the axle, m, for --estimator (default 0)"
+    text = "the accelerometer's height above the axle, m, for --estimator complementary"
     height = number(-100, 100, unit="m")
     p.add_argument("--accel-height", type=height, default=0.0, metavar="M", help=text)
+    names = [OWN, *INSTRUMENT_PRESETS]
+    text = "the instruments --estimator kalman is designed for (their noise, the height)"
+    p.add_argument("--sensors", choices=names, default=None, help=text)
+
+
+def firmware_estimator_command(args) -> list[str]:
+    """The options of :func:`add_firmware_estimator_options` in an export's command."""
+    if args.estimator is None:
+        return []
+    if args.estimator == "kalman":
+        return ["--sensors", str(args.sensors)]
+    return ["--accel-height", repr(args.accel_height)]
 
 
 def firmware_estimator_files(args, params, command: str) -> dict[str, str]:
     """The estimator header of --estimator (file name -> text), or none."""
     if args.estimator is None:
+        if args.sensors is not None:
+            raise CliError("--sensors is for --estimator kalman: give it too (or drop --sensors)")
         return {}
     if args.control_period is None:
         raise CliError("--estimator needs the control period: give --control-period")
-    text = complementary_header(
-        ComplementaryFilter(), params.r, args.control_period, args.accel_height, command
+    if args.estimator == "complementary":
+        if args.sensors is not None:
+            raise CliError("--sensors is for --estimator kalman (complementary: --accel-height)")
+        text = complementary_header(
+            ComplementaryFilter(), params.r, args.control_period, args.accel_height, command
+        )
+        return {"twr_complementary.h": text}
+    if args.sensors is None or args.accel_height != 0.0:
+        raise CliError(
+            f"--estimator kalman needs --sensors (one of {[OWN, *INSTRUMENT_PRESETS]}), whose "
+            "accelerometer height it uses (not --accel-height)"
+        )
+    text = kalman_export(
+        params, args.control_period, _sensors(args), _motor(args), command, args.sensors
     )
-    return {"twr_complementary.h": text}
+    return {"twr_kalman.h": text}
 
 
 def hardware_kwargs(args) -> dict:
