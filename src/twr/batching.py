@@ -184,8 +184,12 @@ class Group:
 
 
 def _fast_engine(controller, kwargs) -> bool:
-    """Whether ``engine="auto"`` runs this controller (and the loop of ``kwargs``) in C."""
-    return libtwr.usable(controller, kwargs.get("plant", "paper"), kwargs.get("sensor"))
+    """Whether ``engine="auto"`` runs this controller (and the loop of ``kwargs``) in C, one
+    :func:`simulate` per group. A sensor model's noise stays one batch: member ``i`` draws
+    from the seed (seed, i) of its index in the whole batch, not in its group."""
+    if kwargs.get("sensor") is not None:
+        return False
+    return libtwr.usable(controller, kwargs.get("plant", "paper"))
 
 
 def simulate_groups(

@@ -18,6 +18,9 @@
  *   status is not ::TWR_CTRL_OK).
  * - The core files (everything but twr_rollout_parallel()) use no threads, so the library
  *   also builds for WebAssembly and bare-metal targets.
+ * - Beside this header: twr/twr_reaction.h (the reaction plant and its law) and
+ *   twr/twr_sensed.h (the sampled loop with the hardware: noise and delay, instruments,
+ *   the complementary and Kalman filters, DC motors; twr_rollout_sensed()).
  */
 #ifndef TWR_TWR_H
 #define TWR_TWR_H
