@@ -187,3 +187,10 @@ def test_the_shared_vectors_hold_the_numbers_the_engines_draw():
         final = states[np.arange(len(starts)), cases[:, 5].astype(int)]
         gap = np.abs(final - cases[:, 6:]) / np.maximum(1.0, np.abs(cases[:, 6:]))
         assert np.max(gap) <= C_VS_PYTHON * ROLLOUT_GROWTH
+
+
+def test_a_position_lqr_needs_a_zero_reference_on_the_sensed_loop_too():
+    held = LQRController(P, [1.0, 10.0, 300.0, 30.0], include_position=True)
+    kw = dict(params=P, controller=held, initial_state=STARTS[0], t_final=0.1)
+    with pytest.raises(ValueError, match="position feedback needs speed_ref = 0"):
+        simulate(**kw, control_period=0.01, sensor=SensorModel(delay_periods=1), speed_ref=0.5)

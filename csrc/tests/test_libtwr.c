@@ -833,6 +833,78 @@ static void test_fuzz(int rounds) {
     check(ok_roll, "fuzz: rollouts end with a status", "fuzz", rounds);
 }
 
+/* twr_rollout_sensed's refusals, and arbitrary states, noise and draws through every
+ * estimator and a motor end with a status (the sanitizers watch for UB). */
+static void test_sensed_errors(void) {
+    twr_params p;
+    twr_lfb lfb;
+    twr_lqr lqr;
+    twr_controller ctrl;
+    static twr_real numbers[3 * 11 * 4];
+    twr_real x0[12], line[6], fin[12];
+    twr_rollout_config cfg = {(twr_real)1e-3, 50, 0, 0, 5, 1, (twr_real)1.5707963267948966,
+                              TWR_PLANT_PAPER};
+    int status[3], i, q, ok = 1;
+    long end[3];
+    twr_rollout_output out = {NULL, NULL, NULL, status, end, fin, NULL, NULL};
+    twr_sensed ss;
+    twr_motor m = {(twr_real)0.5, (twr_real)0.33, (twr_real)2.2, (twr_real)5.5, 12, 0, 0};
+    paper_setup(&p, &lfb, &lqr);
+    twr_controller_lfb(&ctrl, &lfb);
+    memset(&ss, 0, sizeof ss);
+    for (q = 0; q < 12; q++) x0[q] = 0;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, NULL, 1, x0, &out) == TWR_ERR_NULL, "NULL sensed",
+          "sensed-err", 0);
+    ss.estimator = 7;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_VARIANT,
+          "unknown estimator", "sensed-err", 0);
+    ss.estimator = TWR_ESTIMATOR_KALMAN;
+    ss.n_samples = 11;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
+          "estimator without draws", "sensed-err", 0);
+    ss.estimator = TWR_ESTIMATOR_NONE;
+    ss.noise = numbers;
+    ss.n_samples = 10;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
+          "too few samples", "sensed-err", 0);
+    ss.n_samples = 11;
+    cfg.hold_steps = 0;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
+          "noise without sampling", "sensed-err", 0);
+    cfg.hold_steps = 5;
+    ss.delay_periods = 2;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
+          "delay without its line", "sensed-err", 0);
+    ss.delay_line = line;
+    m.resistance = 0;
+    ss.motor = &m;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
+          "motor without resistance", "sensed-err", 0);
+    m.resistance = (twr_real)2.2;
+    out.metrics_carry = numbers;
+    check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
+          "no chunks", "sensed-err", 0);
+    out.metrics_carry = NULL;
+    ss.draws = numbers;
+    ss.instruments.encoder_step = (twr_real)0.003;
+    ss.complementary.period = (twr_real)5e-3;
+    ss.complementary.radius = (twr_real)0.2;
+    ss.complementary.blend = (twr_real)0.01;
+    ss.kalman.C[1][2] = -10;
+    ss.kalman.radius = (twr_real)0.2;
+    for (i = 0; i < 300; i++) {
+        for (q = 0; q < 12; q++) x0[q] = (twr_real)any_double();
+        for (q = 0; q < 3 * 11 * 4; q++) numbers[q] = (twr_real)any_double();
+        ss.estimator = i % 3;
+        ss.motor = i % 2 ? &m : NULL;
+        m.inductive = i % 4 == 1;
+        m.decay = (twr_real)0.1;
+        ok &= twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 3, x0, &out) == TWR_OK;
+        for (q = 0; q < 3; q++) ok &= status[q] >= 0 && status[q] <= 3;
+    }
+    check(ok, "sensed fuzz: rollouts end with a status", "sensed-fuzz", 300);
+}
+
 int main(int argc, char **argv) {
     const char *dir = argc > 1 ? argv[1] : "../tests/vectors";
     if (argc > 2) tol = strtod(argv[2], NULL);
@@ -855,6 +927,7 @@ int main(int argc, char **argv) {
     test_sincos();
     test_errors();
     test_fuzz(200000);
+    test_sensed_errors();
 #ifndef TWR_TEST_NAME
 #define TWR_TEST_NAME "double"
 #endif

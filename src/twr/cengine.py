@@ -185,6 +185,13 @@ def _count(value, name: str, low: int) -> int:
     return int(value)
 
 
+def check_reference(controller, speed_ref: float) -> None:
+    """Raise ``ValueError`` for a speed reference the C law cannot follow (a position-feedback
+    LQR regulates x to 0: its reference must be 0)."""
+    if type(controller) is LQRController and controller.include_position and speed_ref != 0:
+        raise ValueError("an LQR with position feedback needs speed_ref = 0 m/s")
+
+
 def _ptr(ctype: str, array: np.ndarray | None):
     return ffi.NULL if array is None else ffi.cast(ctype, ffi.from_buffer(array))
 
@@ -193,8 +200,7 @@ def _run(x0, cfg, params, controller, speed_ref, threads, scalar, arrays, kernel
     L = _lib()
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}")
-    if type(controller) is LQRController and controller.include_position and speed_ref != 0:
-        raise ValueError("an LQR with position feedback needs speed_ref = 0 m/s")
+    check_reference(controller, speed_ref)
     if not (isinstance(threads, int | np.integer) and 1 <= threads <= 64):
         raise ValueError(f"threads must be an integer in [1, 64]; got {threads!r}")
     x0 = c_states(x0, "initial_state")

@@ -14,7 +14,17 @@ import math
 import numpy as np
 
 from .. import cengine
-from ..cengine import _check, _config, _lib, _long_array, _ptr, c_controller, c_params, ffi
+from ..cengine import (
+    _check,
+    _config,
+    _lib,
+    _long_array,
+    _ptr,
+    c_controller,
+    c_params,
+    check_reference,
+    ffi,
+)
 from ..estimators import ComplementaryFilter, KalmanFilter, kalman_design
 from ..stepmetrics import FIELDS
 
@@ -118,6 +128,7 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
     """``twr_rollout_sensed`` of the validated :class:`~twr.loop.LoopSpec` from the (N, 4)
     states ``x0``: the tuple of :func:`twr.cengine.rk4_batch` (step metrics included)."""
     lib = _lib()
+    check_reference(spec.controller, spec.speed_ref)
     x0 = cengine.c_states(x0, "initial_state")
     n, hold = len(x0), spec.hold_steps
     cfg = _config(
