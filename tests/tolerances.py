@@ -158,11 +158,12 @@ ESTIMATOR_FLOAT = 2e-5
 #: the estimated loop carries that (measured 7.3e-13 over 10 s on the hobby robot, with and
 #: without motors).
 ESTIMATED_C_VS_PYTHON = 1e-11
-#: The same with encoders that count (1920 per turn), over 3 s: the floor of the wheel angle
-#: makes the loop a discontinuous map, along which rounding differences grow (measured about
-#: 3 per second once the hobby robot has settled into its count-sized limit cycle) instead of
-#: fading, and a count can flip where a reading lies within rounding of a count's edge;
-#: measured 2.1e-9 over 3 s (Kalman filter, motors), 1e-2 and more after 6-10 s.
+#: The same with encoders that count (1920 per turn), over 3 s: the floor's derivative is zero,
+#: so a small difference between the engines' states reads the same count, and it evolves in
+#: the loop with the encoder open, where the filter does not see the speed: it grows (measured
+#: about 3 per second) until a count flips (first flips at 4.6-8 s of 10-s runs, once the
+#: pitch difference had reached 1e-6..1e-5 rad); measured 2.1e-9 over 3 s (Kalman filter,
+#: motors, no flip), 1e-2 and more after 10 s.
 ENCODER_C_VS_PYTHON = 1e-7
 #: The exported Kalman filter (twr_kalman.h, double build) against the Python one on the same
 #: 2000 readings and inputs, absolute in state units: numpy's matrix products (BLAS) sum in
