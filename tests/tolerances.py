@@ -160,7 +160,7 @@ ESTIMATOR_FLOAT = 2e-5
 ESTIMATED_C_VS_PYTHON = 1e-11
 #: The same with encoders that count (1920 per turn), over 3 s: the floor's derivative is zero,
 #: so a small difference between the engines' states reads the same count, and it evolves in
-#: the loop with the encoder open (the counts do not follow it), which amplifies it: it grows (measured
+#: the loop with the encoder open (the counts do not follow it), which amplifies it (measured
 #: about 3 per second) until a count flips (first flips at 4.6-8 s of 10-s runs, once the
 #: pitch difference had reached 1e-6..1e-5 rad); measured 2.1e-9 over 3 s (Kalman filter,
 #: motors, no flip), 1e-2 and more after 10 s.
