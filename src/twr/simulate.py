@@ -219,11 +219,14 @@ def resolve_engine(engine: str, spec: LoopSpec) -> str:
     ValueError
         For ``engine="c"`` and a loop the C engine does not implement.
     """
+    one_robot = isinstance(spec.params, RobotParams)  # libtwr runs one plant per call
     if engine == "auto":
-        usable = libtwr.usable(*_c_loop(spec))
+        usable = one_robot and libtwr.usable(*_c_loop(spec))
         return "c" if usable else "numpy"
     if engine == "c":
         reason = libtwr.unsupported(*_c_loop(spec))
+        if not reason and not one_robot:
+            reason = "engine='c' runs one robot (RobotParams), not a batch of plants; use 'numpy'"
         if reason:
             raise ValueError(reason)
     return engine
