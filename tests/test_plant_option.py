@@ -11,7 +11,7 @@ import pytest
 
 from test_cli import run_cli
 from tolerances import JSON_DIGITS, MEASURABLE_CHANGE, RK4_VS_REFERENCE
-from twr import LQRController, model, plants, preset, simulate
+from twr import LQRController, cengine, model, plants, preset, simulate
 from twr.controllers import lfb_reaction as L
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, lfb_gains, lqr_default_weights
 from twr.metrics import summary
@@ -39,12 +39,13 @@ def test_numpy_and_dop853_engines_agree_on_the_reaction_plant():
     assert np.nanmax(np.abs(rk4.state - paper.state)) > MEASURABLE_CHANGE
 
 
-def test_auto_engine_takes_numpy_for_the_reaction_plant():
+def test_auto_engine_takes_c_for_the_reaction_plant():
+    """libtwr integrates the reaction plant (twr_rollout_config.plant): auto takes it."""
     traj = simulate(
         params=PARAMS, controller=LQRController.lqr(PARAMS), initial_state=START, t_final=0.1,
         plant="reaction",
     )  # fmt: skip
-    assert traj.meta["engine"] == "numpy"
+    assert traj.meta["engine"] == ("c" if cengine.available() else "numpy")
 
 
 def test_lqr_designed_on_the_reaction_plant_is_stable_there_and_differs():
