@@ -16,7 +16,7 @@ from twr import LFBController, LQRController, SimStatus, cengine, preset, simula
 from twr.batching import PlantBatch
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.design import design_lfb
-from twr.engines import libtwr
+from twr.engines import libtwr, libtwr_sensed
 from twr.engines.libtwr_sensed import run_sensed
 from twr.estimators import ComplementaryFilter, KalmanFilter
 from twr.instruments import INSTRUMENT_PRESETS
@@ -204,3 +204,15 @@ def test_a_batch_of_plants_runs_on_the_numpy_engine():
     assert simulate(**kw).meta["engine"] == "numpy"
     with pytest.raises(ValueError, match="engine='c' runs one robot"):
         simulate(**kw, engine="c")
+
+
+def test_a_run_cut_into_calls_of_whole_members_is_the_same_run(monkeypatch):
+    kw = dict(params=H, controller=HOBBY_LFB, initial_state=HOBBY_STARTS, t_final=0.5)
+    kw.update(control_period=0.005, instruments=IMU, estimator=KalmanFilter(), motor=MOTOR)
+    whole = simulate(**kw, engine="c")
+    monkeypatch.setattr(libtwr_sensed, "CALL_STEPS", 600)  # one member per call
+    cut = simulate(**kw, engine="c")
+    np.testing.assert_array_equal(cut.state, whole.state)
+    np.testing.assert_array_equal(cut.torque, whole.torque)
+    for key in whole.step_metrics:
+        np.testing.assert_array_equal(cut.step_metrics[key], whole.step_metrics[key])

@@ -99,19 +99,20 @@ def c_kalman(design: dict, radius: float, target) -> None:
     target.radius = radius
 
 
-def _feedback(spec, ss, n: int, n_samples: int, keep: list) -> None:
-    """The sensor model's noise, or the instruments' draws and the estimator, into ``ss``."""
+#: Member-steps of one call of ``twr_rollout_sensed`` (a fraction of a second): a run is
+#: cut into calls of whole members, so Ctrl-C stops it between two (results do not change).
+CALL_STEPS = 2_000_000
+
+
+def _feedback(spec, ss, n: int, n_samples: int) -> tuple[str, np.ndarray] | None:
+    """The estimator into ``ss``; the random numbers of the run: ("noise", the sensor model's
+    noise) or ("draws", the instruments' draws), each (n, n_samples, 4), or None."""
     period, params = spec.control_period, spec.params
     if spec.estimator is None:
         if spec.sensor is not None and any(spec.sensor.noise_std):
-            noise = np.ascontiguousarray(spec.sensor.noise(n, n_samples))
-            keep.append(noise)
-            ss.noise = _ptr("twr_real *", noise)
-        return
+            return "noise", np.ascontiguousarray(spec.sensor.noise(n, n_samples))
+        return None
     ins = spec.instruments
-    draws = np.ascontiguousarray(ins.draws(n, n_samples, period))
-    keep.append(draws)
-    ss.draws = _ptr("twr_real *", draws)
     ss.estimator = ESTIMATORS[type(spec.estimator)]
     ss.instruments.accel_height = ins.accelerometer.height
     ss.instruments.encoder_step = ins.encoder.resolution
@@ -122,6 +123,7 @@ def _feedback(spec, ss, n: int, n_samples: int, keep: list) -> None:
         height = ins.accelerometer.height
         for key, value in complementary_constants(spec.estimator, params.r, period, height).items():
             setattr(ss.complementary, key, value)
+    return "draws", np.ascontiguousarray(ins.draws(n, n_samples, period))
 
 
 def run_sensed(x0: np.ndarray, spec) -> tuple:
@@ -142,14 +144,13 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
         spec.plant,
     )
     n_rec = int(lib.twr_rollout_n_records(cfg))
-    keep: list = []
     ss = ffi.new("twr_sensed *")
     ss.n_samples = 0 if hold is None else spec.n_steps // hold + 1
     delay = 0 if spec.sensor is None else int(spec.sensor.delay_periods)
     ss.delay_periods = delay
     line = np.zeros(3 * delay)
     ss.delay_line = _ptr("twr_real *", line) if delay else ffi.NULL
-    _feedback(spec, ss, n, int(ss.n_samples), keep)
+    numbers = _feedback(spec, ss, n, int(ss.n_samples))
     motor = None if spec.motor is None else c_motor(spec.motor, spec.dt)
     ss.motor = ffi.NULL if motor is None else motor
     arrays = {
@@ -160,21 +161,22 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
         "end_step": _long_array(n),
         "metrics": np.empty((n, int(lib.TWR_N_METRICS))),
     }
-    out = ffi.new("twr_rollout_output *")
-    for key, array in arrays.items():
-        ctype = {"saturated": "unsigned char *", "status": "int *", "end_step": "long *"}
-        setattr(out, key, _ptr(ctype.get(key, "twr_real *"), array))
-    out.final_state = out.metrics_carry = ffi.NULL
-    code = lib.twr_rollout_sensed(
-        c_params(spec.params),
-        c_controller(spec.controller),
-        cfg,
-        ss,
-        n,
-        ffi.cast("twr_real *", ffi.from_buffer(x0)),
-        out,
-    )
-    _check(code, "sensed rollout")
+    ctypes = {"saturated": "unsigned char *", "status": "int *", "end_step": "long *"}
+    plant, ctrl = c_params(spec.params), c_controller(spec.controller)
+    block = max(1, CALL_STEPS // max(1, spec.n_steps))
+    for first in range(0, n, block):
+        members = slice(first, min(n, first + block))
+        if numbers is not None:
+            setattr(ss, numbers[0], _ptr("twr_real *", numbers[1][members]))
+        out = ffi.new("twr_rollout_output *")
+        for key, array in arrays.items():
+            setattr(out, key, _ptr(ctypes.get(key, "twr_real *"), array[members]))
+        out.final_state = out.metrics_carry = ffi.NULL
+        x = x0[members]
+        code = lib.twr_rollout_sensed(
+            plant, ctrl, cfg, ss, len(x), ffi.cast("twr_real *", ffi.from_buffer(x)), out
+        )
+        _check(code, "sensed rollout")
     return (
         spec.record_times,
         arrays["states"],
