@@ -152,3 +152,25 @@ ESTIMATOR_C_VS_PYTHON = 1e-12
 #: pitch and bias carry such errors over the 2000 periods of the test (measured 3.9e-6 m/s on
 #: the speed, 1.5e-6 rad on the pitch); 2e-5 leaves a margin of 5.
 ESTIMATOR_FLOAT = 2e-5
+#: The C engine's sampled loop with instruments and an estimator (exact encoders) against the
+#: numpy engine, relative to max(1, |value|): the Kalman filter's products are BLAS's in numpy
+#: (another summation order) and libm's sin, cos and atan2 may differ from numpy's by an ulp;
+#: the estimated loop carries that (measured 7.3e-13 over 10 s on the hobby robot, with and
+#: without motors).
+ESTIMATED_C_VS_PYTHON = 1e-11
+#: The same with encoders that count (1920 per turn), over 3 s: the floor's derivative is zero,
+#: so a small difference between the engines' states reads the same count, and it evolves in
+#: the loop with the encoder open (the counts do not follow it), which amplifies it (measured
+#: about 3 per second) until a count flips (first flips at 4.6-8 s of 10-s runs, once the
+#: pitch difference had reached 1e-6..1e-5 rad); measured 2.1e-9 over 3 s (Kalman filter,
+#: motors, no flip), 1e-2 and more after 10 s.
+ENCODER_C_VS_PYTHON = 1e-7
+#: The exported Kalman filter (twr_kalman.h, double build) against the Python one on the same
+#: 2000 readings and inputs, absolute in state units: numpy's matrix products (BLAS) sum in
+#: another order than the C loops; the filter is contracting, so the difference stays at
+#: rounding level (measured 3.3e-15).
+KALMAN_C_VS_PYTHON = 1e-13
+#: The same filter built in float: each update rounds to float (6e-8 relative) and the
+#: estimate carries such errors (measured 2.2e-6 rad/s on the pitch rate, 1.4e-6 m/s on the
+#: speed); 2e-5 leaves a margin of 9.
+KALMAN_FLOAT = 2e-5

@@ -184,14 +184,13 @@ class Group:
 
 
 def _fast_engine(controller, kwargs) -> bool:
-    """Whether ``engine="auto"`` runs this controller (and the loop of ``kwargs``) in C."""
-    return libtwr.usable(
-        controller,
-        kwargs.get("plant", "paper"),
-        kwargs.get("sensor"),
-        kwargs.get("motor"),
-        kwargs.get("estimator"),
-    )  # with motors or an estimator the loop runs on numpy: then one batch is fastest
+    """Whether ``engine="auto"`` runs this controller (and the loop of ``kwargs``) in C, one
+    :func:`simulate` per group. A sensor model's noise and the instruments' draws stay one
+    batch: member ``i`` draws from the seed (seed, i) of its index in the whole batch, not in
+    its group (and such loops are sampled, so one numpy batch is fast)."""
+    if kwargs.get("sensor") is not None or kwargs.get("estimator") is not None:
+        return False
+    return libtwr.usable(controller, kwargs.get("plant", "paper"), None, kwargs.get("motor"))
 
 
 def simulate_groups(
