@@ -86,10 +86,14 @@ def test_simulate_groups_batch_equals_separate_runs():
         assert np.array_equal(tb.status, ts.status)
 
 
-def test_groups_with_motors_run_as_one_numpy_batch(monkeypatch):
-    """The C engine has no motor model: groups with a motor are one numpy batch, not one
-    numpy run per group (engine 'auto' would fall back for each)."""
+def test_groups_with_motors_run_on_c_per_group_and_with_instruments_as_one_batch(monkeypatch):
+    """The C engine has the motor model: groups with a motor run one C call each (no random
+    draws to keep in place); with instruments and an estimator they stay one numpy batch, so
+    member i keeps the draws of its index in the whole batch."""
     import twr.batching as batching
+    from twr import cengine
+    from twr.estimators import KalmanFilter
+    from twr.instruments import INSTRUMENT_PRESETS
     from twr.motor import PRESET_MOTORS
 
     hobby = preset("hobby")
@@ -104,9 +108,13 @@ def test_groups_with_motors_run_as_one_numpy_batch(monkeypatch):
     laws = [LFBController(hobby, design_lfb(hobby, math.radians(60))), lqr_family(hobby)]
     kw = dict(t_final=0.2, dt=2.5e-3, control_period=5e-3, motor=PRESET_MOTORS["hobby"])
     runs = simulate_groups(hobby, [Group(c, x0) for c in laws], **kw)
-    assert calls == [BATCH_ENGINE] and len(runs) == 2
+    assert calls == ([None, None] if cengine.available() else [BATCH_ENGINE]) and len(runs) == 2
     alone = simulate(params=hobby, controller=laws[1], initial_state=x0, **kw)
     assert np.allclose(runs[1].state, alone.state, rtol=0, atol=EQUIVALENT_FORMULATIONS)
+    calls.clear()
+    sensed = dict(kw, instruments=INSTRUMENT_PRESETS["mpu6050"], estimator=KalmanFilter())
+    runs = simulate_groups(hobby, [Group(c, x0) for c in laws], **sensed)
+    assert calls == [BATCH_ENGINE] and len(runs) == 2
 
 
 def test_plant_batch_and_linear_gain_batch_validate_input():

@@ -45,9 +45,9 @@ def _inputs(n: int) -> np.ndarray:
     return 6.0 * np.sin(np.arange(n) * PERIOD * 5.0)
 
 
-def _python(readings: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+def _python(readings: np.ndarray, inputs: np.ndarray, plant: str = "paper") -> np.ndarray:
     run = KalmanFilter().start(
-        preset("hobby"), PERIOD, INSTRUMENT_PRESETS["mpu6050"], 1, PRESET_MOTORS["hobby"]
+        preset("hobby"), PERIOD, INSTRUMENT_PRESETS["mpu6050"], 1, PRESET_MOTORS["hobby"], plant
     )
     rows = [
         run.update(Readings(*(np.array([v]) for v in r)), np.array([u]))[0]
@@ -56,14 +56,28 @@ def _python(readings: np.ndarray, inputs: np.ndarray) -> np.ndarray:
     return np.array(rows)
 
 
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory):
-    out = tmp_path_factory.mktemp("kf") / "export"
+def _export(out, *extra: str):
     argv = ["export-c", "--controller", "lqr", "--preset", "hobby", "--control-period"]
-    argv += [str(PERIOD), "--motor", "--estimator", "kalman", "--sensors", "mpu6050"]
+    argv += [str(PERIOD), "--motor", "--estimator", "kalman", "--sensors", "mpu6050", *extra]
     assert main([*argv, "--out", str(out)]) == 0
     (out / "harness.c").write_text(HARNESS)
     return out
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return _export(tmp_path_factory.mktemp("kf") / "export")
+
+
+def test_the_filter_of_a_reaction_plant_export_has_that_plants_model(tmp_path):
+    out = _export(tmp_path / "export", "--plant", "reaction")
+    assert "plant reaction" in (out / "twr_kalman.h").read_text()
+    readings = _readings()
+    inputs = _inputs(len(readings))
+    c_estimates = run_harness(out, tmp_path / "harness", [], np.column_stack([readings, inputs]))
+    expected = _python(readings, inputs, "reaction")
+    assert np.max(np.abs(c_estimates - expected)) < KALMAN_C_VS_PYTHON
+    assert np.max(np.abs(_python(readings, inputs) - expected)) > 100 * KALMAN_C_VS_PYTHON
 
 
 @pytest.mark.parametrize(

@@ -86,14 +86,18 @@ def kalman_header(design: dict, radius: float, command: str, settings: str) -> s
     return "\n".join(lines) + "\n"
 
 
-def kalman_export(params, period: float, instruments, motor, command: str, sensors: str) -> str:
+def kalman_export(
+    params, period: float, instruments, motor, command: str, sensors: str, plant: str = "paper"
+) -> str:
     """``twr_kalman.h`` of :class:`~twr.estimators.KalmanFilter` (default settings) for the
     robot ``params`` at the control ``period`` (s), designed for ``instruments`` (named
-    ``sensors`` in the comment) and, with a ``motor``, the motors' voltage as its input."""
+    ``sensors`` in the comment) on the model of ``plant`` and, with a ``motor``, the motors'
+    voltage as its input."""
     spec = KalmanFilter()
-    design = kalman_design(params, period, instruments, spec.torque_std, motor)
+    design = kalman_design(params, period, instruments, spec.torque_std, motor, plant)
     settings = (
-        f"control period {period!r} s, torque_std {spec.torque_std!r} N m, sensors {sensors}, "
+        f"plant {plant}, control period {period!r} s, torque_std {spec.torque_std!r} N m, "
+        f"sensors {sensors}, "
         f"input: {'the motors voltage, V' if motor is not None else 'the torque, N m'}"
     )
     return kalman_header(design, params.r, command, settings)

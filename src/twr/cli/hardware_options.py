@@ -10,7 +10,7 @@ from ..ckalman import kalman_export
 from ..estimators import ComplementaryFilter, KalmanFilter
 from ..instruments import INSTRUMENT_PRESETS, load_instruments
 from ..motor import MOTOR_PRESETS, PRESET_MOTORS, load_motor
-from .common import CliError, number
+from .common import CliError, number, plant_from_args
 
 __all__ = [
     "add_hardware_options",
@@ -148,7 +148,13 @@ def firmware_estimator_files(args, params, command: str) -> dict[str, str]:
             "accelerometer height it uses (not --accel-height)"
         )
     text = kalman_export(
-        params, args.control_period, _sensors(args), _motor(args), command, args.sensors
+        params,
+        args.control_period,
+        _sensors(args),
+        _motor(args),
+        command,
+        args.sensors,
+        plant_from_args(args),
     )
     return {"twr_kalman.h": text}
 

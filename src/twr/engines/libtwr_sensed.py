@@ -117,7 +117,9 @@ def _feedback(spec, ss, n: int, n_samples: int) -> tuple[str, np.ndarray] | None
     ss.instruments.accel_height = ins.accelerometer.height
     ss.instruments.encoder_step = ins.encoder.resolution
     if type(spec.estimator) is KalmanFilter:
-        design = kalman_design(params, period, ins, spec.estimator.torque_std, spec.motor)
+        design = kalman_design(
+            params, period, ins, spec.estimator.torque_std, spec.motor, spec.plant
+        )
         c_kalman(design, params.r, ss.kalman)
     else:
         height = ins.accelerometer.height
