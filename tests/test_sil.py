@@ -186,3 +186,32 @@ def test_the_firmware_filter_in_the_loop_follows_the_python_filter(tmp_path, law
         sil_simulate(
             folder, initial_state=TILT, t_final=1.0, instruments=lower, firmware_estimator=True
         )
+
+
+@pytest.mark.parametrize("plant", sorted(PLANTS))
+def test_the_firmware_kalman_filter_in_the_loop_follows_the_python_filter(tmp_path, plant):
+    """The folder's own Kalman filter (export-c --estimator kalman, float) reads the simulated
+    instruments in the loop, against the Python filter of the same design; a loop with other
+    instruments than the export's is refused."""
+    require_tool("cc", "apt-get install gcc")
+    from twr.cli import main
+
+    folder = tmp_path / "export"
+    argv = ["export-c", "--controller", "lfb", *PLANTS[plant], "--preset", "hobby"]
+    argv += ["--control-period", "0.005", "--estimator", "kalman", "--sensors", "mpu6050"]
+    assert main([*argv, "--out", str(folder)]) == 0
+    sensors = INSTRUMENT_PRESETS["mpu6050"]
+    result = sil_simulate(
+        folder,
+        initial_state=[0.0, 0.0, math.radians(5.0), 0.0],
+        t_final=3.0,
+        instruments=sensors,
+        firmware_estimator=True,
+    )
+    assert result.python.meta["plant"] == plant
+    assert result.firmware.status == result.python.status == 0
+    assert 0 < result.max_pitch_difference < SIL_ENCODER_COUNT
+    noisier = replace(sensors, gyro=replace(sensors.gyro, noise_std=2 * sensors.gyro.noise_std))
+    with pytest.raises(ValueError, match="export it again"):
+        sil_simulate(folder, initial_state=TILT, t_final=0.5, instruments=noisier,
+                     firmware_estimator=True)  # fmt: skip

@@ -32,10 +32,17 @@ from .controllers import LFBController, LQRController
 from .controllers.base import ControlOutput
 from .controllers.lfb import LFBGains
 from .controllers.lfb_reaction import LFBReactionController
-from .estimators import ComplementaryFilter, Estimator
 from .model import THETA
 from .motor import MotorModel
 from .params import RobotParams
+from .sil_filters import (
+    BOARD_FILTERS,
+    FILTER_FILES,
+    FirmwareEstimator,
+    FirmwareFilters,
+    folder_filter,
+    python_twin,
+)
 from .simulate import simulate
 from .trajectory import Trajectory
 
@@ -43,8 +50,6 @@ __all__ = [
     "FirmwareConfig",
     "Firmware",
     "FirmwareController",
-    "FirmwareComplementary",
-    "FirmwareFilters",
     "SilResult",
     "read_config",
     "sil_simulate",
@@ -53,7 +58,8 @@ __all__ = [
 ]
 
 #: The board functions of example.c for the simulation, and the entry points it calls.
-BOARD_SIL = r"""/* board_sil.c: example.c's board functions fed by the simulation (twr sil). */
+BOARD_SIL = (
+    r"""/* board_sil.c: example.c's board functions fed by the simulation (twr sil). */
 #include "twr/twr.h"
 
 int twr_example_init(void);
@@ -85,23 +91,9 @@ int twr_sil_step(const double state[4], double speed_ref, double *torque) {
 }
 
 int twr_sil_real_size(void) { return (int)sizeof(twr_real); }
-
-#ifdef TWR_SIL_COMPLEMENTARY /* the folder's C complementary filter, one struct per member */
-#include "twr_complementary.h"
-
-int twr_sil_cf_size(void) { return (int)sizeof(twr_complementary); }
-
-void twr_sil_cf_init(void *f) { twr_complementary_init((twr_complementary *)f); }
-
-void twr_sil_cf_update(void *f, const double r[4], double out[4]) {
-    twr_real s[4];
-    int i;
-    twr_complementary_update((twr_complementary *)f, (twr_real)r[0], (twr_real)r[1],
-                             (twr_real)r[2], (twr_real)r[3], s);
-    for (i = 0; i < 4; ++i) out[i] = (double)s[i];
-}
-#endif
 """
+    + BOARD_FILTERS
+)
 
 _DEFINE = re.compile(r"^#define TWR_CFG_(\w+) (?:\(\(twr_real\)(\S+)\)|(-?\d+))", re.M)
 
@@ -199,8 +191,8 @@ class Firmware:
             board.write_text(BOARD_SIL)
             lib = Path(tmp) / "firmware.so"
             command = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-DTWR_USE_FLOAT"]
-            self.has_filter = (folder / "twr_complementary.h").is_file()
-            command += ["-DTWR_SIL_COMPLEMENTARY"] if self.has_filter else []
+            self.filter = folder_filter(folder)  # the folder's own estimator, if any
+            command += [f"-DTWR_SIL_{self.filter.upper()}"] if self.filter else []
             command += ["-I", str(folder), *sources, str(folder / "example.c"), str(board)]
             command += ["-o", str(lib), "-lm"]
             done = subprocess.run(command, capture_output=True, text=True)
@@ -221,7 +213,8 @@ class Firmware:
         self._torque = ctypes.c_double()
 
     def start_filters(self, n: int) -> FirmwareFilters:
-        """``n`` members' C complementary filters of the folder (``twr_complementary.h``)."""
+        """``n`` members' C filters of the folder (its ``twr_complementary.h`` or
+        ``twr_kalman.h``)."""
         return FirmwareFilters(self._lib, n)
 
     def step(self, state, speed_ref: float = 0.0) -> tuple[float, int]:
@@ -231,61 +224,6 @@ class Firmware:
             self._state[i] = state[i]
         fault = self._lib.twr_sil_step(self._state, speed_ref, ctypes.byref(self._torque))
         return self._torque.value, fault
-
-
-class FirmwareFilters:
-    """The runtime of :class:`FirmwareComplementary`: one C filter per member."""
-
-    def __init__(self, lib, n: int) -> None:
-        self._lib, self.n = lib, n
-        self._size = lib.twr_sil_cf_size()
-        self._memory = ctypes.create_string_buffer(self._size * n)
-        for i in range(n):
-            lib.twr_sil_cf_init(ctypes.byref(self._memory, i * self._size))
-        self._in, self._out = (ctypes.c_double * 4)(), (ctypes.c_double * 4)()
-
-    def update(self, readings, command) -> np.ndarray:
-        """The (n, 4) estimates of the C filters from the readings (the input is unused)."""
-        columns = (readings.gyro, readings.accel_forward, readings.accel_up, readings.wheel_angle)
-        out = np.empty((self.n, 4))
-        for i in range(self.n):
-            for j, column in enumerate(columns):
-                self._in[j] = column[i]
-            self._lib.twr_sil_cf_update(
-                ctypes.byref(self._memory, i * self._size), self._in, self._out
-            )
-            out[i] = self._out[:]
-        return out
-
-
-@dataclass(frozen=True)
-class FirmwareComplementary(Estimator):
-    """The export folder's C complementary filter (float) as the estimator of the loop."""
-
-    folder: str
-
-    def bind(self, firmware: Firmware) -> FirmwareComplementary:
-        object.__setattr__(self, "_firmware", firmware)
-        return self
-
-    def start(self, params, period, instruments, n, motor=None, plant="paper"):
-        return self._firmware.start_filters(n)
-
-
-def _check_filter(folder: Path, period: float, instruments) -> None:
-    """The folder's filter was exported for this control period and accelerometer height."""
-    text = (folder / "twr_complementary.h").read_text()
-    found = {
-        k: float(v)
-        for k, v in re.findall(r"^#define TWR_CF_(\w+) \(\(twr_real\)(\S+)\)", text, re.M)
-    }
-    height = instruments.accelerometer.height
-    if not (math.isclose(found["PERIOD"], period) and math.isclose(found["HEIGHT"], height)):
-        raise ValueError(
-            f"{folder}/twr_complementary.h is for a control period of {found['PERIOD']:g} s and "
-            f"an accelerometer {found['HEIGHT']:g} m above the axle; the loop has {period:g} s and "
-            f"{height:g} m: export it again"
-        )
 
 
 class FirmwareController:
@@ -339,9 +277,10 @@ def sil_simulate(
     records;
     ``feedback`` are the hardware keywords of :func:`twr.simulate.simulate` (``sensor``,
     ``instruments``, ``estimator``, ``motor``; ``motor`` defaults to the recorded one).
-    With ``firmware_estimator`` the firmware's readings go through the folder's C
-    complementary filter (``twr export-c --estimator complementary``), the Python loop's
-    through :class:`~twr.estimators.ComplementaryFilter` of the same (default) settings."""
+    With ``firmware_estimator`` the firmware's readings go through the folder's C filter
+    (``twr export-c --estimator complementary|kalman``), the Python loop's through the
+    Python filter it mirrors (:func:`twr.sil_filters.python_twin`, which checks that the
+    folder's filter was exported for this loop)."""
     config = read_config(folder)
     period = control_period if control_period is not None else config.control_period
     if period is None:
@@ -366,16 +305,23 @@ def sil_simulate(
     firmware = FirmwareController(built, config.controller)
     on_board = {}
     if firmware_estimator:
-        if not built.has_filter or feedback.get("instruments") is None:
+        if not built.filter or feedback.get("instruments") is None:
             raise ValueError(
                 "firmware_estimator (twr sil --estimator firmware) needs instruments (--sensors) "
-                "and a folder exported with --estimator complementary"
+                f"and a folder exported with --estimator {'|'.join(FILTER_FILES)}"
             )
         if feedback.get("estimator") is not None:
             raise ValueError("give estimator or firmware_estimator, not both")
-        _check_filter(Path(folder), period, feedback["instruments"])
-        common["estimator"] = ComplementaryFilter()
-        on_board["estimator"] = FirmwareComplementary(str(folder)).bind(built)
+        common["estimator"] = python_twin(
+            Path(folder),
+            built.filter,
+            config.params,
+            period,
+            feedback["instruments"],
+            feedback["motor"],
+            common["plant"],
+        )
+        on_board["estimator"] = FirmwareEstimator(str(folder)).bind(built)
     fw = simulate(controller=firmware, **{**common, **on_board})
     py = simulate(controller=config.controller, **common)
     with np.errstate(invalid="ignore"):

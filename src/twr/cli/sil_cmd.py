@@ -47,8 +47,8 @@ def register(sub) -> None:
         "--estimator",
         choices=[*sorted(ESTIMATORS), FIRMWARE],
         default=None,
-        help="the filter of the --sensors readings; firmware: the folder's C complementary "
-        "filter (export-c --estimator complementary) against the Python one",
+        help="the filter of the --sensors readings; firmware: the folder's own C filter "
+        "(export-c --estimator complementary|kalman) against the Python one it mirrors",
     )
     p.add_argument(
         "--seed", type=number(0, 2**63, low_open=False, integer=True), default=0, metavar="N"
