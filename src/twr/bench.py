@@ -31,6 +31,7 @@ from .cbench import (
 )
 from .controllers import LFBController
 from .design import PAPER_THETA_TILDE_DEG, paper_scaling_gains
+from .m4_trace import m4_measure, m4_trace_line
 from .model import THETA, dynamics
 from .params import preset
 from .simulate import SimStatus, simulate
@@ -360,6 +361,11 @@ def bench_all(quick: bool = False) -> str:
     lines += [NOTE, ""]
     c_rates = {"fast": r["c1"], "exact": r["exact"], "scalar": r["scalar"], "numpy": r["numpy"]}
     lines += c_report_lines(cg, m4, c_rates, FLOPS_PER_STATE_STEP)
+    try:
+        traced = m4_measure()
+    except ToolMissing as exc:
+        traced = {"error": str(exc)}
+    lines += ["", m4_trace_line(traced)]
     lines += [
         "",
         "Raw figures (JSON):",
@@ -372,6 +378,7 @@ def bench_all(quick: bool = False) -> str:
                 "long_trajectory_ns_per_step": long_ns,
                 "laws_ns": laws,
                 "m4": m4,
+                "m4_traced": traced,
                 "callgrind_instructions_per_state_step": cg,
                 "deviation_from_numpy": dev,
                 "accuracy": acc,
