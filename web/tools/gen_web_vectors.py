@@ -1,7 +1,9 @@
 """Write the test vectors of the page's own logic (web/test/vectors/web.json) from the Python
 library, the oracle: derived groups, LFB gain design and region levels, LQR gains for several
 weights and robots, the control laws at sampled states, and short closed-loop trajectories;
-for the reaction plant the same from ``reaction_vectors.py`` (key ``reaction``).
+for the reaction plant the same from ``reaction_vectors.py`` (key ``reaction``); noisy,
+delayed and estimated runs with the numbers they drew from ``feedback_vectors.py`` (key
+``feedback``).
 
 The page's unit tests read this file; ``--check`` regenerates it in memory and fails when the
 committed file has drifted from what the library now computes.
@@ -53,6 +55,7 @@ def _load(name: str):
 
 web_abi = _load("web_abi")
 reaction_vectors = _load("reaction_vectors")
+feedback_vectors = _load("feedback_vectors")
 DEFAULT_OUT = WEB / "test" / "vectors" / "web.json"
 #: The generated sources of the page: its defaults and the wasm argument layout.
 GENERATED_JS = WEB / "src" / "js" / "generated.js"
@@ -96,6 +99,8 @@ def page_defaults() -> dict:
         "robot": PRESETS["paper"].to_dict(),
         "singular_guard": DEFAULT_SINGULAR_GUARD,
         "lqr_stable_margin": LQR_STABLE_MARGIN,
+        # the feedback path: instruments and estimator settings (feedback_vectors.py)
+        **feedback_vectors.page_settings(),
     }
 
 
@@ -427,6 +432,9 @@ def generate() -> dict:
         "region_grids": region_grid_entries(),
         "reaction": reaction_vectors.generate(
             {"paper": paper, "small": SMALL_ROBOT}, LQR_WEIGHTS, np.random.default_rng(20261216)
+        ),
+        "feedback": feedback_vectors.generate(
+            {"paper": paper, "small": SMALL_ROBOT, "hobby": PRESETS["hobby"]}
         ),
         "error_codes": error_codes(),
         "io_size": web_abi.SIZE,

@@ -26,3 +26,23 @@ export const LEVEL_SET = 1e-9;
  * decades: their condition grows as the square of the spread max|pole|/min|pole|, so the gain
  * is good to a few ulps times spread^2 (relative; never tighter than RICCATI). */
 export const LYAPUNOV_SPREAD2 = 1e-15;
+/** The zero-order hold of the Kalman filter's model: a Taylor series with scaling and squaring
+ * here, scipy's Pade approximant there, both to a few ulps of the largest entry. Relative to
+ * the matrix's largest entry. */
+export const EXPM = 1e-13;
+/** The steady-state Kalman gain and covariance: the doubling algorithm here, scipy's
+ * generalised Schur vectors there; both near machine precision times the condition of the
+ * discrete Riccati equation (measurement variances from 1e-8 to 1e-3). Relative to each
+ * column's (P: the matrix's) largest entry. */
+export const KALMAN_GAIN = 1e-7;
+/** A noisy, delayed or estimated run of the page's loop against the numpy engine, fed the
+ * same numbers: the law and the RK4 step in C (WebAssembly), the filters in JavaScript, each
+ * rounding by an ulp differently from numpy (sin, cos, atan2, the order of the Kalman
+ * filter's sums); over 1.5 s of a stable loop these grow like SIM_VS_PYTHON. Relative to the
+ * state's size. */
+export const FEEDBACK_VS_PYTHON = 1e-9;
+/** Encoder counts: a reading this close to a count boundary (in counts; the two loops' states
+ * differ by about 1e-8 counts at FEEDBACK_VS_PYTHON) may floor to either count, and a flipped
+ * count changes the rest of the run by a whole count. The test compares a run up to such a
+ * reading only, and reports it (none of the vectors' runs has one). */
+export const COUNT_FLIP_MARGIN = 1e-6;

@@ -1,0 +1,134 @@
+// The page's feedback path (feedback.js) against the Python library: the Kalman gain of
+// twr.estimators.kalman_design on several robots, periods and plants, and short noisy, delayed
+// and estimated runs of the numpy engine fed with the numbers its generators drew
+// (web/test/vectors, key feedback, written by web/tools/feedback_vectors.py).
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { loadEngine } from './engine.js';
+import { FeedbackRobot, Normal, givenDraws, kalmanDesign, expm } from '../../src/js/feedback.js';
+import { SIM } from '../../src/js/engine.js';
+import { FALL_ANGLE } from '../../src/js/scenario.js';
+import { vectors } from './vectors.js';
+import { COUNT_FLIP_MARGIN, EXPM, FEEDBACK_VS_PYTHON, KALMAN_GAIN } from './tolerances.js';
+
+const engine = await loadEngine();
+const fb = vectors.feedback;
+
+function relClose(got, want, tol, what) {
+  const scale = Math.max(...want.flat().map(Math.abs), 1e-300);
+  got.flat().forEach((v, i) => {
+    const w = want.flat()[i];
+    assert.ok(Math.abs(v - w) <= tol * scale, `${what}[${i}] ${v} vs ${w} (scale ${scale})`);
+  });
+}
+
+test('the vectors check the gain on three robots, three periods, both plants', () => {
+  assert.equal(new Set(fb.kalman.map((e) => e.robot)).size, 3);
+  assert.equal(new Set(fb.kalman.map((e) => e.period)).size, 3);
+  assert.equal(new Set(fb.kalman.map((e) => e.plant)).size, 2);
+});
+
+for (const e of fb.kalman) {
+  test(`Kalman design: ${e.robot} robot, ${e.plant} plant, ${e.period * 1e3} ms, ${e.instruments} instruments`, () => {
+    const d = kalmanDesign(e.params, e.period, e.instrument_settings, e.torque_std, e.plant);
+    assert.ok(d, 'a design');
+    relClose(d.A, e.A, EXPM, 'A');
+    relClose(d.B, e.B, EXPM, 'B');
+    relClose(d.C, e.C, EXPM, 'C');
+    relClose(d.D, e.D, EXPM, 'D');
+    // each column of K (one per measurement) on its own scale
+    for (let k = 0; k < 3; k++) relClose(d.K.map((r) => r[k]), e.K.map((r) => r[k]), KALMAN_GAIN, `K[:, ${k}]`);
+    relClose(d.P, e.P, KALMAN_GAIN, 'P');
+  });
+}
+
+test('expm of a rotation generator is the rotation', () => {
+  const t = 0.7;
+  const R = expm([[0, -t], [t, 0]]);
+  relClose(R, [[Math.cos(t), -Math.sin(t)], [Math.sin(t), Math.cos(t)]], 1e-15, 'R');
+});
+
+/** The page's loop on a vector's run, fed the library's draws: samples, status, end step,
+ * and the encoder counts it read. */
+function runOf(v) {
+  const f = v.feedback;
+  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise }) : givenDraws({ spread: f.spread, draws: f.draws });
+  const robot = new FeedbackRobot(engine.robot(0), { mode: f.mode, noiseStd: f.noise_std, delay: f.delay, draws });
+  const c = v.controller;
+  const controller = c.kind === 'lqr' ? { kind: 'lqr', K: c.K } : { kind: c.kind, gains: c.gains, guard: c.guard };
+  robot.configure({
+    params: v.robot, plant: v.plant, controller, dt: v.dt, torqueLimit: v.torque_limit ?? 0,
+    holdSteps: Math.round(v.control_period / v.dt), fallAngle: FALL_ANGLE, speedRef: v.speed_ref,
+  });
+  robot.setState(v.initial_state);
+  const n = Math.round(v.t_final / (v.dt * v.record_every));
+  const out = robot.advance(n, v.record_every);
+  return { out, counts: robot.instruments?.counts ?? [], hold: Math.round(v.control_period / v.dt) };
+}
+
+test('the runs cover both plants, both laws, every feedback path and the three ends', () => {
+  const runs = fb.runs;
+  for (const mode of ['noisy', 'complementary', 'kalman']) {
+    for (const plant of ['paper', 'reaction']) assert.ok(runs.some((r) => r.feedback.mode === mode && r.plant === plant), `${mode} on ${plant}`);
+    for (const law of ['lfb', 'lqr']) assert.ok(runs.some((r) => r.feedback.mode === mode && (r.controller.kind === 'lqr') === (law === 'lqr')), `${mode} ${law}`);
+  }
+  for (const status of [SIM.RUNNING, SIM.FELL, SIM.SINGULAR]) assert.ok(runs.some((r) => r.status === status), `status ${status}`);
+  assert.ok(runs.some((r) => r.feedback.delay > 0 && r.feedback.mode !== 'noisy'), 'an estimator with a delay');
+});
+
+const agreement = [];
+for (const v of fb.runs) {
+  test(`feedback run "${v.name}" as the numpy engine`, () => {
+    const { out, counts, hold } = runOf(v);
+    // a reading within COUNT_FLIP_MARGIN of a count boundary may floor either way: the runs
+    // are compared up to it (none of the vectors' runs has one; see tolerances.js)
+    const near = counts.findIndex((c) => Math.abs(c - Math.round(c)) < COUNT_FLIP_MARGIN);
+    const lastStep = near < 0 ? Infinity : near * hold;
+    assert.ok(near < 0, `a reading ${counts[near]} counts lies within ${COUNT_FLIP_MARGIN} of a boundary`);
+    const endStep = Math.round(v.end_time / v.dt);
+    if (lastStep === Infinity) {
+      assert.equal(out.status, v.status, `status ${out.status} vs ${v.status}`);
+      if (v.status !== SIM.RUNNING) assert.equal(out.endStep, endStep, 'end step');
+    }
+    let worst = 0;
+    let compared = 0;
+    v.state.forEach((want, j) => {
+      if (j * v.record_every > lastStep) return;
+      const got = Array.from(out.states.subarray(4 * j, 4 * j + 4));
+      if (want === null) {
+        assert.ok(got.every(Number.isNaN), `sample ${j} after the end is NaN: ${got}`);
+        return;
+      }
+      const scale = Math.max(1, ...want.map(Math.abs));
+      got.forEach((g, q) => {
+        const d = Math.abs(g - want[q]) / scale;
+        worst = Math.max(worst, d);
+        assert.ok(d <= FEEDBACK_VS_PYTHON, `state[${j}][${q}] ${g} vs ${want[q]}`);
+      });
+      const wt = v.torque[j];
+      if (wt === null) assert.ok(Number.isNaN(out.torques[j]), `torque[${j}] NaN`);
+      else assert.ok(Math.abs(out.torques[j] - wt) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(wt)), `torque[${j}] ${out.torques[j]} vs ${wt}`);
+      compared++;
+    });
+    assert.ok(compared >= 2, 'samples compared');
+    agreement.push([v.name, worst]);
+  });
+}
+
+test('report the agreement', () => {
+  for (const [name, worst] of agreement) console.log(`# ${name}: largest state difference ${worst.toExponential(2)} (relative)`);
+});
+
+test('the page generator: a seed gives the same standard normals, another seed others', () => {
+  const a = new Normal(12345);
+  const b = new Normal(12345);
+  const c = new Normal(12346);
+  const xs = Array.from({ length: 20000 }, () => a.next());
+  assert.deepEqual(Array.from({ length: 20000 }, () => b.next()), xs);
+  assert.notDeepEqual(Array.from({ length: 10 }, () => c.next()), xs.slice(0, 10));
+  const mean = xs.reduce((s, x) => s + x, 0) / xs.length;
+  const variance = xs.reduce((s, x) => s + (x - mean) ** 2, 0) / xs.length;
+  // 20000 draws: the mean's standard error is 0.007, the variance's 0.01
+  assert.ok(Math.abs(mean) < 0.035, `mean ${mean}`);
+  assert.ok(Math.abs(variance - 1) < 0.05, `variance ${variance}`);
+});
