@@ -11,7 +11,7 @@ robots, periods and plants. Imported by gen_web_vectors.py.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from twr.controllers import lfb_reaction as lr
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, design_lfb, lqr_default_weights
 from twr.estimators import MIN_VARIANCE, ComplementaryFilter, KalmanFilter, kalman_design
 from twr.instruments import INSTRUMENT_PRESETS, Instruments
-from twr.params import PRESETS, RobotParams
+from twr.params import PRESETS
 from twr.sensing import SensorModel
 from twr.simulate import simulate
 
@@ -55,6 +55,7 @@ def page_settings() -> dict:
 
 
 def _controller(robot: str, plant: str, kind: str):
+    """The law of a run and its entry (the page configures the same law from it)."""
     p = PRESETS[robot]
     if kind == "lqr":
         q, r = lqr_default_weights(p)  # the page's default weights
@@ -219,7 +220,7 @@ def run_entries() -> list:
             extra["sensor"] = sensor
             draws["noise"] = rows(sensor.noise(1, n_samples)[0])
         else:
-            instruments = replace_seed(INSTRUMENT_PRESETS[PAGE_INSTRUMENTS], SEED)
+            instruments = replace(INSTRUMENT_PRESETS[PAGE_INSTRUMENTS], seed=SEED)
             estimator = ComplementaryFilter() if fb["mode"] == "complementary" else KalmanFilter()
             extra.update(instruments=instruments, estimator=estimator)
             if fb["delay"]:
@@ -264,10 +265,6 @@ def run_entries() -> list:
             }
         )
     return out
-
-
-def replace_seed(instruments: Instruments, seed: int) -> Instruments:
-    return Instruments(instruments.gyro, instruments.accelerometer, instruments.encoder, seed)
 
 
 def kalman_entries(robots: dict) -> list:

@@ -6,6 +6,7 @@ import { createEngine, SIM } from './engine.js';
 import { OUT_OF_RANGE, Simulation } from './sim.js';
 import { derived } from './model.js';
 import { groups as reactionGroups } from './reaction.js';
+import { COMPLEMENTARY, INSTRUMENTS, KALMAN } from './feedback.js';
 import { drawPhase, drawPlots, drawRobot, NAMES } from './draw.js';
 
 const DEG = 180 / Math.PI;
@@ -23,12 +24,17 @@ const GROUPS = [
   { id: 'lfb', title: 'LFB gains', fields: ['theta_tilde', 'k1', 'kv', 'kd', 'kw'] },
   { id: 'lqr', title: 'LQR weights', fields: ['q_speed', 'q_pitch', 'q_rate', 'lqr_r'] },
   { id: 'act', title: 'Actuator and sampling', fields: ['torque_limit', 'control_rate'] },
+  { id: 'sensing', title: 'Feedback', fields: ['feedback', 'noise_x', 'noise_speed', 'noise_pitch', 'noise_rate', 'delay', 'seed'] },
 ];
+
+/** The noise fields, used by the noisy state only. */
+const NOISE_FIELDS = ['noise_x', 'noise_speed', 'noise_pitch', 'noise_rate'];
 
 const CHOICE_TEXT = {
   ctrl: { both: 'LFB and LQR', lfb: 'LFB only', lqr: 'LQR only' },
   preset: { paper: 'paper (Table I)', custom: 'custom' },
   plant: { paper: 'paper (eqs. 1-2 as printed)', reaction: 'reaction (the body feels −T)' },
+  feedback: { exact: 'exact state', noisy: 'noisy state + delay', complementary: 'instruments + complementary', kalman: 'instruments + Kalman' },
   control_rate: { cont: 'continuous', 1000: '1000 Hz', 500: '500 Hz', 200: '200 Hz', 100: '100 Hz', 50: '50 Hz', 20: '20 Hz', 10: '10 Hz' },
 };
 
@@ -256,7 +262,25 @@ function updateDerived() {
   const slow = Math.max(...sc.lqr.eig.map((e) => e.re));
   $('#d-lqr').innerHTML = `K = [${K.map((k) => k.toPrecision(4)).join(', ')}] on (ẋ − ẋref, θ, θ̇), designed on the ${sc.plant} plant's linearisation;
     slowest pole ${slow.toPrecision(3)} s⁻¹`;
+  $('#d-sensing').textContent = feedbackText(sc);
+  for (const name of [...NOISE_FIELDS, 'delay', 'seed']) {
+    const used = name === 'delay' || name === 'seed' ? sc.feedback.mode !== 'exact' : sc.feedback.mode === 'noisy';
+    document.getElementById(`f-${name}`).disabled = !used;
+  }
   $('#d-act').textContent = sc.holdSteps ? `torque held ${sc.holdSteps} ms between updates` : 'law evaluated at every RK4 stage (1 ms step)';
+}
+
+/** What the law sees, in a line: the feedback path and where its numbers come from. */
+function feedbackText(sc) {
+  const fb = sc.feedback;
+  const late = fb.delay ? `, its torque applied ${fb.delay} control period${fb.delay > 1 ? 's' : ''} later (zero torque before)` : '';
+  if (fb.mode === 'exact') return 'the law sees the true state (the library\'s rollout)';
+  if (fb.mode === 'noisy') return `the law sees the true state plus white noise drawn at each control instant (seed ${fb.seed})${late}, as twr simulate --noise --delay`;
+  const filter = fb.mode === 'kalman'
+    ? `the steady-state Kalman filter on the ${sc.plant} plant's linearisation (torque noise ${KALMAN.torque_std} N m)`
+    : `the complementary filter (time constant ${COMPLEMENTARY.time_constant} s, gyro-bias integral${COMPLEMENTARY.compensate ? ', the body\'s acceleration taken out' : ''})`;
+  const imu = `an MPU-6050-class IMU ${INSTRUMENTS.accelerometer.height} m above the axle and ${INSTRUMENTS.encoder.counts_per_rev}-count encoders`;
+  return `the law sees ${filter} reading ${imu} (seed ${fb.seed})${late}, as twr simulate --sensors mpu6050 --estimator ${fb.mode}`;
 }
 
 function buildCards() {

@@ -8,6 +8,7 @@ import { FIELDS, PRESETS, GRAVITY, ROBOT_FIELDS, defaults, inRange, parseQuery, 
 import { designLfb, derived, k1ForThetaTilde, lawShape, omega1LevelOf, slowestRateBound, thetaTilde } from './model.js';
 import * as reaction from './reaction.js';
 import { defaultLqrWeights, lqrGain } from './lqr.js';
+import { INSTRUMENTS, KALMAN, kalmanDesign } from './feedback.js';
 
 /** Physics step of the page, s (the library's default dt). */
 export const DT = 1e-3;
@@ -82,6 +83,20 @@ export function buildScenario(v) {
   const chunkSteps = holdSteps > SAMPLE_STEPS ? holdSteps : SAMPLE_STEPS;
 
   const deg = Math.PI / 180;
+  // The feedback path of the sampled loop (feedback.js): the law sees the exact state, a noisy
+  // one, or the instruments through an estimator.
+  const feedback = {
+    mode: v.feedback ?? 'exact',
+    noiseStd: [v.noise_x ?? 0, v.noise_speed ?? 0, (v.noise_pitch ?? 0) * deg, (v.noise_rate ?? 0) * deg],
+    delay: v.delay ?? 0,
+    seed: v.seed ?? 0,
+  };
+  if (feedback.mode !== 'exact' && !holdSteps) {
+    errors.feedback = `the ${feedback.mode} feedback path reads its sensors at the control instants: choose a control rate other than continuous`;
+  } else if (feedback.mode === 'kalman' && !badGroups) {
+    const design = kalmanDesign(params, holdSteps * DT, INSTRUMENTS, KALMAN.torque_std, plant);
+    if (!design) errors.feedback = 'the Kalman filter has no steady-state gain for this robot and control rate: choose another rate or the complementary filter';
+  }
   const scenario = {
     params,
     plant,
@@ -109,6 +124,7 @@ export function buildScenario(v) {
     fallAngle: FALL_ANGLE,
     x0: [0, 0, v.pitch0 * deg, v.pitch_rate0 * deg],
     speedRef: v.speed_ref,
+    feedback,
     push: v.push,
     pushHeight: PUSH_HEIGHT_L * params.l,
   };

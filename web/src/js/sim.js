@@ -3,6 +3,7 @@
 // here: the unit tests drive it in node against the Python library's trajectories.
 
 import { SIM } from './engine.js';
+import { FeedbackRobot } from './feedback.js';
 import { pushJump, THETA, XDOT } from './model.js';
 import { SETTLE_BAND_DEG } from './scenario.js';
 
@@ -112,7 +113,11 @@ export class Simulation {
     this.pushes = [];
     this.speedRef = sc.speedRef;
     this.runs = sc.controllers.map((name, slot) => {
-      const robot = this.engine.robot(slot);
+      // with a feedback path the page runs the sampled loop itself over the library's law and
+      // RK4 step; both robots read the same noise (the same seed)
+      const fb = sc.feedback;
+      const slotRobot = this.engine.robot(slot);
+      const robot = fb && fb.mode !== 'exact' ? new FeedbackRobot(slotRobot, fb) : slotRobot;
       // the LFB robot runs the law of its plant: the paper's, or the reaction plant's own
       const controller =
         name === 'lfb'

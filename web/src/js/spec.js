@@ -22,6 +22,13 @@ export const ROBOT_FIELDS = ['M', 'm', 'I', 'Ip', 'l', 'r'];
  * period is a whole number of 1 ms physics steps that divides or is a multiple of 10 ms. */
 export const CONTROL_RATES = ['cont', '1000', '500', '200', '100', '50', '20', '10'];
 
+/** The feedback paths of a sampled loop (feedback.js) and what each means. */
+export const FEEDBACK_HELP =
+  'exact: the law sees the true state. noisy: the state plus white noise (the standard deviations below), ' +
+  'its torque applied a delay later (twr simulate --noise --delay). complementary / Kalman: an MPU-6050-class IMU ' +
+  '(gyro bias, bias walk and noise; accelerometer 0.1 m above the axle) and 1920-count encoders read through ' +
+  'the library\'s filter (twr simulate --sensors mpu6050 --estimator). Needs a control rate other than continuous';
+
 export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
 
 /** The plants (twr.plants.PLANTS) and what each means, for the help text of the switch. */
@@ -67,6 +74,13 @@ export const FIELDS = {
   lqr_r: num(null, 0, 1e8, { lowOpen: true, optional: true, unit: '(N m)⁻²', label: 'R', doc: 'LQR weight of the torque (empty: the robot\'s default, Bryson\'s rule on its speed, tilt, rate and torque scales)' }),
   torque_limit: num(null, 0, 1e5, { lowOpen: true, optional: true, unit: 'N m', label: 'torque limit', doc: '|T| ≤ limit (empty: none)' }),
   control_rate: { type: 'choice', def: 'cont', choices: CONTROL_RATES, label: 'control rate' },
+  feedback: { type: 'choice', def: 'exact', choices: ['exact', 'noisy', 'complementary', 'kalman'], label: 'feedback', doc: FEEDBACK_HELP },
+  noise_x: num(0, 0, 10, { unit: 'm', label: 'noise x', doc: 'std of the position noise (noisy state)' }),
+  noise_speed: num(0.02, 0, 10, { unit: 'm/s', label: 'noise ẋ', doc: 'std of the speed noise (noisy state)' }),
+  noise_pitch: num(0.5, 0, 45, { unit: '°', label: 'noise θ', doc: 'std of the pitch noise (noisy state)' }),
+  noise_rate: num(2, 0, 1000, { unit: '°/s', label: 'noise θ̇', doc: 'std of the pitch-rate noise (noisy state)' }),
+  delay: num(0, 0, 100, { integer: true, unit: 'control periods', label: 'delay', doc: 'from measurement to torque (noisy state and instruments; zero torque until the first arrives)' }),
+  seed: num(0, 0, 4294967295, { integer: true, unit: '', label: 'seed', doc: 'of the page\'s noise generator: a link reproduces a run' }),
   pitch0: num(30, -89, 89, { unit: '°', label: 'pitch θ0', doc: 'initial pitch from the upright' }),
   pitch_rate0: num(0, -1000, 1000, { unit: '°/s', label: 'pitch rate θ̇0', doc: 'initial pitch rate' }),
   speed_ref: num(0, -10, 10, { unit: 'm/s', label: 'speed reference', doc: 'desired forward speed' }),
@@ -127,7 +141,7 @@ export function rangeText(name) {
   const f = FIELDS[name];
   const lo = f.lowOpen ? '(' : '[';
   const hi = f.highOpen ? ')' : ']';
-  return `${lo}${fmt(f.low)}, ${fmt(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
+  return `${f.integer ? 'an integer in ' : ''}${lo}${fmt(f.low)}, ${fmt(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
 }
 
 /**
@@ -159,6 +173,7 @@ export function inRange(name, v) {
   const f = FIELDS[name];
   return (
     Number.isFinite(v) &&
+    (!f.integer || Number.isInteger(v)) &&
     (f.lowOpen ? v > f.low : v >= f.low) &&
     (f.highOpen ? v < f.high : v <= f.high)
   );

@@ -47,6 +47,16 @@ const CORPUS = [
   // a small robot whose reaction-plant tilts all lie past 92 degrees: the default 89 is unusable
   ['?plant=reaction&M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04', 'fallback'],
   ['?plant=reaction&M=1.2&m=0.3&I=0.002&Ip=0.01&l=0.08&r=0.04&theta_tilde=95', 'ok'],
+  // the feedback path: its names, ranges, integers, and that it needs a sampled loop
+  ['?feedback=magic', 'field'], ['?feedback=', 'field'], ['?delay=-1', 'field'], ['?delay=1.5', 'field'],
+  ['?delay=101', 'field'], ['?seed=-1', 'field'], ['?seed=abc', 'field'], ['?seed=1e20', 'field'], ['?seed=0.5', 'field'],
+  ['?noise_pitch=-1', 'field'], ['?noise_pitch=1e9', 'field'], ['?noise_speed=NaN', 'field'], ['?noise_x=', 'field'],
+  ['?feedback=kalman', 'fallback'], ['?feedback=noisy&delay=3', 'fallback'],
+  ['?feedback=noisy&control_rate=100&delay=2&seed=42&noise_pitch=1', 'ok'], ['?feedback=kalman&control_rate=200', 'ok'],
+  ['?feedback=complementary&control_rate=10&plant=reaction', 'ok'], ['?feedback=kalman&control_rate=1000&delay=100&seed=4294967295', 'ok'],
+  ['?feedback=kalman&control_rate=10&M=1e4&m=1e4&I=1e3&Ip=1e4&l=100&r=10', 'ok'],
+  ['?feedback=kalman&control_rate=1000&M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3', 'ok'],
+  ['?feedback=noisy&control_rate=10&noise_pitch=45&noise_rate=1000&noise_speed=10&noise_x=10', 'ok'],
 ];
 
 const INTERNAL = /library refused|undefined|null|NaN|Infinity|\[object|Error|stabilising LQR gain for these weights \(is/;
