@@ -7,7 +7,10 @@ import { mkdirSync } from 'node:fs';
 import path from 'node:path';
 import { ARTIFACTS, launch, librarySettleTimes, skipReason, startServer } from './harness.js';
 import { buildScenario, SAMPLE_STEPS, DT } from '../../src/js/scenario.js';
-import { defaults } from '../../src/js/spec.js';
+import { defaults, parseQuery } from '../../src/js/spec.js';
+import { Simulation } from '../../src/js/sim.js';
+import { loadEngine } from '../unit/engine.js';
+import { BROWSER_VS_NODE } from '../unit/tolerances.js';
 
 const reason = skipReason();
 if (reason) {
@@ -216,6 +219,37 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
     assert.deepEqual(page.errors, []);
     await page.close();
   });
+
+  // The feedback path in the browser: the run the page plays is the run of its loop in node
+  // (unit-tested against the library's numpy engine on the library's own noise numbers), to
+  // the rounding of Math.sin & co. (BROWSER_VS_NODE), at the time the page has reached.
+  for (const [what, query, text] of [
+    ['a noisy, delayed run', '?pitch0=10&control_rate=100&feedback=noisy&delay=2&seed=3&play_speed=4', /white noise drawn at each control instant \(seed 3\), its torque applied 2 control periods later/],
+    ['a Kalman run', '?pitch0=10&control_rate=200&feedback=kalman&seed=5&play_speed=4', /steady-state Kalman filter on the paper plant's linearisation .* MPU-6050-class IMU/],
+  ]) {
+    test(`${what} plays in the browser, as the page's loop in node`, async () => {
+      const page = await open(query);
+      assert.equal(await page.inputValue('#f-feedback'), new URLSearchParams(query).get('feedback'));
+      assert.match(await page.textContent('#d-sensing'), text);
+      await page.waitForFunction(() => window.twrPage.time > 5, null, { timeout: 60000 });
+      const shown = await page.evaluate(() => ({ time: window.twrPage.time, runs: window.twrPage.runs() }));
+      const { scenario } = buildScenario(parseQuery(query).values);
+      const sim = new Simulation(await loadEngine(), scenario);
+      sim.advanceTo(shown.time);
+      assert.ok(Math.abs(sim.time - shown.time) < 1e-12, `node reached ${sim.time} s, the page ${shown.time} s`);
+      for (const run of shown.runs) {
+        const mine = sim.runs.find((r) => r.name === run.name);
+        assert.equal(run.running, true, `${run.name} balances`);
+        assert.ok(Math.abs(run.theta - mine.state[2]) <= BROWSER_VS_NODE * Math.max(1, Math.abs(mine.state[2])), `${run.name}: pitch on the page ${run.theta}, in node ${mine.state[2]}`);
+        assert.equal(run.settleTime, mine.settleTime, `${run.name}: back within 1 degree at the same sample`);
+        assert.ok(Math.abs(run.theta) < (3 * Math.PI) / 180, `${run.name} near the upright (${(run.theta * 180) / Math.PI} deg)`);
+      }
+      assert.doesNotMatch(await page.textContent('body'), /NaN|Infinity|undefined/);
+      await page.screenshot({ path: path.join(ARTIFACTS, `web-feedback-${new URLSearchParams(query).get('feedback')}.png`) });
+      assert.deepEqual(page.errors, []);
+      await page.close();
+    });
+  }
 
   test('screenshot of the default scenario (test artefact)', async () => {
     const page = await open('?play_speed=2');

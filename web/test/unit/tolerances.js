@@ -46,3 +46,8 @@ export const FEEDBACK_VS_PYTHON = 1e-9;
  * count changes the rest of the run by a whole count. The test compares a run up to such a
  * reading only, and reports it (none of the vectors' runs has one). */
 export const COUNT_FLIP_MARGIN = 1e-6;
+/** The page's loop in Chromium against the same loop in node (the e2e tests): Math.sin, cos,
+ * atan2 and log are implementation-approximated in ECMAScript, and the two V8 builds may round
+ * them by an ulp differently; the closed loop then grows that as SIM_VS_PYTHON does (measured
+ * 3e-14 relative over 5 s). Relative to max(1, |value|). */
+export const BROWSER_VS_NODE = 1e-9;
