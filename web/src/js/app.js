@@ -264,7 +264,7 @@ function updateDerived() {
     slowest pole ${slow.toPrecision(3)} s⁻¹`;
   $('#d-sensing').textContent = feedbackText(sc);
   for (const name of [...NOISE_FIELDS, 'delay', 'seed']) {
-    const used = name === 'delay' || name === 'seed' ? sc.feedback.mode !== 'exact' : sc.feedback.mode === 'noisy';
+    const used = name === 'delay' ? true : name === 'seed' ? sc.feedback.mode !== 'exact' : sc.feedback.mode === 'noisy';
     document.getElementById(`f-${name}`).disabled = !used;
   }
   $('#d-act').textContent = sc.holdSteps ? `torque held ${sc.holdSteps} ms between updates` : 'law evaluated at every RK4 stage (1 ms step)';
@@ -274,7 +274,7 @@ function updateDerived() {
 function feedbackText(sc) {
   const fb = sc.feedback;
   const late = fb.delay ? `, its torque applied ${fb.delay} control period${fb.delay > 1 ? 's' : ''} later (zero torque before)` : '';
-  if (fb.mode === 'exact') return 'the law sees the true state (the library\'s rollout)';
+  if (fb.mode === 'exact') return fb.delay ? `the law sees the true state${late}` : 'the law sees the true state (the library\'s rollout)';
   if (fb.mode === 'noisy') return `the law sees the true state plus white noise drawn at each control instant (seed ${fb.seed})${late}, as twr simulate --noise --delay`;
   const filter = fb.mode === 'kalman'
     ? `the steady-state Kalman filter on the ${sc.plant} plant's linearisation (torque noise ${KALMAN.torque_std} N m)`

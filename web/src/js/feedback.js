@@ -13,14 +13,20 @@ import { linearise } from './model.js';
 import { solve } from './lqr.js';
 import { SIM } from './engine.js';
 
-/** The page's feedback paths: exact state, noisy state with delay, instruments through an
- * estimator. */
+/** The page's feedback paths: exact state (with a delay, this loop; without, the library's
+ * rollout), noisy state with delay, instruments through an estimator. */
 export const FEEDBACK_MODES = ['exact', 'noisy', 'complementary', 'kalman'];
 
 /** The library's settings of the page's instruments and estimators (generated.js). */
 export const INSTRUMENTS = DEFAULTS.instruments;
 export const COMPLEMENTARY = DEFAULTS.complementary;
 export const KALMAN = DEFAULTS.kalman;
+
+/** Whether a scenario's feedback path needs this loop (anything but the exact state without
+ * delay, which is the library's rollout itself). */
+export function needsLoop(feedback) {
+  return Boolean(feedback) && (feedback.mode !== 'exact' || feedback.delay > 0);
+}
 
 // ------------------------------------------------------------------ the page's noise
 
@@ -337,7 +343,8 @@ export class KalmanRun {
  * same interface as engine.js's Robot (configure, setState, getState, setSpeedRef, advance,
  * inRegion, v1); the slot holds the true state between calls.
  *
- * feedback: {mode ('noisy', 'complementary' or 'kalman'), noiseStd (4, state units),
+ * feedback: {mode ('exact': the true state, with a delay; 'noisy', 'complementary' or
+ * 'kalman'), noiseStd (4, state units),
  * delay (control periods), seed, draws (optional: givenDraws of the library's numbers)}.
  */
 export class FeedbackRobot {
@@ -367,7 +374,7 @@ export class FeedbackRobot {
       } else {
         this.estimator = new ComplementaryRun(COMPLEMENTARY, p.r, period, INSTRUMENTS.accelerometer.height);
       }
-    } else if (fb.mode !== 'noisy') {
+    } else if (fb.mode !== 'noisy' && fb.mode !== 'exact') {
       throw new Error(`unknown feedback path ${fb.mode}`);
     }
     // the delay line, primed with zero torque (twr.sensing.DelayLine)
@@ -422,6 +429,8 @@ export class FeedbackRobot {
       const rates = this.robot.dynamics(before.torque);
       const rd = this.instruments.read(this.x, rates[1], rates[3]);
       sensed = this.estimator.update(rd, before.torque);
+    } else if (fb.mode === 'exact') {
+      sensed = [...this.x];
     } else {
       const d = this.draws.sample();
       const std = fb.noiseStd ?? [0, 0, 0, 0];
@@ -442,6 +451,7 @@ export class FeedbackRobot {
     const { dt, fallAngle } = this.settings;
     let status = SIM.RUNNING;
     let endStep = 0;
+    this.robot.setState(this.x); // the slot may have been used by another simulation since
     const record = (s, withTorque) => {
       if (s % chunkSteps !== 0) return;
       const j = s / chunkSteps;

@@ -93,6 +93,8 @@ export function buildScenario(v) {
   };
   if (feedback.mode !== 'exact' && !holdSteps) {
     errors.feedback = `the ${feedback.mode} feedback path reads its sensors at the control instants: choose a control rate other than continuous`;
+  } else if (feedback.delay > 0 && !holdSteps) {
+    errors.delay = 'a delay counts control periods: choose a control rate other than continuous';
   } else if (feedback.mode === 'kalman' && !badGroups) {
     const design = kalmanDesign(params, holdSteps * DT, INSTRUMENTS, KALMAN.torque_std, plant);
     if (!design) errors.feedback = 'the Kalman filter has no steady-state gain for this robot and control rate: choose another rate or the complementary filter';

@@ -3,7 +3,7 @@
 // here: the unit tests drive it in node against the Python library's trajectories.
 
 import { SIM } from './engine.js';
-import { FeedbackRobot } from './feedback.js';
+import { FeedbackRobot, needsLoop } from './feedback.js';
 import { pushJump, THETA, XDOT } from './model.js';
 import { SETTLE_BAND_DEG } from './scenario.js';
 
@@ -117,7 +117,7 @@ export class Simulation {
       // RK4 step; both robots read the same noise (the same seed)
       const fb = sc.feedback;
       const slotRobot = this.engine.robot(slot);
-      const robot = fb && fb.mode !== 'exact' ? new FeedbackRobot(slotRobot, fb) : slotRobot;
+      const robot = needsLoop(fb) ? new FeedbackRobot(slotRobot, fb) : slotRobot;
       // the LFB robot runs the law of its plant: the paper's, or the reaction plant's own
       const controller =
         name === 'lfb'

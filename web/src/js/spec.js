@@ -24,7 +24,7 @@ export const CONTROL_RATES = ['cont', '1000', '500', '200', '100', '50', '20', '
 
 /** The feedback paths of a sampled loop (feedback.js) and what each means. */
 export const FEEDBACK_HELP =
-  'exact: the law sees the true state. noisy: the state plus white noise (the standard deviations below), ' +
+  'exact: the law sees the true state (with the delay below, if any). noisy: the state plus white noise (the standard deviations below), ' +
   'its torque applied a delay later (twr simulate --noise --delay). complementary / Kalman: an MPU-6050-class IMU ' +
   '(gyro bias, bias walk and noise; accelerometer 0.1 m above the axle) and 1920-count encoders read through ' +
   'the library\'s filter (twr simulate --sensors mpu6050 --estimator). Needs a control rate other than continuous';
@@ -79,7 +79,7 @@ export const FIELDS = {
   noise_speed: num(0.02, 0, 10, { unit: 'm/s', label: 'noise ẋ', doc: 'std of the speed noise (noisy state)' }),
   noise_pitch: num(0.5, 0, 45, { unit: '°', label: 'noise θ', doc: 'std of the pitch noise (noisy state)' }),
   noise_rate: num(2, 0, 1000, { unit: '°/s', label: 'noise θ̇', doc: 'std of the pitch-rate noise (noisy state)' }),
-  delay: num(0, 0, 100, { integer: true, unit: 'control periods', label: 'delay', doc: 'from measurement to torque (noisy state and instruments; zero torque until the first arrives)' }),
+  delay: num(0, 0, 100, { integer: true, unit: 'control periods', label: 'delay', doc: 'from measurement to torque (zero torque until the first arrives; sampled loops)' }),
   seed: num(0, 0, 4294967295, { integer: true, unit: '', label: 'seed', doc: 'of the page\'s noise generator: a link reproduces a run' }),
   pitch0: num(30, -89, 89, { unit: '°', label: 'pitch θ0', doc: 'initial pitch from the upright' }),
   pitch_rate0: num(0, -1000, 1000, { unit: '°/s', label: 'pitch rate θ̇0', doc: 'initial pitch rate' }),

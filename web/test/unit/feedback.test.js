@@ -7,7 +7,9 @@ import assert from 'node:assert/strict';
 import { loadEngine } from './engine.js';
 import { FeedbackRobot, Normal, givenDraws, kalmanDesign, expm } from '../../src/js/feedback.js';
 import { SIM } from '../../src/js/engine.js';
-import { FALL_ANGLE } from '../../src/js/scenario.js';
+import { FALL_ANGLE, buildScenario } from '../../src/js/scenario.js';
+import { defaults } from '../../src/js/spec.js';
+import { Simulation } from '../../src/js/sim.js';
 import { vectors } from './vectors.js';
 import { COUNT_FLIP_MARGIN, EXPM, FEEDBACK_VS_PYTHON, KALMAN_GAIN } from './tolerances.js';
 
@@ -131,4 +133,87 @@ test('the page generator: a seed gives the same standard normals, another seed o
   // 20000 draws: the mean's standard error is 0.007, the variance's 0.01
   assert.ok(Math.abs(mean) < 0.035, `mean ${mean}`);
   assert.ok(Math.abs(variance - 1) < 0.05, `variance ${variance}`);
+});
+
+/** A sampled scenario of the page with a feedback path (theta_tilde 70, 100 Hz, from 10 deg). */
+function pageScenario(extra) {
+  const { ok, errors, scenario } = buildScenario({ ...defaults(), theta_tilde: 70, pitch0: 10, control_rate: '100', ...extra });
+  assert.ok(ok, JSON.stringify(errors));
+  return scenario;
+}
+
+/** The page's Simulation of a scenario with every robot run by the feedback loop on the exact
+ * state without delay (the page itself runs the library's rollout then). */
+function loopSimulation(sc) {
+  const sim = new Simulation(engine, sc);
+  sim.runs.forEach((run, slot) => {
+    run.robot = new FeedbackRobot(engine.robot(slot), { mode: 'exact', delay: 0 });
+    run.robot.configure(settingsOf(sc, run.name));
+    run.robot.setState(sc.x0);
+  });
+  return sim;
+}
+
+test('the loop with the exact state and no delay is the library\'s rollout, bit for bit (both plants, both laws, a torque limit)', () => {
+  for (const plant of ['paper', 'reaction']) {
+    const sc = pageScenario({ plant, theta_tilde: plant === 'paper' ? 70 : 89, pitch0: 25, torque_limit: plant === 'paper' ? 40 : 20, speed_ref: 0.3 });
+    const rollout = new Simulation(engine, sc);
+    rollout.advanceTo(3);
+    const loop = loopSimulation(sc);
+    loop.advanceTo(3);
+    rollout.runs.forEach((a, i) => {
+      const b = loop.runs[i];
+      assert.ok(b.robot instanceof FeedbackRobot && !(a.robot instanceof FeedbackRobot));
+      assert.equal(b.status, a.status);
+      for (const key of ['t', 'x', 'xdot', 'theta', 'thetadot', 'torque', 'saturated']) assert.deepEqual(b[key], a[key], `${plant} ${a.name} ${key}`);
+      assert.ok(a.saturated.includes(1), `${plant} ${a.name} reaches the limit`);
+    });
+  }
+});
+
+function settingsOf(sc, name) {
+  const controller = name === 'lfb' ? { kind: sc.lfb.kind, gains: sc.lfb.gains, guard: sc.lfb.guard } : { kind: 'lqr', K: sc.lqr.K };
+  return {
+    params: sc.params, plant: sc.plant, controller, dt: sc.dt, torqueLimit: sc.torqueLimit,
+    holdSteps: sc.holdSteps, fallAngle: sc.fallAngle, speedRef: sc.speedRef,
+  };
+}
+
+for (const feedback of ['noisy', 'complementary', 'kalman']) {
+  test(`${feedback}: many short advances equal one long one, a reset replays the run, another seed changes it`, () => {
+    const sc = pageScenario({ feedback, delay: 1, seed: 11 });
+    const one = new Simulation(engine, sc);
+    one.advanceTo(2);
+    const many = new Simulation(engine, sc);
+    for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
+    many.advanceTo(2);
+    one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
+    one.reset();
+    one.advanceTo(2);
+    one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+    const other = new Simulation(engine, { ...sc, feedback: { ...sc.feedback, seed: 12 } });
+    other.advanceTo(2);
+    other.runs.forEach((run, i) => assert.notDeepEqual(run.theta, one.runs[i].theta, `${run.name} with another seed`));
+    for (const run of one.runs) assert.equal(run.status, SIM.RUNNING, `${run.name} balances`);
+  });
+}
+
+test('a feedback path or a delay on a continuous loop is refused, naming the field', () => {
+  for (const [extra, field] of [[{ feedback: 'kalman' }, 'feedback'], [{ feedback: 'noisy' }, 'feedback'], [{ delay: 2 }, 'delay']]) {
+    const { ok, errors } = buildScenario({ ...defaults(), ...extra });
+    assert.equal(ok, false);
+    assert.match(errors[field], /choose a control rate other than continuous/);
+  }
+});
+
+test('the exact state with a delay runs the loop; zero torque until the first output arrives', () => {
+  const sc = pageScenario({ delay: 3, pitch0: 10 });
+  const sim = new Simulation(engine, sc);
+  sim.advanceTo(0.1);
+  for (const run of sim.runs) {
+    assert.ok(run.robot instanceof FeedbackRobot);
+    // samples every 10 ms at 100 Hz: the first three periods apply the idle zero torque
+    assert.deepEqual(run.torque.slice(0, 3), [0, 0, 0], run.name);
+    assert.notEqual(run.torque[3], 0, run.name);
+  }
 });

@@ -51,7 +51,7 @@ const CORPUS = [
   ['?feedback=magic', 'field'], ['?feedback=', 'field'], ['?delay=-1', 'field'], ['?delay=1.5', 'field'],
   ['?delay=101', 'field'], ['?seed=-1', 'field'], ['?seed=abc', 'field'], ['?seed=1e20', 'field'], ['?seed=0.5', 'field'],
   ['?noise_pitch=-1', 'field'], ['?noise_pitch=1e9', 'field'], ['?noise_speed=NaN', 'field'], ['?noise_x=', 'field'],
-  ['?feedback=kalman', 'fallback'], ['?feedback=noisy&delay=3', 'fallback'],
+  ['?feedback=kalman', 'fallback'], ['?feedback=noisy&delay=3', 'fallback'], ['?delay=3', 'fallback'], ['?delay=3&control_rate=100', 'ok'],
   ['?feedback=noisy&control_rate=100&delay=2&seed=42&noise_pitch=1', 'ok'], ['?feedback=kalman&control_rate=200', 'ok'],
   ['?feedback=complementary&control_rate=10&plant=reaction', 'ok'], ['?feedback=kalman&control_rate=1000&delay=100&seed=4294967295', 'ok'],
   ['?feedback=kalman&control_rate=10&M=1e4&m=1e4&I=1e3&Ip=1e4&l=100&r=10', 'ok'],
