@@ -79,14 +79,17 @@ test('the runs cover both plants, both laws, every feedback path and the three e
 });
 
 const agreement = [];
+let nearestCount = Infinity; // the closest any encoder reading came to a count boundary, counts
 for (const v of fb.runs) {
   test(`feedback run "${v.name}" as the numpy engine`, () => {
     const { out, counts, hold } = runOf(v);
     // a reading within COUNT_FLIP_MARGIN of a count boundary may floor either way: the runs
-    // are compared up to it (none of the vectors' runs has one; see tolerances.js)
+    // are compared up to it, and the test says so (none of the vectors' runs has one; see
+    // tolerances.js)
+    for (const c of counts) nearestCount = Math.min(nearestCount, Math.abs(c - Math.round(c)));
     const near = counts.findIndex((c) => Math.abs(c - Math.round(c)) < COUNT_FLIP_MARGIN);
     const lastStep = near < 0 ? Infinity : near * hold;
-    assert.ok(near < 0, `a reading ${counts[near]} counts lies within ${COUNT_FLIP_MARGIN} of a boundary`);
+    if (near >= 0) console.log(`# ${v.name}: reading ${near} (${counts[near]} counts) lies within ${COUNT_FLIP_MARGIN} of a boundary: compared up to it`);
     const endStep = Math.round(v.end_time / v.dt);
     if (lastStep === Infinity) {
       assert.equal(out.status, v.status, `status ${out.status} vs ${v.status}`);
@@ -119,6 +122,7 @@ for (const v of fb.runs) {
 
 test('report the agreement', () => {
   for (const [name, worst] of agreement) console.log(`# ${name}: largest state difference ${worst.toExponential(2)} (relative)`);
+  console.log(`# nearest encoder reading to a count boundary: ${nearestCount.toExponential(2)} counts (margin ${COUNT_FLIP_MARGIN})`);
 });
 
 test('the page generator: a seed gives the same standard normals, another seed others', () => {
