@@ -11,7 +11,8 @@ import { FALL_ANGLE, buildScenario } from '../../src/js/scenario.js';
 import { defaults } from '../../src/js/spec.js';
 import { Simulation } from '../../src/js/sim.js';
 import { vectors } from './vectors.js';
-import { COUNT_FLIP_MARGIN, EXPM, FEEDBACK_VS_PYTHON, KALMAN_GAIN } from './tolerances.js';
+import { COUNT_FLIP_MARGIN, EXPM, FEEDBACK_VS_PYTHON, KALMAN_GAIN, RICCATI_RESIDUAL } from './tolerances.js';
+import { solve } from '../../src/js/lqr.js';
 
 const engine = await loadEngine();
 const fb = vectors.feedback;
@@ -41,7 +42,22 @@ for (const e of fb.kalman) {
     // each column of K (one per measurement) on its own scale
     for (let k = 0; k < 3; k++) relClose(d.K.map((r) => r[k]), e.K.map((r) => r[k]), KALMAN_GAIN, `K[:, ${k}]`);
     relClose(d.P, e.P, KALMAN_GAIN, 'P');
+    // and P solves the Riccati equation to rounding: A P A' - A P C' S^-1 C P A' + G Q G' - P
+    const residual = riccatiResidual(d);
+    assert.ok(residual <= RICCATI_RESIDUAL, `residual ${residual} relative to max |P|`);
   });
+}
+
+function riccatiResidual({ A, C, G, Q, R, P }) {
+  const mul = (X, Y) => X.map((row) => Y[0].map((_, j) => row.reduce((s, v, k) => s + v * Y[k][j], 0)));
+  const tr = (X) => X[0].map((_, j) => X.map((row) => row[j]));
+  const APAt = mul(mul(A, P), tr(A));
+  const APCt = mul(mul(A, P), tr(C));
+  const S = mul(mul(C, P), tr(C)).map((row, i) => row.map((v, j) => v + R[i][j]));
+  const gain = solve(S, tr(APCt), 0); // S^-1 C P A'
+  const W = mul(mul(G, Q), tr(G));
+  const F = APAt.map((row, i) => row.map((v, j) => v - mul(APCt, gain)[i][j] + W[i][j] - P[i][j]));
+  return Math.max(...F.flat().map(Math.abs)) / Math.max(...P.flat().map(Math.abs));
 }
 
 test('expm of a rotation generator is the rotation', () => {

@@ -31,10 +31,15 @@ export const LYAPUNOV_SPREAD2 = 1e-15;
  * the matrix's largest entry. */
 export const EXPM = 1e-13;
 /** The steady-state Kalman gain and covariance: the doubling algorithm here, scipy's
- * generalised Schur vectors there; both near machine precision times the condition of the
- * discrete Riccati equation (measurement variances from 1e-8 to 1e-3). Relative to each
- * column's (P: the matrix's) largest entry. */
+ * generalised Schur vectors there. Both solve the Riccati equation to rounding (residuals: 9e-16
+ * here, up to 7e-12 in scipy, relative to max |P|), but with exact instruments (variances of
+ * 1e-8) the equation is ill conditioned and K differs by up to 1e-8 of its column's largest
+ * entry (the small robot, reaction plant, 20 ms). Relative to each column's (P: the matrix's)
+ * largest entry. */
 export const KALMAN_GAIN = 1e-7;
+/** The residual of the page's own Riccati solution, relative to max |P|: a few ulps of the
+ * five-term sums (measured 9e-16). */
+export const RICCATI_RESIDUAL = 1e-13;
 /** A noisy, delayed or estimated run of the page's loop against the numpy engine, fed the
  * same numbers: the law and the RK4 step in C (WebAssembly), the filters in JavaScript, each
  * rounding by an ulp differently from numpy (sin, cos, atan2, the order of the Kalman
