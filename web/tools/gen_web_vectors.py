@@ -97,6 +97,8 @@ def page_defaults() -> dict:
         # the page designs its gains with twr.design.design_lfb (the CLI's --gains designed)
         "gains": "designed",
         "robot": PRESETS["paper"].to_dict(),
+        # the page's robot presets (twr --preset)
+        "presets": {name: PRESETS[name].to_dict() for name in ("paper", "hobby")},
         "singular_guard": DEFAULT_SINGULAR_GUARD,
         "lqr_stable_margin": LQR_STABLE_MARGIN,
         # the feedback path: instruments and estimator settings (feedback_vectors.py)

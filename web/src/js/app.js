@@ -32,7 +32,7 @@ const NOISE_FIELDS = ['noise_x', 'noise_speed', 'noise_pitch', 'noise_rate'];
 
 const CHOICE_TEXT = {
   ctrl: { both: 'LFB and LQR', lfb: 'LFB only', lqr: 'LQR only' },
-  preset: { paper: 'paper (Table I)', custom: 'custom' },
+  preset: { paper: 'paper (Table I)', hobby: 'hobby (1.3 kg, 90 mm wheels)', custom: 'custom' },
   plant: { paper: 'paper (eqs. 1-2 as printed)', reaction: 'reaction (the body feels −T)' },
   feedback: { exact: 'exact state', noisy: 'noisy state + delay', complementary: 'instruments + complementary', kalman: 'instruments + Kalman' },
   control_rate: { cont: 'continuous', 1000: '1000 Hz', 500: '500 Hz', 200: '200 Hz', 100: '100 Hz', 50: '50 Hz', 20: '20 Hz', 10: '10 Hz' },
@@ -167,7 +167,7 @@ function onInput(ev) {
 function setValue(name, value) {
   const base = LIVE.has(name) ? page.values : (page.draft ?? page.values);
   const next = { ...base, [name]: value };
-  if (name === 'preset' && value === 'paper') Object.assign(next, PRESETS.paper);
+  if (name === 'preset' && Object.hasOwn(PRESETS, value)) Object.assign(next, PRESETS[value]);
   if (ROBOT_FIELDS.includes(name)) next.preset = 'custom';
   if (name === 'theta_tilde') next.k1 = null;
   // each plant's LFB design has its own default tilt (the library's)

@@ -31,8 +31,9 @@ export const PUSH_HEIGHT_L = 2;
  */
 export function buildScenario(v) {
   const errors = {};
-  const params = v.preset === 'paper' ? { ...PRESETS.paper } : { g: GRAVITY };
-  if (v.preset !== 'paper') for (const k of ROBOT_FIELDS) params[k] = v[k];
+  const preset = Object.hasOwn(PRESETS, v.preset);
+  const params = preset ? { ...PRESETS[v.preset] } : { g: GRAVITY };
+  if (!preset) for (const k of ROBOT_FIELDS) params[k] = v[k];
   const d = derived(params);
 
   const badGroups = derivedProblems(d);

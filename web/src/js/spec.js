@@ -7,9 +7,11 @@
 import { DEFAULTS } from './generated.js';
 import { thetaTildeRangeDeg } from './reaction.js';
 
-/** Table I of the paper (twr.params.PRESETS["paper"]), SI units. */
+/** The robot presets of the page (twr.params.PRESETS, `twr --preset`), SI units: Table I of
+ * the paper, and the hobby-class robot of docs/hardware.md. */
 export const PRESETS = {
-  paper: { ...DEFAULTS.robot },
+  paper: { ...DEFAULTS.presets.paper },
+  hobby: { ...DEFAULTS.presets.hobby },
 };
 
 /** Gravitational acceleration of every robot of the page, m/s^2 (the paper's value). */
@@ -53,7 +55,7 @@ const num = (def, low, high, extra = {}) => ({
  * optional: true when empty means "not set" (a derived value is used then).
  */
 export const FIELDS = {
-  preset: { type: 'choice', def: 'paper', choices: ['paper', 'custom'], label: 'robot' },
+  preset: { type: 'choice', def: 'paper', choices: ['paper', 'hobby', 'custom'], label: 'robot' },
   plant: { type: 'choice', def: DEFAULTS.plant, choices: PLANTS, label: 'plant', doc: PLANT_HELP },
   M: num(PRESETS.paper.M, 1e-3, 1e4, { lowOpen: true, unit: 'kg', label: 'M', doc: 'body mass' }),
   m: num(PRESETS.paper.m, 1e-4, 1e4, { lowOpen: true, unit: 'kg', label: 'm', doc: 'mass of both wheels' }),
@@ -232,7 +234,7 @@ export function parseQuery(search) {
     if (ROBOT_FIELDS.includes(key)) robotGiven = true;
   }
   if (values.preset === 'paper' && !params.has('preset') && robotGiven) values.preset = 'custom';
-  if (values.preset === 'paper') Object.assign(values, robotOf(PRESETS.paper));
+  if (Object.hasOwn(PRESETS, values.preset)) Object.assign(values, robotOf(PRESETS[values.preset]));
   if (params.has('theta_tilde') && values.theta_tilde !== PLANT_THETA_TILDE[values.plant]) {
     const problem = thetaTildeProblem(values.plant, { ...robotOf(values), g: GRAVITY }, values.theta_tilde);
     if (problem) {
@@ -252,7 +254,7 @@ export function toQuery(values) {
   // the tilt is compared with its plant's default, the plant with the page's
   const d = { ...defaults(values.plant), plant: FIELDS.plant.def };
   const params = new URLSearchParams();
-  const custom = values.preset !== 'paper';
+  const custom = values.preset === 'custom';
   for (const name of FIELD_NAMES) {
     if (ROBOT_FIELDS.includes(name)) {
       if (custom) params.set(name, formatValue(name, values[name]));

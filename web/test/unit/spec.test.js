@@ -18,8 +18,9 @@ test('robot fields have the ranges and units of twr.params.RobotParams.field_spe
   }
 });
 
-test('the paper preset is Table I as in twr.params.PRESETS', () => {
+test('the presets are twr.params.PRESETS: Table I and the hobby robot', () => {
   assert.deepEqual(PRESETS.paper, robot('paper').params);
+  assert.deepEqual(PRESETS.hobby, vectors.feedback.runs.find((r) => r.name.includes('hobby')).robot);
 });
 
 test('validation refuses out-of-range, non-numeric and non-finite text, naming the range', () => {
