@@ -29,7 +29,7 @@ export const FEEDBACK_HELP =
   'exact: the law sees the true state (with the delay below, if any). noisy: the state plus white noise (the standard deviations below), ' +
   'its torque applied a delay later (twr simulate --noise --delay). complementary / Kalman: an MPU-6050-class IMU ' +
   '(gyro bias, bias walk and noise; accelerometer 0.1 m above the axle) and 1920-count encoders read through ' +
-  'the library\'s filter (twr simulate --sensors mpu6050 --estimator). Needs a control rate other than continuous';
+  'the library\'s filter (twr simulate --sensors mpu6050 --estimator). All but the exact state need a control rate other than continuous';
 
 export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
 
@@ -143,7 +143,8 @@ export function rangeText(name) {
   const f = FIELDS[name];
   const lo = f.lowOpen ? '(' : '[';
   const hi = f.highOpen ? ')' : ']';
-  return `${f.integer ? 'an integer in ' : ''}${lo}${fmt(f.low)}, ${fmt(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
+  const show = f.integer ? String : fmt;
+  return `${f.integer ? 'an integer in ' : ''}${lo}${show(f.low)}, ${show(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
 }
 
 /**
