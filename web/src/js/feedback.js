@@ -102,11 +102,13 @@ export function seededDraws(seed) {
   };
 }
 
-/** The same interface over the library's numbers (the tests): noise (n x 4, already times the
- * standard deviations) or instrument draws ({spread, draws: n x 4}). */
-export function givenDraws({ spread = 0, draws }) {
+/** The same interface over the library's numbers (the tests): the noise of
+ * SensorModel.noise ({draws: n x 4, scaled: true}, already times the standard deviations) or
+ * the draws of an InstrumentRun ({spread, draws: n x 4}). */
+export function givenDraws({ spread = 0, draws, scaled = false }) {
   let j = 0;
   return {
+    scaled,
     spread: () => spread,
     sample: () => {
       if (j >= draws.length) throw new Error(`the given draws end after ${draws.length} control instants`);
@@ -385,7 +387,6 @@ export class FeedbackRobot {
     this.controlledAt = -1; // the last step whose control instant has been processed
     this.status = SIM.RUNNING;
     this.x = [0, 0, 0, 0];
-    this.seen = []; // what the law saw at each control instant (the tests)
   }
 
   setState(state) {
@@ -434,10 +435,10 @@ export class FeedbackRobot {
     } else {
       const d = this.draws.sample();
       const std = fb.noiseStd ?? [0, 0, 0, 0];
-      // the library's numbers come times their standard deviation already
-      sensed = this.x.map((v, q) => v + (fb.draws ? d[q] : d[q] * std[q]));
+      // SensorModel.noise: the standard normals times the standard deviations
+      const noise = this.draws.scaled ? d : d.map((z, q) => z * std[q]);
+      sensed = this.x.map((v, q) => v + noise[q]);
     }
-    if (fb.draws) this.seen.push(sensed); // the tests' runs only: a page run is endless
     this.queue.push(this.control(sensed));
     this.held = this.queue.shift();
   }

@@ -70,7 +70,7 @@ test('expm of a rotation generator is the rotation', () => {
  * and the encoder counts it read. */
 function runOf(v) {
   const f = v.feedback;
-  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise }) : givenDraws({ spread: f.spread, draws: f.draws });
+  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise, scaled: true }) : givenDraws({ spread: f.spread, draws: f.draws });
   const robot = new FeedbackRobot(engine.robot(0), { mode: f.mode, noiseStd: f.noise_std, delay: f.delay, draws });
   const c = v.controller;
   const controller = c.kind === 'lqr' ? { kind: 'lqr', K: c.K } : { kind: c.kind, gains: c.gains, guard: c.guard };
