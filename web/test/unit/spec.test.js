@@ -49,7 +49,15 @@ test('the URL holds the whole state: a query round-trips and defaults give an em
   assert.deepEqual(back.values, v);
   const custom = { ...defaults(), preset: 'custom', M: 10, l: 0.5 };
   assert.deepEqual(parseQuery(toQuery(custom)).values, custom);
+  // the feedback path and the hobby preset (whose robot fields are not written)
+  const hobby = { ...defaults(), preset: 'hobby', ...robotFields(PRESETS.hobby), control_rate: '200', feedback: 'noisy',
+    noise_x: 0.1, noise_speed: 0, noise_pitch: 1.5, noise_rate: 3, delay: 4, seed: 4294967295 };
+  const hq = toQuery(hobby);
+  assert.doesNotMatch(hq, /M=/);
+  assert.deepEqual(parseQuery(`?${hq}`).values, hobby);
 });
+
+const robotFields = (p) => Object.fromEntries(ROBOT_FIELDS.map((k) => [k, p[k]]));
 
 test('a robot field in the URL makes the robot custom; bad URL values are reported, not used', () => {
   const { values, warnings } = parseQuery('?M=20&pitch0=200&bogus=1&lqr_q=1,2');
