@@ -26,10 +26,11 @@ IMU = replace(INSTRUMENT_PRESETS["mpu6050"], seed=1)
 STARTS = [[0.0, 0.0, math.radians(p), 0.0] for p in (2.0, 5.0, 10.0, 20.0)]
 
 
-def test_the_kalman_gain_is_python_controls_dlqe():
+@pytest.mark.parametrize("plant", ["paper", "reaction"])
+def test_the_kalman_gain_is_python_controls_dlqe(plant):
     """dlqe gives the predictor gain L = A P C' (C P C' + R)^-1 with the prior covariance P;
     the filter's gain K = P C' (C P C' + R)^-1 is its measurement update, so L = A K."""
-    d = kalman_design(HOBBY, PERIOD, IMU, torque_std=0.1)
+    d = kalman_design(HOBBY, PERIOD, IMU, torque_std=0.1, plant=plant)
     L, P, _ = control.dlqe(d["A"], d["G"], d["C"], d["Q"], d["R"])
     scale = np.max(np.abs(P))
     np.testing.assert_allclose(d["P"], P, rtol=0, atol=RICCATI_RESIDUAL * scale)
@@ -139,8 +140,13 @@ def test_bad_feedback_paths_are_refused(change, words):
 
 def test_other_engines_refuse_the_estimator():
     run = {**LOOP, "initial_state": STARTS[0], "t_final": 0.1}
-    with pytest.raises(ValueError, match="engine='c' has no instruments or estimators"):
-        simulate(**run, engine="c")
+
+    class OwnFilter(KalmanFilter):
+        pass
+
+    with pytest.raises(ValueError, match="engine='c' implements the estimators .* got OwnFilter"):
+        simulate(**{**run, "estimator": OwnFilter()}, engine="c")
+    assert simulate(**{**run, "estimator": OwnFilter()}).meta["engine"] == "numpy"
     with pytest.raises(ValueError, match="estimator run with method='rk4' only"):
         simulate(**run, method="reference")
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
-from tolerances import TRIPLE_ROOT
+from tolerances import SAME_FORMULA, TRIPLE_ROOT
 from twr.experiments import ORDER, cache_key, get, load_scenario, run_experiment
 
 EXPECTED = {
@@ -24,6 +24,7 @@ EXPECTED = {
     "N": ["max_tolerated_delay_ms", "noise", "delay_ms"],
     "M": ["starts_deg", "85", "86", "28", "lfb_reaction_gains"],
     "F": ["mu", "engines", "paper_starts", "bound_reaction_largest_start_deg"],
+    "H": ["plant", "supply_voltages_V", "motor_view", "estimators", "stall_current_A"],
 }
 
 
@@ -185,3 +186,25 @@ def test_f_search_from_a_guess_gives_the_bisections_answer_in_fewer_runs():
             assert largest_start(recovers, 88.0, 6, guess) == want, (threshold, guess)
             if guess == threshold:
                 assert len(calls) <= 3 < bisection_runs
+
+
+def test_the_hobby_robot_recovers_more_with_more_volts_within_its_current(results):
+    """H, through the motors: a larger supply voltage never recovers less (the same law, a
+    wider torque-speed envelope), no motor's current exceeds min(V/R, limit) (the driver's
+    clip; the motor model computes it), the motors never beat ideal torque for an LFB design
+    (whose singularity bounds it), and the Kalman filter keeps every start upright."""
+    m = results[1]["H"].metrics
+    assert m["plant"] == "reaction"
+    volts = m["supply_voltages_V"]
+    assert volts == sorted(volts) and len(volts) >= 2
+    for key, row in m["motor_view"].items():
+        tilts = row["largest_tilt_deg"]
+        assert tilts == sorted(tilts), key
+        assert tilts[-1] > 0, key
+        for cur, stall in zip(row["worst_current_A"], m["stall_current_A"], strict=True):
+            assert not cur > stall * (1 + SAME_FORMULA), key
+            assert stall <= m["current_limit_A"]
+        if key.startswith("lfb_"):
+            certified = m["gains"][key]["theta_tilde_deg"]
+            assert max(tilts) <= row["ideal_largest_tilt_deg"] < certified, key
+    assert all(m["estimators"]["kalman"]["recovered"])

@@ -49,8 +49,8 @@ CHOICES = (
         "Every reproduction of the paper runs on its plant, eqs. 1-2 as printed (`plant = "
         '"paper"` in each scenario file): the wheel torque does not act on the body. On a '
         "real robot the motor pushes back on the body (the reaction plant, "
-        "docs/reaction-plant.md); experiments M and F run both plants, and `twr simulate "
-        "--plant reaction` runs it.",
+        "docs/reaction-plant.md); experiments M and F run both plants, H (the hobby robot) "
+        "runs the reaction plant, and `twr simulate --plant reaction` runs it.",
     ),
     (
         "Speed reference (E1)",
@@ -163,7 +163,7 @@ def _section_links(name: str, scenario: dict) -> list[tuple[str, str]]:
     """(label, link) pairs that open the experiment's start in the page, with the LFB gains
     written out (so that both gain sets of the report can be shown) and the baseline LQR."""
     if scenario.get("robot", {}).get("plant") != "paper":
-        return []  # the page runs the paper's plant only; M and F run both plants
+        return []  # the page runs the paper's plant only; M and F run both plants, H reaction
     run = scenario.get("run", {})
     params = preset(scenario.get("robot", {}).get("preset", "paper"))
     tt = math.radians(
