@@ -28,9 +28,6 @@ from twr.simulate import simulate
 PAGE_INSTRUMENTS = "mpu6050"
 #: The page's certified tilt on the paper plant for these runs, degrees.
 PAPER_TILT_DEG = 70.0
-#: The reaction law's singularity for these runs, degrees: the library's default on the paper
-#: robot; the hobby robot's k1 > 1 needs more than 96.3 degrees.
-REACTION_TILT_DEG = {"paper": DEFAULT_REACTION_THETA_TILDE_DEG, "hobby": 100.0}
 #: Kalman designs checked: periods (s) on each robot and plant.
 KALMAN_PERIODS = (1e-3, 5e-3, 2e-2)
 
@@ -62,7 +59,7 @@ def _controller(robot: str, plant: str, kind: str):
         ctrl = LQRController.lqr(p, q=q, r=r, plant=plant)
         return ctrl, {"kind": "lqr", "K": floats(ctrl.K)}
     if plant == "reaction":
-        g = lr.design_lfb_reaction(p, math.radians(REACTION_TILT_DEG[robot]))
+        g = lr.design_lfb_reaction(p, math.radians(DEFAULT_REACTION_THETA_TILDE_DEG))
         ctrl, name = lr.LFBReactionController(p, g), "lfb_reaction"
     else:
         ctrl, name = LFBController(p, design_lfb(p, math.radians(PAPER_TILT_DEG))), "lfb"

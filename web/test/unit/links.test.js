@@ -57,7 +57,7 @@ const CORPUS = [
   ['?feedback=complementary&control_rate=10&plant=reaction', 'ok'], ['?feedback=kalman&control_rate=1000&delay=100&seed=4294967295', 'ok'],
   ['?feedback=kalman&control_rate=10&M=1e4&m=1e4&I=1e3&Ip=1e4&l=100&r=10', 'ok'],
   ['?feedback=kalman&control_rate=1000&M=1.01e-3&m=1e-3&I=1e-9&Ip=1e-9&l=1.01e-3&r=1.01e-3', 'ok'],
-  ['?preset=hobby', 'ok'], ['?preset=hobby&control_rate=200&feedback=kalman&pitch0=10', 'ok'], ['?preset=hobby&plant=reaction', 'fallback'],
+  ['?preset=hobby', 'ok'], ['?preset=hobby&control_rate=200&feedback=kalman&pitch0=10', 'ok'], ['?preset=hobby&plant=reaction', 'ok'],
   ['?preset=hobby&plant=reaction&theta_tilde=100&control_rate=200&feedback=complementary', 'ok'], ['?preset=hobby&M=2', 'ok'],
   ['?feedback=noisy&control_rate=10&noise_pitch=45&noise_rate=1000&noise_speed=10&noise_x=10', 'ok'],
 ];
