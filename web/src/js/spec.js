@@ -7,9 +7,11 @@
 import { DEFAULTS } from './generated.js';
 import { thetaTildeRangeDeg } from './reaction.js';
 
-/** Table I of the paper (twr.params.PRESETS["paper"]), SI units. */
+/** The robot presets of the page (twr.params.PRESETS, `twr --preset`), SI units: Table I of
+ * the paper, and the hobby-class robot of docs/hardware.md. */
 export const PRESETS = {
-  paper: { ...DEFAULTS.robot },
+  paper: { ...DEFAULTS.presets.paper },
+  hobby: { ...DEFAULTS.presets.hobby },
 };
 
 /** Gravitational acceleration of every robot of the page, m/s^2 (the paper's value). */
@@ -21,6 +23,13 @@ export const ROBOT_FIELDS = ['M', 'm', 'I', 'Ip', 'l', 'r'];
 /** Control rates the page offers (Hz; 'cont' evaluates the law at every RK4 stage). Each
  * period is a whole number of 1 ms physics steps that divides or is a multiple of 10 ms. */
 export const CONTROL_RATES = ['cont', '1000', '500', '200', '100', '50', '20', '10'];
+
+/** The feedback paths of a sampled loop (feedback.js) and what each means. */
+export const FEEDBACK_HELP =
+  'exact: the law sees the true state (with the delay below, if any). noisy: the state plus white noise (the standard deviations below), ' +
+  'its torque applied a delay later (twr simulate --noise --delay). complementary / Kalman: an MPU-6050-class IMU ' +
+  '(gyro bias, bias walk and noise; accelerometer 0.1 m above the axle) and 1920-count encoders read through ' +
+  'the library\'s filter (twr simulate --sensors mpu6050 --estimator). All but the exact state need a control rate other than continuous';
 
 export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
 
@@ -46,7 +55,7 @@ const num = (def, low, high, extra = {}) => ({
  * optional: true when empty means "not set" (a derived value is used then).
  */
 export const FIELDS = {
-  preset: { type: 'choice', def: 'paper', choices: ['paper', 'custom'], label: 'robot' },
+  preset: { type: 'choice', def: 'paper', choices: ['paper', 'hobby', 'custom'], label: 'robot' },
   plant: { type: 'choice', def: DEFAULTS.plant, choices: PLANTS, label: 'plant', doc: PLANT_HELP },
   M: num(PRESETS.paper.M, 1e-3, 1e4, { lowOpen: true, unit: 'kg', label: 'M', doc: 'body mass' }),
   m: num(PRESETS.paper.m, 1e-4, 1e4, { lowOpen: true, unit: 'kg', label: 'm', doc: 'mass of both wheels' }),
@@ -67,6 +76,13 @@ export const FIELDS = {
   lqr_r: num(null, 0, 1e8, { lowOpen: true, optional: true, unit: '(N m)⁻²', label: 'R', doc: 'LQR weight of the torque (empty: the robot\'s default, Bryson\'s rule on its speed, tilt, rate and torque scales)' }),
   torque_limit: num(null, 0, 1e5, { lowOpen: true, optional: true, unit: 'N m', label: 'torque limit', doc: '|T| ≤ limit (empty: none)' }),
   control_rate: { type: 'choice', def: 'cont', choices: CONTROL_RATES, label: 'control rate' },
+  feedback: { type: 'choice', def: 'exact', choices: ['exact', 'noisy', 'complementary', 'kalman'], label: 'feedback', doc: FEEDBACK_HELP },
+  noise_x: num(0, 0, 10, { unit: 'm', label: 'noise x', doc: 'std of the position noise (noisy state)' }),
+  noise_speed: num(0.02, 0, 10, { unit: 'm/s', label: 'noise ẋ', doc: 'std of the speed noise (noisy state)' }),
+  noise_pitch: num(0.5, 0, 45, { unit: '°', label: 'noise θ', doc: 'std of the pitch noise (noisy state)' }),
+  noise_rate: num(2, 0, 1000, { unit: '°/s', label: 'noise θ̇', doc: 'std of the pitch-rate noise (noisy state)' }),
+  delay: num(0, 0, 100, { integer: true, unit: 'control periods', label: 'delay', doc: 'from measurement to torque (zero torque until the first arrives; sampled loops)' }),
+  seed: num(0, 0, 4294967295, { integer: true, unit: '', label: 'seed', doc: 'of the page\'s noise generator: a link reproduces a run' }),
   pitch0: num(30, -89, 89, { unit: '°', label: 'pitch θ0', doc: 'initial pitch from the upright' }),
   pitch_rate0: num(0, -1000, 1000, { unit: '°/s', label: 'pitch rate θ̇0', doc: 'initial pitch rate' }),
   speed_ref: num(0, -10, 10, { unit: 'm/s', label: 'speed reference', doc: 'desired forward speed' }),
@@ -129,7 +145,8 @@ export function rangeText(name) {
   const f = FIELDS[name];
   const lo = f.lowOpen ? '(' : '[';
   const hi = f.highOpen ? ')' : ']';
-  return `${lo}${fmt(f.low)}, ${fmt(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
+  const show = f.integer ? String : fmt;
+  return `${f.integer ? 'an integer in ' : ''}${lo}${show(f.low)}, ${show(f.high)}${hi}${f.unit ? ` ${f.unit}` : ''}`;
 }
 
 /**
@@ -161,6 +178,7 @@ export function inRange(name, v) {
   const f = FIELDS[name];
   return (
     Number.isFinite(v) &&
+    (!f.integer || Number.isInteger(v)) &&
     (f.lowOpen ? v > f.low : v >= f.low) &&
     (f.highOpen ? v < f.high : v <= f.high)
   );
@@ -219,7 +237,7 @@ export function parseQuery(search) {
     if (ROBOT_FIELDS.includes(key)) robotGiven = true;
   }
   if (values.preset === 'paper' && !params.has('preset') && robotGiven) values.preset = 'custom';
-  if (values.preset === 'paper') Object.assign(values, robotOf(PRESETS.paper));
+  if (Object.hasOwn(PRESETS, values.preset)) Object.assign(values, robotOf(PRESETS[values.preset]));
   if (params.has('theta_tilde') && values.theta_tilde !== PLANT_THETA_TILDE[values.plant]) {
     const problem = thetaTildeProblem(values.plant, { ...robotOf(values), g: GRAVITY }, values.theta_tilde);
     if (problem) {
@@ -239,7 +257,7 @@ export function toQuery(values) {
   // the tilt is compared with its plant's default, the plant with the page's
   const d = { ...defaults(values.plant), plant: FIELDS.plant.def };
   const params = new URLSearchParams();
-  const custom = values.preset !== 'paper';
+  const custom = values.preset === 'custom';
   for (const name of FIELD_NAMES) {
     if (ROBOT_FIELDS.includes(name)) {
       if (custom) params.set(name, formatValue(name, values[name]));
