@@ -46,7 +46,8 @@ ENGINES = ("c", "c-exact", "numpy", "scipy", "scipy-tight", "control", "scalar-c
 NOTE = (
     "Note: the machine's cores may be shared with other work, so rates vary between runs "
     "(the load average above tells how busy it was); the fast and exact kernels run in "
-    "alternate order (A B, B A, ...) and their ratio is the median of the rounds' ratios; "
+    "alternate order (A B, B A, ...) and their ratio is the median of the rounds' ratios, and "
+    "so do 2 threads against 1; "
     "the callgrind counts do not depend on load at all. The scalar baseline calls the "
     "library's out-of-line law and plant per stage, with the same polynomial sin/cos; the "
     "exact batch kernel (today's, bit for bit the scalar loop) gains from 8 SIMD lanes and "
@@ -183,14 +184,14 @@ def _dev_cell(dev: dict, engine: str) -> str:
 
 
 def _alternate(engines, n, runs):
-    """Median figures of two engines run alternately (one thread each, in the order A B, B A,
+    """Median figures of two (engine, threads) setups run alternately (in the order A B, B A,
     A B, ... so that a load that rises or falls during the rounds hits both alike), and the
     median over the rounds of the rate of the first divided by that of the second: the
     side-by-side ratio, less sensitive to the machine's load than a ratio of medians."""
     results = {e: [] for e in engines}
     for i in range(runs):
         for e in engines if i % 2 == 0 else engines[::-1]:
-            results[e].append(run_roa(e, n))
+            results[e].append(run_roa(e[0], n, threads=e[1]))
     out = []
     for e in engines:
         rates = [r["state_steps_per_s"] for r in results[e]]
@@ -236,7 +237,7 @@ def bench_all(quick: bool = False) -> str:
     plan = {
         "c1": ("c", n_c, 1, 3),
         "exact": ("c-exact", n_c, 1, 5),
-        "c2": ("c", n_c, 2, 3),
+        "c2": ("c", n_c, 2, 5),
         "scalar": ("scalar-c", n_scalar, 1, 3),
         "numpy": ("numpy", n_numpy, 1, 3),
         "scipy": ("scipy", n_scipy, 1, 1),
@@ -252,7 +253,10 @@ def bench_all(quick: bool = False) -> str:
             flush=True,
         )
         if key == "exact":  # alternate with the fast kernel: the same load for both
-            (rows["c1"], rows[key]), fast_vs_exact = _alternate(("c", "c-exact"), n, runs)
+            pair = (("c", 1), ("c-exact", 1))
+            (rows["c1"], rows[key]), fast_vs_exact = _alternate(pair, n, runs)
+        elif key == "c2":  # 2 threads alternate with 1 thread, likewise
+            (rows[key], _), two_vs_one = _alternate((("c", 2), ("c", 1)), n, runs)
         elif key != "c1":
             rows[key] = _median_runs(engine, n, threads, runs=runs)
     print(
@@ -327,7 +331,7 @@ def bench_all(quick: bool = False) -> str:
         ("libtwr batch / scalar C loop (1 core)", r["c1"] / r["scalar"], 5.0),
         ("libtwr batch / numpy batch", r["c1"] / r["numpy"], 15.0),
         ("libtwr batch / solve_ivp at equal accuracy", r["c1"] / r["scipy_tight"], 300.0),
-        ("2 threads / 1 thread", r["c2"] / r["c1"], 1.8),
+        ("2 threads / 1 thread (same run; median of the rounds' ratios)", two_vs_one, 1.8),
     ]
     lines += ["", "| target | measured | target | met |", "| --- | ---: | ---: | :---: |"]
     for label, value, target in checks:
@@ -375,6 +379,7 @@ def bench_all(quick: bool = False) -> str:
             {
                 "rates": rows,
                 "fast_vs_exact_median_round_ratio": fast_vs_exact,
+                "two_vs_one_thread_median_round_ratio": two_vs_one,
                 "long_trajectory_ns_per_step": long_ns,
                 "laws_ns": laws,
                 "m4": m4,
