@@ -238,3 +238,25 @@ def test_every_claim_rule_follows_its_metrics_both_ways(report):
                 mutate(m)
             got = {c["id"]: c["verdict"] for c in judge_all(m)}[claim_id]
             assert got == verdict, (claim_id, verdict, got)
+
+
+def test_the_reports_page_links_use_the_pages_settings_and_m_opens_the_reaction_plant():
+    """Every parameter a report link may carry is a setting of the page (web/src/js/spec.js
+    FIELDS, or an alias its parseQuery reads), and M's section opens the reaction plant from
+    each of its starts."""
+    import tomllib
+    from pathlib import Path
+
+    from twr.report import WEB_PARAMETERS, _section_links
+
+    root = Path(__file__).resolve().parents[1]
+    spec = (root / "web" / "src" / "js" / "spec.js").read_text()
+    fields = set(re.findall(r"^  (\w+): (?:num\(|\{ type:)", spec, re.M))
+    fields |= set(re.findall(r"key === '(\w+)'", spec))  # parseQuery's aliases (lqr_q)
+    assert set(WEB_PARAMETERS) <= fields, set(WEB_PARAMETERS) - fields
+    scenario = tomllib.loads(
+        (root / "src" / "twr" / "experiments" / "scenarios" / "M.toml").read_text()
+    )
+    links = _section_links("M", scenario)
+    assert len(links) == len(scenario["run"]["pitch0_deg"]) == 3
+    assert all("plant=reaction" in url and "pitch0=" in url for _, url in links)

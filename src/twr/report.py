@@ -108,6 +108,7 @@ WEB_PARAMETERS = {
     "lqr_q": "LQR Q diagonal on (speed error, pitch, pitch rate)",
     "lqr_r": "LQR torque weight R, (N m)^-2",
     "torque_limit": "wheel torque limit, N m (absent: none)",
+    "plant": "plant: paper (eqs. 1-2) or reaction (the body feels -T)",
 }
 
 
@@ -162,8 +163,17 @@ def _flat(d: dict, prefix: str = "") -> list[tuple[str, str]]:
 def _section_links(name: str, scenario: dict) -> list[tuple[str, str]]:
     """(label, link) pairs that open the experiment's start in the page, with the LFB gains
     written out (so that both gain sets of the report can be shown) and the baseline LQR."""
-    if scenario.get("robot", {}).get("plant") != "paper":
-        return []  # the page runs the paper's plant only; M and F run both plants, H reaction
+    plant = scenario.get("robot", {}).get("plant")
+    if name == "M":  # both plants: the page's reaction plant from the paper's starts
+        return [
+            (
+                f"{start:g}° on the reaction plant: the re-derived LFB vs that plant's LQR",
+                web_link(ctrl="both", plant="reaction", pitch0=float(start)),
+            )
+            for start in scenario.get("run", {}).get("pitch0_deg", ())
+        ]
+    if plant != "paper":
+        return []  # F's friction and H's motors are not on the page, H reaction
     run = scenario.get("run", {})
     params = preset(scenario.get("robot", {}).get("preset", "paper"))
     tt = math.radians(
