@@ -4,8 +4,10 @@ from the Python library: short sampled runs of the numpy engine with a noisy, de
 complementary or the Kalman filter (:mod:`twr.instruments`, :mod:`twr.estimators`), on both
 plants, with the LFB law and the LQR, together with the numbers their generators drew (the
 noise of ``SensorModel.noise``, the draws of ``InstrumentRun``), so that the page's loop can be
-fed the same numbers; and the Kalman gain of :func:`twr.estimators.kalman_design` on a few
-robots, periods and plants. Imported by gen_web_vectors.py.
+fed the same numbers; the same through the hobby robot's motors (:mod:`twr.motor`, the preset
+and the preset with a winding inductance, with the exact state, noise or an estimator); and the
+Kalman gain of :func:`twr.estimators.kalman_design` on a few robots, periods and plants (with
+and without the motor). Imported by gen_web_vectors.py.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from twr.controllers import lfb_reaction as lr
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, design_lfb, lqr_default_weights
 from twr.estimators import MIN_VARIANCE, ComplementaryFilter, KalmanFilter, kalman_design
 from twr.instruments import INSTRUMENT_PRESETS, Instruments
+from twr.motor import MOTOR_PRESETS, PRESET_MOTORS
 from twr.params import PRESETS
 from twr.sensing import SensorModel
 from twr.simulate import simulate
@@ -30,6 +33,12 @@ PAGE_INSTRUMENTS = "mpu6050"
 PAPER_TILT_DEG = 70.0
 #: Kalman designs checked: periods (s) on each robot and plant.
 KALMAN_PERIODS = (1e-3, 5e-3, 2e-2)
+#: The page's motor: the hobby robot's (twr.motor.PRESET_MOTORS["hobby"]).
+HOBBY_MOTOR = PRESET_MOTORS["hobby"]
+#: The same with a winding inductance (the datasheet gives none): L / R = 0.5 ms, half a step.
+INDUCTIVE_MOTOR = HOBBY_MOTOR.replace(inductance=0.5e-3 * HOBBY_MOTOR.resistance)
+#: The hobby motor on a 2S battery: the supply limits the voltage from a larger start.
+LOW_SUPPLY_MOTOR = HOBBY_MOTOR.replace(supply_voltage=7.4)
 
 
 def floats(a) -> list:
@@ -48,6 +57,8 @@ def page_settings() -> dict:
         "complementary": asdict(ComplementaryFilter()),
         "kalman": asdict(KalmanFilter()),
         "kalman_min_variance": MIN_VARIANCE,
+        # the page's motors (twr.motor.MOTOR_PRESETS)
+        "motors": {name: m.to_dict() for name, m in MOTOR_PRESETS.items()},
     }
 
 
@@ -195,6 +206,74 @@ RUN_CASES = [
         (20.0, 0.0),
         {"control_period": 5e-3, "torque_limit": 100.0},
     ),
+    # through the hobby robot's motors: the held command is the driver's voltage
+    (
+        "motor: exact LFB 200 Hz, hobby robot, paper plant",
+        "hobby",
+        "paper",
+        "lfb",
+        {"mode": "exact", "delay": 0},
+        (10.0, 0.0),
+        {"control_period": 5e-3, "motor": HOBBY_MOTOR},
+    ),
+    (
+        "motor: exact LQR 100 Hz, hobby robot, reaction plant, speed ref 0.2",
+        "hobby",
+        "reaction",
+        "lqr",
+        {"mode": "exact", "delay": 0},
+        (-10.0, 20.0),
+        {"control_period": 1e-2, "speed_ref": 0.2, "motor": HOBBY_MOTOR},
+    ),
+    (
+        "motor at 7.4 V: exact LFB 200 Hz, delay 1, limit 1.5 N m, hobby robot, paper plant",
+        "hobby",
+        "paper",
+        "lfb",
+        {"mode": "exact", "delay": 1},
+        (20.0, 0.0),
+        {"control_period": 5e-3, "torque_limit": 1.5, "motor": LOW_SUPPLY_MOTOR},
+    ),
+    (
+        "motor with inductance: noisy LQR 200 Hz, delay 1, hobby robot, paper plant",
+        "hobby",
+        "paper",
+        "lqr",
+        {
+            "mode": "noisy",
+            "noise_std": (0.0, 0.01, math.radians(0.2), math.radians(1.0)),
+            "delay": 1,
+        },
+        (15.0, 0.0),
+        {"control_period": 5e-3, "motor": INDUCTIVE_MOTOR},
+    ),
+    (
+        "motor: kalman LFB 200 Hz, hobby robot, paper plant",
+        "hobby",
+        "paper",
+        "lfb",
+        {"mode": "kalman", "delay": 0},
+        (10.0, 0.0),
+        {"control_period": 5e-3, "motor": HOBBY_MOTOR},
+    ),
+    (
+        "motor: complementary LQR 100 Hz, hobby robot, reaction plant",
+        "hobby",
+        "reaction",
+        "lqr",
+        {"mode": "complementary", "delay": 0},
+        (10.0, 0.0),
+        {"control_period": 1e-2, "motor": HOBBY_MOTOR},
+    ),
+    (
+        "motor with inductance: kalman LQR 200 Hz, hobby robot, reaction plant",
+        "hobby",
+        "reaction",
+        "lqr",
+        {"mode": "kalman", "delay": 0},
+        (10.0, 0.0),
+        {"control_period": 5e-3, "motor": INDUCTIVE_MOTOR},
+    ),
 ]
 
 T_FINAL = 1.5
@@ -212,7 +291,11 @@ def run_entries() -> list:
         period = kw["control_period"]
         n_samples = int(round(T_FINAL / DT)) // int(round(period / DT)) + 1
         extra, draws = {}, {}
-        if fb["mode"] == "noisy":
+        motor = kw.get("motor")
+        if fb["mode"] == "exact":
+            if fb["delay"]:
+                extra["sensor"] = SensorModel(delay_periods=fb["delay"])
+        elif fb["mode"] == "noisy":
             sensor = SensorModel(noise_std=fb["noise_std"], delay_periods=fb["delay"], seed=SEED)
             extra["sensor"] = sensor
             draws["noise"] = rows(sensor.noise(1, n_samples)[0])
@@ -254,11 +337,13 @@ def run_entries() -> list:
                 "control_period": period,
                 "torque_limit": kw.get("torque_limit"),
                 "speed_ref": kw.get("speed_ref", 0.0),
+                "motor": None if motor is None else motor.to_dict(),
                 "status": int(tr.status),
                 "end_time": float(tr.end_time),
                 "t": floats(tr.t),
                 "state": [floats(s) if np.all(np.isfinite(s)) else None for s in tr.state],
                 "torque": [float(v) if math.isfinite(v) else None for v in tr.torque],
+                "saturated": [bool(v) for v in tr.saturated],
             }
         )
     return out
@@ -266,14 +351,17 @@ def run_entries() -> list:
 
 def kalman_entries(robots: dict) -> list:
     """kalman_design on each robot, period and plant, with the page's instruments and with
-    exact ones (the smallest variances), at the default torque noise."""
+    exact ones (the smallest variances), at the default torque noise; on the hobby robot also
+    through its motors (the input is then the driver's voltage)."""
     out = []
     sets = {PAGE_INSTRUMENTS: INSTRUMENT_PRESETS[PAGE_INSTRUMENTS], "exact": Instruments()}
-    for robot, p in robots.items():
+    cases = [(robot, p, None) for robot, p in robots.items()] + [("hobby", PRESETS["hobby"], HOBBY_MOTOR)]
+    for robot, p, motor in cases:
         for plant in ("paper", "reaction"):
             for period in KALMAN_PERIODS:
                 for inst_name, inst in sets.items():
-                    d = kalman_design(p, period, inst, KalmanFilter().torque_std, plant=plant)
+                    std = KalmanFilter().torque_std
+                    d = kalman_design(p, period, inst, std, motor=motor, plant=plant)
                     out.append(
                         {
                             "robot": robot,
@@ -282,7 +370,8 @@ def kalman_entries(robots: dict) -> list:
                             "period": period,
                             "instruments": inst_name,
                             "instrument_settings": asdict(inst),
-                            "torque_std": KalmanFilter().torque_std,
+                            "torque_std": std,
+                            "motor": None if motor is None else motor.to_dict(),
                             **{k: rows(d[k]) for k in ("A", "C", "P", "K")},
                             "B": floats(d["B"]),
                             "D": floats(d["D"]),

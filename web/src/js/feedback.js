@@ -12,6 +12,7 @@ import { DEFAULTS } from './generated.js';
 import { linearise } from './model.js';
 import { solve } from './lqr.js';
 import { SIM } from './engine.js';
+import { MotorDrive, backEmfPerWheelSpeed, robotProblem, wheelTorquePerAmp } from './motor.js';
 
 /** The page's feedback paths: exact state (with a delay, this loop; without, the library's
  * rollout), noisy state with delay, instruments through an estimator. */
@@ -25,7 +26,7 @@ export const KALMAN = DEFAULTS.kalman;
 /** Whether a scenario's feedback path needs this loop (anything but the exact state without
  * delay, which is the library's rollout itself). */
 export function needsLoop(feedback) {
-  return Boolean(feedback) && (feedback.mode !== 'exact' || feedback.delay > 0);
+  return Boolean(feedback) && (feedback.mode !== 'exact' || feedback.delay > 0 || Boolean(feedback.motor));
 }
 
 // ------------------------------------------------------------------ the page's noise
@@ -267,17 +268,28 @@ export function dare(A, C, W, R) {
 /** Smallest measurement variance of the filter (twr.estimators.MIN_VARIANCE). */
 export const MIN_VARIANCE = DEFAULTS.kalman_min_variance;
 
-/** twr.estimators.kalman_design without a motor: the filter's model (the plant's
- * linearisation, zero-order hold at the period, gyro bias as a fifth state), its noise and its
- * steady-state gain. Returns {A, B, G, Q, C, D, R, P, K} (B, D columns as arrays), or null
- * when the Riccati equation has no solution the doubling reaches. */
-export function kalmanDesign(p, period, inst, torqueStd, plant = 'paper') {
-  const { A: a4, B: b4 } = linearise(p, plant);
+/** twr.estimators.kalman_design: the filter's model (the plant's linearisation, zero-order
+ * hold at the period, gyro bias as a fifth state), its noise and its steady-state gain. With a
+ * motor (motor.js, MotorModel fields) the input is the driver's voltage: the torque is
+ * 2 eta N Kt (V - Ke N w) / R, so the back-EMF damps the wheel speed w = xdot / r - thetadot.
+ * Returns {A, B, G, Q, C, D, R, P, K} (B, D columns as arrays), or null when the Riccati
+ * equation has no solution the doubling reaches. */
+export function kalmanDesign(p, period, inst, torqueStd, plant = 'paper', motor = null) {
+  const { A: lin, B: b4 } = linearise(p, plant);
+  let a4 = lin;
+  let drive = b4;
+  if (motor) {
+    const perVolt = wheelTorquePerAmp(motor) / motor.resistance;
+    const speedRow = [0, 1 / p.r, 0, -1];
+    const damping = perVolt * backEmfPerWheelSpeed(motor);
+    a4 = lin.map((row, i) => row.map((v, j) => v - damping * (b4[i] * speedRow[j])));
+    drive = b4.map((v) => perVolt * v);
+  }
   const n = 5;
   const aug = zeros(n + 2, n + 2);
   for (let i = 0; i < 4; i++) {
     for (let j = 0; j < 4; j++) aug[i][j] = a4[i][j] * period;
-    aug[i][n] = b4[i] * period;
+    aug[i][n] = drive[i] * period;
     aug[i][n + 1] = b4[i] * period;
   }
   const phi = expm(aug);
@@ -293,7 +305,7 @@ export function kalmanDesign(p, period, inst, torqueStd, plant = 'paper') {
   C[0][4] = 1;
   for (let j = 0; j < 4; j++) C[1][j] = a4[1][j] + h * a4[3][j];
   C[1][2] -= p.g;
-  D[1] = b4[1] + h * b4[3];
+  D[1] = drive[1] + h * drive[3];
   C[2][0] = 1 / p.r;
   C[2][2] = -1;
   const resolution = encoder.counts_per_rev === 0 ? 0 : (2 * Math.PI) / encoder.counts_per_rev;
@@ -347,7 +359,16 @@ export class KalmanRun {
  *
  * feedback: {mode ('exact': the true state, with a delay; 'noisy', 'complementary' or
  * 'kalman'), noiseStd (4, state units),
- * delay (control periods), seed, draws (optional: givenDraws of the library's numbers)}.
+ * delay (control periods), seed, draws (optional: givenDraws of the library's numbers),
+ * motor (optional: MotorModel fields, motor.js)}.
+ *
+ * With a motor the loop is numpy_rk4.run's with a MotorDrive: the held command of a control
+ * instant is the driver's voltage for the (clipped) torque request at the sensed state; the
+ * torque of each RK4 stage follows from that voltage at the stage's state (web_dynamics at
+ * each stage, the RK4 combination here in numpy's operation order), or with inductance from
+ * the winding current, advanced once per step from the step's starting state; the recorded
+ * torque is the motors' torque at the sample's state, the saturation flag the limit's, the
+ * supply's or the current limit's; the estimator is told the voltage.
  */
 export class FeedbackRobot {
   constructor(robot, feedback) {
@@ -361,6 +382,12 @@ export class FeedbackRobot {
     this.settings = settings;
     const fb = this.feedback;
     const period = settings.holdSteps * settings.dt;
+    this.drive = null;
+    if (fb.motor) {
+      const problem = robotProblem(fb.motor, settings.params);
+      if (problem) throw new Error(problem);
+      this.drive = new MotorDrive(fb.motor, settings.params.r);
+    }
     const draws = fb.draws ?? seededDraws(fb.seed ?? 0);
     this.draws = draws;
     this.estimator = null;
@@ -369,7 +396,7 @@ export class FeedbackRobot {
       this.instruments = new InstrumentRun(INSTRUMENTS, period, p.r, p.g, draws);
       if (fb.draws) this.instruments.counts = [];
       if (fb.mode === 'kalman') {
-        const design = kalmanDesign(p, period, INSTRUMENTS, KALMAN.torque_std, settings.plant ?? 'paper');
+        const design = kalmanDesign(p, period, INSTRUMENTS, KALMAN.torque_std, settings.plant ?? 'paper', fb.motor ?? null);
         if (!design) throw new Error('no steady-state Kalman gain for this robot and control rate (the Riccati iteration does not converge)');
         this.design = design;
         this.estimator = new KalmanRun(design, p.r);
@@ -379,8 +406,8 @@ export class FeedbackRobot {
     } else if (fb.mode !== 'noisy' && fb.mode !== 'exact') {
       throw new Error(`unknown feedback path ${fb.mode}`);
     }
-    // the delay line, primed with zero torque (twr.sensing.DelayLine)
-    const idle = { torque: 0, sat: 0, status: 0 };
+    // the delay line, primed with zero torque (or volts) (twr.sensing.DelayLine)
+    const idle = { command: 0, sat: 0, status: 0 };
     this.queue = new Array(fb.delay ?? 0).fill(idle);
     this.held = null;
     this.k = 0; // steps taken since the start
@@ -410,14 +437,50 @@ export class FeedbackRobot {
     return this.robot.v1();
   }
 
-  /** The law at a sensed state: the saturated torque, its flag and status. */
+  /** The law at a sensed state: the command (the saturated torque, or with a motor the
+   * driver's voltage for it at the sensed state), its saturation flag and status. */
   control(sensed) {
     this.robot.setState(sensed);
     const out = this.robot.control();
     this.robot.setState(this.x);
     const limit = this.settings.torqueLimit;
-    if (!limit) return { torque: out.torque, sat: 0, status: out.status };
-    return { torque: Math.min(Math.max(out.torque, -limit), limit), sat: Math.abs(out.torque) > limit ? 1 : 0, status: out.status };
+    let torque = out.torque;
+    let sat = 0;
+    if (limit) {
+      torque = Math.min(Math.max(out.torque, -limit), limit);
+      sat = Math.abs(out.torque) > limit ? 1 : 0;
+    }
+    if (!this.drive) return { command: torque, sat, status: out.status };
+    const { voltage, atSupply } = this.drive.command(torque, sensed);
+    return { command: voltage, sat: sat || atSupply ? 1 : 0, status: out.status };
+  }
+
+  /** The torque (N m) the wheels get at a state under a command: the command itself, or the
+   * motors' torque for the held voltage. */
+  applied(state, command) {
+    return this.drive ? this.drive.torque(command, state).torque : command;
+  }
+
+  /** The state's time derivative under a command (the library's web_dynamics). */
+  rates(state, command) {
+    this.robot.setState(state);
+    const r = this.robot.dynamics(this.applied(state, command));
+    this.robot.setState(this.x);
+    return r;
+  }
+
+  /** One RK4 step of dt from the true state with the held command: the library's
+   * web_rk4_step without a motor; with one, the motors' torque at each stage (numpy_rk4.run). */
+  step(command, dt) {
+    if (!this.drive) return this.robot.rk4Step(command, dt);
+    const x = this.x;
+    const at = (k, h) => x.map((v, q) => v + h * k[q]);
+    const k1 = this.rates(x, command);
+    const k2 = this.rates(at(k1, 0.5 * dt), command);
+    const k3 = this.rates(at(k2, 0.5 * dt), command);
+    const k4 = this.rates(at(k3, dt), command);
+    this.drive.advance(command, x, dt);
+    return x.map((v, q) => v + (dt / 6) * (k1[q] + 2 * k2[q] + 2 * k3[q] + k4[q]));
   }
 
   /** The control instant at the true state x: sensor (or instruments and estimator), law,
@@ -426,10 +489,11 @@ export class FeedbackRobot {
     const fb = this.feedback;
     let sensed;
     if (this.estimator) {
-      const before = this.held ?? { torque: 0 };
-      const rates = this.robot.dynamics(before.torque);
+      // the command of the period that ends: the torque, or the motors' voltage
+      const before = this.held ?? { command: 0 };
+      const rates = this.rates(this.x, before.command);
       const rd = this.instruments.read(this.x, rates[1], rates[3]);
-      sensed = this.estimator.update(rd, before.torque);
+      sensed = this.estimator.update(rd, before.command);
     } else if (fb.mode === 'exact') {
       sensed = [...this.x];
     } else {
@@ -458,8 +522,9 @@ export class FeedbackRobot {
       const j = s / chunkSteps;
       states.set(this.x, 4 * j);
       if (withTorque) {
-        torques[j] = this.held.torque;
-        saturated[j] = this.held.sat;
+        const cmd = this.held.command;
+        torques[j] = this.applied(this.x, cmd);
+        saturated[j] = this.held.sat || (this.drive && this.drive.torque(cmd, this.x).limited) ? 1 : 0;
       }
     };
     const terminal = (x) => {
@@ -489,7 +554,7 @@ export class FeedbackRobot {
       }
       record(s, true);
       if (s === n) break;
-      const next = this.robot.rk4Step(this.held.torque, dt);
+      const next = this.step(this.held.command, dt);
       this.x = next;
       this.robot.setState(next);
       const end = terminal(next);

@@ -32,8 +32,8 @@ test('the vectors check the gain on three robots, three periods, both plants', (
 });
 
 for (const e of fb.kalman) {
-  test(`Kalman design: ${e.robot} robot, ${e.plant} plant, ${e.period * 1e3} ms, ${e.instruments} instruments`, () => {
-    const d = kalmanDesign(e.params, e.period, e.instrument_settings, e.torque_std, e.plant);
+  test(`Kalman design: ${e.robot} robot${e.motor ? ' through its motors' : ''}, ${e.plant} plant, ${e.period * 1e3} ms, ${e.instruments} instruments`, () => {
+    const d = kalmanDesign(e.params, e.period, e.instrument_settings, e.torque_std, e.plant, e.motor);
     assert.ok(d, 'a design');
     relClose(d.A, e.A, EXPM, 'A');
     relClose(d.B, e.B, EXPM, 'B');
@@ -70,8 +70,8 @@ test('expm of a rotation generator is the rotation', () => {
  * and the encoder counts it read. */
 function runOf(v) {
   const f = v.feedback;
-  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise, scaled: true }) : givenDraws({ spread: f.spread, draws: f.draws });
-  const robot = new FeedbackRobot(engine.robot(0), { mode: f.mode, noiseStd: f.noise_std, delay: f.delay, draws });
+  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise, scaled: true }) : givenDraws({ spread: f.spread ?? 0, draws: f.draws ?? [] });
+  const robot = new FeedbackRobot(engine.robot(0), { mode: f.mode, noiseStd: f.noise_std, delay: f.delay, draws, motor: v.motor });
   const c = v.controller;
   const controller = c.kind === 'lqr' ? { kind: 'lqr', K: c.K } : { kind: c.kind, gains: c.gains, guard: c.guard };
   robot.configure({
@@ -92,6 +92,17 @@ test('the runs cover both plants, both laws, every feedback path and the three e
   }
   for (const status of [SIM.RUNNING, SIM.FELL, SIM.SINGULAR]) assert.ok(runs.some((r) => r.status === status), `status ${status}`);
   assert.ok(runs.some((r) => r.feedback.delay > 0 && r.feedback.mode !== 'noisy'), 'an estimator with a delay');
+});
+
+test('the motor runs: the hobby motor and one with inductance, with and without an estimator, both plants, the supply reached', () => {
+  const runs = fb.runs.filter((r) => r.motor);
+  for (const mode of ['exact', 'noisy', 'complementary', 'kalman']) assert.ok(runs.some((r) => r.feedback.mode === mode), mode);
+  for (const plant of ['paper', 'reaction']) assert.ok(runs.some((r) => r.plant === plant), plant);
+  for (const law of ['lfb', 'lqr']) assert.ok(runs.some((r) => (r.controller.kind === 'lqr') === (law === 'lqr')), law);
+  assert.ok(runs.some((r) => r.motor.inductance > 0 && r.feedback.mode === 'kalman'), 'inductance with an estimator');
+  assert.ok(runs.some((r) => r.motor.inductance > 0 && r.feedback.mode !== 'kalman'), 'inductance without');
+  assert.ok(runs.some((r) => r.saturated.includes(true)), 'a run at the supply');
+  assert.ok(fb.kalman.some((e) => e.motor), 'Kalman designs through the motors');
 });
 
 const agreement = [];
@@ -128,7 +139,10 @@ for (const v of fb.runs) {
       });
       const wt = v.torque[j];
       if (wt === null) assert.ok(Number.isNaN(out.torques[j]), `torque[${j}] NaN`);
-      else assert.ok(Math.abs(out.torques[j] - wt) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(wt)), `torque[${j}] ${out.torques[j]} vs ${wt}`);
+      else {
+        assert.ok(Math.abs(out.torques[j] - wt) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(wt)), `torque[${j}] ${out.torques[j]} vs ${wt}`);
+        assert.equal(out.saturated[j] === 1, v.saturated[j], `saturated[${j}]`);
+      }
       compared++;
     });
     assert.ok(compared >= 2, 'samples compared');

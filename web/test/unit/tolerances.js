@@ -43,8 +43,11 @@ export const RICCATI_RESIDUAL = 1e-13;
 /** A noisy, delayed or estimated run of the page's loop against the numpy engine, fed the
  * same numbers: the law and the RK4 step in C (WebAssembly), the filters in JavaScript, each
  * rounding by an ulp differently from numpy (sin, cos, atan2, the order of the Kalman
- * filter's sums); over 1.5 s of a stable loop these grow like SIM_VS_PYTHON. Relative to the
- * state's size. */
+ * filter's sums); over 1.5 s of a stable loop these grow like SIM_VS_PYTHON. Through the
+ * motors (motor.js) the same: the motor's formulas in numpy's operation order, the RK4
+ * combination in JavaScript over the library's derivative (web_dynamics), the Kalman gain
+ * through the motors to KALMAN_GAIN (measured 9e-12 on the motor runs). Relative to the
+ * state's size; the torque relative to max(1, |torque|). */
 export const FEEDBACK_VS_PYTHON = 1e-9;
 /** Encoder counts: a reading this close to a count boundary (in counts; the two loops' states
  * differ by about 1e-8 counts at FEEDBACK_VS_PYTHON) may floor to either count, and a flipped
