@@ -7,6 +7,7 @@ import { OUT_OF_RANGE, Simulation } from './sim.js';
 import { derived } from './model.js';
 import { groups as reactionGroups } from './reaction.js';
 import { COMPLEMENTARY, INSTRUMENTS, KALMAN } from './feedback.js';
+import { backEmfPerWheelSpeed, wheelTorquePerAmp } from './motor.js';
 import { drawPhase, drawPlots, drawRobot, NAMES } from './draw.js';
 
 const DEG = 180 / Math.PI;
@@ -23,7 +24,7 @@ const GROUPS = [
   { id: 'robot', title: 'Robot', fields: ['preset', 'plant', ...ROBOT_FIELDS] },
   { id: 'lfb', title: 'LFB gains', fields: ['theta_tilde', 'k1', 'kv', 'kd', 'kw'] },
   { id: 'lqr', title: 'LQR weights', fields: ['q_speed', 'q_pitch', 'q_rate', 'lqr_r'] },
-  { id: 'act', title: 'Actuator and sampling', fields: ['torque_limit', 'control_rate'] },
+  { id: 'act', title: 'Actuator and sampling', fields: ['torque_limit', 'control_rate', 'motor', 'supply_voltage'] },
   { id: 'sensing', title: 'Feedback', fields: ['feedback', 'noise_x', 'noise_speed', 'noise_pitch', 'noise_rate', 'delay', 'seed'] },
 ];
 
@@ -35,6 +36,7 @@ const CHOICE_TEXT = {
   preset: { paper: 'paper (Table I)', hobby: 'hobby (1.3 kg, 90 mm wheels)', custom: 'custom' },
   plant: { paper: 'paper (eqs. 1-2 as printed)', reaction: 'reaction (the body feels −T)' },
   feedback: { exact: 'exact state', noisy: 'noisy state + delay', complementary: 'instruments + complementary', kalman: 'instruments + Kalman' },
+  motor: { none: 'none (torque straight to the wheels)', pololu_37d_30: 'Pololu 37D 30:1 (hobby robot)' },
   control_rate: { cont: 'continuous', 1000: '1000 Hz', 500: '500 Hz', 200: '200 Hz', 100: '100 Hz', 50: '50 Hz', 20: '20 Hz', 10: '10 Hz' },
 };
 
@@ -267,14 +269,23 @@ function updateDerived() {
     const used = name === 'delay' ? true : name === 'seed' ? sc.feedback.mode !== 'exact' : sc.feedback.mode === 'noisy';
     document.getElementById(`f-${name}`).disabled = !used;
   }
-  $('#d-act').textContent = sc.holdSteps ? `torque held ${sc.holdSteps} ms between updates` : 'law evaluated at every RK4 stage (1 ms step)';
+  const held = sc.holdSteps ? `torque held ${sc.holdSteps} ms between updates` : 'law evaluated at every RK4 stage (1 ms step)';
+  $('#d-act').textContent = sc.motor ? `${held.replace('torque', 'voltage')}; ${motorText(sc.motor)}` : held;
+  document.getElementById('f-supply_voltage').disabled = !sc.motor;
+}
+
+/** The motors in a line: what they can give at the wheels at this supply. */
+function motorText(m) {
+  const stall = wheelTorquePerAmp(m) * Math.min(m.supply_voltage / m.resistance, m.current_limit);
+  const free = m.supply_voltage / backEmfPerWheelSpeed(m);
+  return `two motors through ${m.gear_ratio}:1 gears at ${m.supply_voltage} V: stall ${stall.toPrecision(3)} N m at the wheels (current limit ${m.current_limit} A), no-load ${free.toPrecision(3)} rad/s at the wheel; the plots show the motors' torque`;
 }
 
 /** What the law sees, in a line: the feedback path and where its numbers come from. */
 function feedbackText(sc) {
   const fb = sc.feedback;
   const late = fb.delay ? `, its torque applied ${fb.delay} control period${fb.delay > 1 ? 's' : ''} later (zero torque before)` : '';
-  if (fb.mode === 'exact') return fb.delay ? `the law sees the true state${late}` : 'the law sees the true state (the library\'s rollout)';
+  if (fb.mode === 'exact') return fb.delay || fb.motor ? `the law sees the true state${late}` : 'the law sees the true state (the library\'s rollout)';
   if (fb.mode === 'noisy') return `the law sees the true state plus white noise drawn at each control instant (seed ${fb.seed})${late}, as twr simulate --noise --delay`;
   const filter = fb.mode === 'kalman'
     ? `the steady-state Kalman filter on the ${sc.plant} plant's linearisation (torque noise ${KALMAN.torque_std} N m)`

@@ -9,6 +9,7 @@ import { designLfb, derived, k1ForThetaTilde, lawShape, omega1LevelOf, slowestRa
 import * as reaction from './reaction.js';
 import { defaultLqrWeights, lqrGain } from './lqr.js';
 import { INSTRUMENTS, KALMAN, kalmanDesign } from './feedback.js';
+import { MOTOR_PRESETS, robotProblem } from './motor.js';
 
 /** Physics step of the page, s (the library's default dt). */
 export const DT = 1e-3;
@@ -83,6 +84,15 @@ export function buildScenario(v) {
   // A sample boundary must be a control instant: the chunk is a multiple of the hold period.
   const chunkSteps = holdSteps > SAMPLE_STEPS ? holdSteps : SAMPLE_STEPS;
 
+  // The wheels' motors (motor.js): a preset of the library at the chosen supply.
+  const motorName = v.motor ?? 'none';
+  const motor = motorName === 'none' ? null : { ...MOTOR_PRESETS[motorName], supply_voltage: v.supply_voltage ?? MOTOR_PRESETS[motorName].supply_voltage };
+  if (motor && !holdSteps) {
+    errors.motor = 'the motors\' driver holds a voltage over each control period: choose a control rate other than continuous';
+  } else if (motor && !badGroups && robotProblem(motor, params)) {
+    errors.motor = `${robotProblem(motor, params)}: raise I or choose no motor`;
+  }
+
   const deg = Math.PI / 180;
   // The feedback path of the sampled loop (feedback.js): the law sees the exact state, a noisy
   // one, or the instruments through an estimator.
@@ -91,13 +101,14 @@ export function buildScenario(v) {
     noiseStd: [v.noise_x ?? 0, v.noise_speed ?? 0, (v.noise_pitch ?? 0) * deg, (v.noise_rate ?? 0) * deg],
     delay: v.delay ?? 0,
     seed: v.seed ?? 0,
+    motor,
   };
   if (feedback.mode !== 'exact' && !holdSteps) {
     errors.feedback = `the ${feedback.mode} feedback path reads its sensors at the control instants: choose a control rate other than continuous`;
   } else if (feedback.delay > 0 && !holdSteps) {
     errors.delay = 'a delay counts control periods: choose a control rate other than continuous';
   } else if (feedback.mode === 'kalman' && !badGroups) {
-    const design = kalmanDesign(params, holdSteps * DT, INSTRUMENTS, KALMAN.torque_std, plant);
+    const design = kalmanDesign(params, holdSteps * DT, INSTRUMENTS, KALMAN.torque_std, plant, motor);
     if (!design) errors.feedback = 'the Kalman filter has no steady-state gain for this robot and control rate: choose another rate or the complementary filter';
   }
   const scenario = {
@@ -128,6 +139,7 @@ export function buildScenario(v) {
     x0: [0, 0, v.pitch0 * deg, v.pitch_rate0 * deg],
     speedRef: v.speed_ref,
     feedback,
+    motor,
     push: v.push,
     pushHeight: PUSH_HEIGHT_L * params.l,
   };

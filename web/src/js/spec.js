@@ -33,6 +33,15 @@ export const FEEDBACK_HELP =
 
 export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
 
+/** The motors of the page: none (the law's torque reaches the wheels) or a preset of
+ * twr.motor.MOTOR_PRESETS (motor.js), and where their numbers come from. */
+export const MOTORS = ['none', 'pololu_37d_30'];
+export const MOTOR_HELP =
+  'none: the wheels get the law\'s torque. pololu_37d_30: the hobby robot\'s two Pololu 37D 30:1 metal gearmotors ' +
+  '(twr --preset hobby; Pololu, 37D Metal Gearmotors datasheet Rev 1.2: 330 rpm and 0.2 A free run, 14 kgf cm and 5.5 A stall at 12 V; ' +
+  'the rotor inertia 2e-6 kg m² is an estimate; docs/hardware.md): the driver turns the torque request into a voltage clipped to the supply, ' +
+  'the back-EMF and the 5.5 A current limit cap the torque (twr simulate --motor). Needs a control rate other than continuous';
+
 /** The plants (twr.plants.PLANTS) and what each means, for the help text of the switch. */
 export const PLANTS = ['paper', 'reaction'];
 export const PLANT_HELP =
@@ -76,6 +85,8 @@ export const FIELDS = {
   lqr_r: num(null, 0, 1e8, { lowOpen: true, optional: true, unit: '(N m)⁻²', label: 'R', doc: 'LQR weight of the torque (empty: the robot\'s default, Bryson\'s rule on its speed, tilt, rate and torque scales)' }),
   torque_limit: num(null, 0, 1e5, { lowOpen: true, optional: true, unit: 'N m', label: 'torque limit', doc: '|T| ≤ limit (empty: none)' }),
   control_rate: { type: 'choice', def: 'cont', choices: CONTROL_RATES, label: 'control rate' },
+  motor: { type: 'choice', def: 'none', choices: MOTORS, label: 'motor', doc: MOTOR_HELP },
+  supply_voltage: num(DEFAULTS.motors.pololu_37d_30.supply_voltage, 0, 1e4, { lowOpen: true, unit: 'V', label: 'supply', doc: 'battery voltage at the driver (the motor\'s rating: 12 V)' }),
   feedback: { type: 'choice', def: 'exact', choices: ['exact', 'noisy', 'complementary', 'kalman'], label: 'feedback', doc: FEEDBACK_HELP },
   noise_x: num(0, 0, 10, { unit: 'm', label: 'noise x', doc: 'std of the position noise (noisy state)' }),
   noise_speed: num(0.02, 0, 10, { unit: 'm/s', label: 'noise ẋ', doc: 'std of the speed noise (noisy state)' }),

@@ -251,3 +251,59 @@ test('the exact state with a delay runs the loop; zero torque until the first ou
     assert.notEqual(run.torque[3], 0, run.name);
   }
 });
+
+/** The page's scenario of the hobby robot through its motors (pololu_37d_30 of generated.js). */
+function motorScenario(extra) {
+  return pageScenario({ preset: 'hobby', motor: 'pololu_37d_30', control_rate: '200', ...extra });
+}
+
+test('the page\'s motor scenario is the vectors\' run: the library\'s motor, the LFB at 70°, 200 Hz, from 10°', () => {
+  const v = fb.runs.find((r) => r.name === 'motor: exact LFB 200 Hz, hobby robot, paper plant');
+  const sc = motorScenario({ ctrl: 'lfb' });
+  assert.deepEqual(sc.motor, v.motor, 'the motor of the page is the library\'s preset');
+  const sim = new Simulation(engine, sc);
+  sim.advanceTo(v.t_final);
+  const run = sim.runs[0];
+  assert.ok(run.robot instanceof FeedbackRobot, 'a motor runs the page\'s loop');
+  let worst = 0;
+  v.state.forEach((want, j) => {
+    const got = [run.x[j], run.xdot[j], run.theta[j], run.thetadot[j]];
+    const scale = Math.max(1, ...want.map(Math.abs));
+    got.forEach((g, q) => {
+      worst = Math.max(worst, Math.abs(g - want[q]) / scale);
+    });
+    assert.ok(Math.abs(run.torque[j] - v.torque[j]) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(v.torque[j])), `torque[${j}]`);
+  });
+  assert.ok(worst <= FEEDBACK_VS_PYTHON, `largest state difference ${worst}`);
+});
+
+test('motors: many short advances equal one long one, a reset replays the run, a supply the law reaches changes it', () => {
+  const sc = motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10 });
+  const one = new Simulation(engine, sc);
+  one.advanceTo(2);
+  const many = new Simulation(engine, sc);
+  for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
+  many.advanceTo(2);
+  one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
+  one.reset();
+  one.advanceTo(2);
+  one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+  const low = new Simulation(engine, motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10, supply_voltage: 4 }));
+  low.advanceTo(2);
+  // the LFB reaches 4 V (and falls), the LQR's voltage stays below it: its run is unchanged
+  const [lfb, lqr] = low.runs;
+  assert.ok(lfb.saturated.includes(1) && lfb.status === SIM.FELL, 'the LFB at 4 V reaches the supply and falls');
+  assert.notDeepEqual(lfb.theta, one.runs[0].theta.slice(0, lfb.theta.length), 'the LFB at 4 V');
+  assert.ok(!lqr.saturated.includes(1), 'the LQR stays below 4 V');
+  assert.deepEqual(lqr.theta, one.runs[1].theta, 'the LQR at 4 V');
+  for (const run of one.runs) assert.equal(run.status, SIM.RUNNING, `${run.name} balances`);
+});
+
+test('a motor on a continuous loop or on a robot whose I cannot hold the rotors is refused, naming the field', () => {
+  const cont = buildScenario({ ...defaults(), preset: 'hobby', motor: 'pololu_37d_30' });
+  assert.equal(cont.ok, false);
+  assert.match(cont.errors.motor, /choose a control rate other than continuous/);
+  const small = buildScenario({ ...defaults(), preset: 'custom', motor: 'pololu_37d_30', control_rate: '200', I: 1e-3 });
+  assert.equal(small.ok, false);
+  assert.match(small.errors.motor, /must include the motors' reflected rotor inertia 2 N² J = 0\.0036 kg m²/);
+});

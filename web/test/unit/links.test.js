@@ -60,6 +60,17 @@ const CORPUS = [
   ['?preset=hobby', 'ok'], ['?preset=hobby&control_rate=200&feedback=kalman&pitch0=10', 'ok'], ['?preset=hobby&plant=reaction', 'ok'],
   ['?preset=hobby&plant=reaction&theta_tilde=100&control_rate=200&feedback=complementary', 'ok'], ['?preset=hobby&M=2', 'ok'],
   ['?feedback=noisy&control_rate=10&noise_pitch=45&noise_rate=1000&noise_speed=10&noise_x=10', 'ok'],
+  // the motors: the name, the supply's range, a sampled loop, a robot whose I holds the rotors
+  ['?motor=magic', 'field'], ['?motor=', 'field'], ['?motor=<b>', 'field'], ['?supply_voltage=0', 'field'], ['?supply_voltage=-1', 'field'],
+  ['?supply_voltage=1e5', 'field'], ['?supply_voltage=abc', 'field'], ['?supply_voltage=', 'field'],
+  ['?motor=pololu_37d_30', 'fallback'], ['?preset=hobby&motor=pololu_37d_30', 'fallback'],
+  ['?I=1e-3&motor=pololu_37d_30&control_rate=200', 'fallback'],
+  ['?motor=pololu_37d_30&control_rate=200', 'ok'], ['?supply_voltage=7.4', 'ok'],
+  ['?preset=hobby&motor=pololu_37d_30&control_rate=200&feedback=kalman&pitch0=10', 'ok'],
+  ['?preset=hobby&motor=pololu_37d_30&control_rate=200&supply_voltage=7.4&delay=2&feedback=noisy', 'ok'],
+  ['?preset=hobby&motor=pololu_37d_30&control_rate=10&plant=reaction&theta_tilde=100&feedback=complementary', 'ok'],
+  ['?preset=hobby&motor=pololu_37d_30&control_rate=1000&supply_voltage=1e4&pitch0=89', 'ok'],
+  ['?preset=hobby&motor=pololu_37d_30&control_rate=100&supply_voltage=1e-300&feedback=kalman', 'ok'],
 ];
 
 const INTERNAL = /library refused|undefined|null|NaN|Infinity|\[object|Error|stabilising LQR gain for these weights \(is/;
