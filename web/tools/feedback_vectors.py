@@ -355,7 +355,9 @@ def kalman_entries(robots: dict) -> list:
     through its motors (the input is then the driver's voltage)."""
     out = []
     sets = {PAGE_INSTRUMENTS: INSTRUMENT_PRESETS[PAGE_INSTRUMENTS], "exact": Instruments()}
-    cases = [(robot, p, None) for robot, p in robots.items()] + [("hobby", PRESETS["hobby"], HOBBY_MOTOR)]
+    cases = [(robot, p, None) for robot, p in robots.items()] + [
+        ("hobby", PRESETS["hobby"], HOBBY_MOTOR)
+    ]
     for robot, p, motor in cases:
         for plant in ("paper", "reaction"):
             for period in KALMAN_PERIODS:

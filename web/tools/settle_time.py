@@ -4,11 +4,12 @@ page's end-to-end test compares the page against.
 
 Input (argv[1], JSON): {"params": {M, m, I, Ip, l, r, g}, "lfb": {k1, kd, kv, kw},
 "lqr": {"q": [Q1, Q2, Q3], "r": R}, "x0": [x, xdot, theta, thetadot], "t_final": s,
-"dt": s, "record_every": n, "band_deg": deg, "plant": "paper" or "reaction" (default paper)}:
-on the reaction plant the LFB is the law re-derived for it and the LQR is designed on its
-linearisation. The LQR gain is solved here by python-control,
-independently of the page's own Riccati solver, and the trajectory by the numpy engine, the
-readable reference (not the C code that the page runs as WebAssembly).
+"dt": s, "record_every": n, "band_deg": deg, "plant": "paper" or "reaction" (default paper),
+optionally "control_period": s (sampled control; default continuous) and "motor": the fields of
+a twr.motor.MotorModel (the wheels' motors; default none)}: on the reaction plant the LFB is
+the law re-derived for it and the LQR is designed on its linearisation. The LQR gain is solved
+here by python-control, independently of the page's own Riccati solver, and the trajectory by
+the numpy engine, the readable reference (not the C code that the page runs as WebAssembly).
 
 Output (stdout, JSON): {"lfb": seconds or null, "lqr": seconds or null}: the time of the first
 recorded sample after the last one with |theta| >= band (null if not settled by t_final).
@@ -24,6 +25,7 @@ import numpy as np
 
 from twr.controllers import LFBController, LFBGains, LQRController
 from twr.controllers.lfb_reaction import LFBReactionController
+from twr.motor import MotorModel
 from twr.params import RobotParams
 from twr.simulate import SimStatus, simulate
 
@@ -48,6 +50,7 @@ def main(argv: list[str]) -> int:
         ),
     }
     band = math.radians(spec.get("band_deg", 1.0))
+    motor = MotorModel(**spec["motor"]) if spec.get("motor") else None
     out = {}
     for name, ctrl in controllers.items():
         traj = simulate(
@@ -59,6 +62,8 @@ def main(argv: list[str]) -> int:
             record_every=spec.get("record_every", 10),
             engine="numpy",
             plant=plant,
+            control_period=spec.get("control_period"),
+            motor=motor,
         )
         ok = traj.status == SimStatus.COMPLETED
         out[name] = settle_time(traj.t, traj.theta, band) if ok else None

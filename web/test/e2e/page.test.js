@@ -217,9 +217,11 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
   // The feedback path in the browser: the run the page plays is the run of its loop in node
   // (unit-tested against the library's numpy engine on the library's own noise numbers), to
   // the rounding of Math.sin & co. (BROWSER_VS_NODE), at the time the page has reached.
-  for (const [what, query, text] of [
-    ['a noisy, delayed run', '?pitch0=10&control_rate=100&feedback=noisy&delay=2&seed=3&play_speed=4', /white noise drawn at each control instant \(seed 3\), its torque applied 2 control periods later/],
-    ['a Kalman run', '?pitch0=10&control_rate=200&feedback=kalman&seed=5&play_speed=4', /steady-state Kalman filter on the paper plant's linearisation .* MPU-6050-class IMU/],
+  for (const [what, query, text, shot] of [
+    ['a noisy, delayed run', '?pitch0=10&control_rate=100&feedback=noisy&delay=2&seed=3&play_speed=4', /white noise drawn at each control instant \(seed 3\), its torque applied 2 control periods later/, 'web-feedback-noisy.png'],
+    ['a Kalman run', '?pitch0=10&control_rate=200&feedback=kalman&seed=5&play_speed=4', /steady-state Kalman filter on the paper plant's linearisation .* MPU-6050-class IMU/, 'web-feedback-kalman.png'],
+    // the scenario link of the motors: the hobby robot through them, the Kalman filter, 10 deg
+    ['the hobby robot through its motors with the Kalman filter', '?preset=hobby&motor=pololu_37d_30&control_rate=200&feedback=kalman&pitch0=10&play_speed=4', /steady-state Kalman filter on the paper plant's linearisation .* MPU-6050-class IMU/, 'web-motor-kalman.png'],
   ]) {
     test(`${what} plays in the browser, as the page's loop in node`, async () => {
       const page = await open(query);
@@ -239,11 +241,42 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
         assert.ok(Math.abs(run.theta) < (3 * Math.PI) / 180, `${run.name} near the upright (${(run.theta * 180) / Math.PI} deg)`);
       }
       assert.doesNotMatch(await page.textContent('body'), /NaN|Infinity|undefined/);
-      await page.screenshot({ path: path.join(ARTIFACTS, `web-feedback-${new URLSearchParams(query).get('feedback')}.png`) });
+      if (query.includes('motor=')) assert.match(await page.textContent('#d-act'), /voltage held 5 ms between updates; two motors through 30:1 gears at 12 V: stall 2\.75 N m/);
+      await page.screenshot({ path: path.join(ARTIFACTS, shot) });
       assert.deepEqual(page.errors, []);
       await page.close();
     });
   }
+
+  test('the hobby robot through its motors on the exact state: back within 1 degree when twr.simulate says', async () => {
+    const query = '?preset=hobby&motor=pololu_37d_30&control_rate=200&pitch0=10&play_speed=8';
+    const { scenario } = buildScenario(parseQuery(query).values);
+    const expected = librarySettleTimes({
+      params: scenario.params, lfb: scenario.lfb.gains,
+      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: 8,
+      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1,
+      control_period: scenario.holdSteps * scenario.dt, motor: scenario.motor,
+    });
+    assert.ok(expected.lfb > 0 && expected.lqr > 0, `library settle times ${JSON.stringify(expected)}`);
+    const page = await open(query);
+    assert.equal(await page.inputValue('#f-motor'), 'pololu_37d_30');
+    assert.match(await page.textContent('#h-motor'), /37D Metal Gearmotors datasheet Rev 1\.2/);
+    assert.equal(await page.isDisabled('#f-supply_voltage'), false);
+    const until = Math.max(expected.lfb, expected.lqr) + 0.5;
+    await page.waitForFunction((t) => window.twrPage.time > t, until, { timeout: 60000 });
+    const runs = await page.evaluate(() => window.twrPage.runs());
+    for (const run of runs) {
+      assert.ok(run.running, `${run.name} still running`);
+      assert.ok(Math.abs(run.settleTime - expected[run.name]) <= SAMPLE_S + 1e-9,
+        `${run.name}: back within 1 degree at ${run.settleTime} s on the page, ${expected[run.name]} s in the library`);
+    }
+    // no motor: the supply field is off
+    await page.selectOption('#f-motor', 'none');
+    await page.waitForFunction(() => !location.search.includes('motor='));
+    assert.equal(await page.isDisabled('#f-supply_voltage'), true);
+    assert.deepEqual(page.errors, []);
+    await page.close();
+  });
 
   test('screenshot of the default scenario (test artefact)', async () => {
     const page = await open('?play_speed=2');
