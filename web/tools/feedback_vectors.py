@@ -91,6 +91,20 @@ def _draws(instruments: Instruments, n_samples: int):
     return float(spread), rows(draws)
 
 
+#: The noise of the noisy run through the motors.
+MOTOR_NOISE_STD = (0.0, 0.01, math.radians(0.2), math.radians(1.0))
+
+
+def _motor_case(what, plant, law, mode, delay, start, period, motor, extra=None):
+    """A run of the hobby robot through ``motor`` (an entry of :data:`RUN_CASES`)."""
+    fb = {"mode": mode, "delay": delay}
+    if mode == "noisy":
+        fb["noise_std"] = MOTOR_NOISE_STD
+    name = f"motor {what}" if what.startswith(("at ", "with ")) else f"motor: {what}"
+    settings = {"control_period": period, "motor": motor, **(extra or {})}
+    return (f"{name}, hobby robot, {plant} plant", "hobby", plant, law, fb, start, settings)
+
+
 #: (name, robot, plant, law, feedback, start (deg, deg/s), settings)
 RUN_CASES = [
     (
@@ -207,72 +221,64 @@ RUN_CASES = [
         {"control_period": 5e-3, "torque_limit": 100.0},
     ),
     # through the hobby robot's motors: the held command is the driver's voltage
-    (
-        "motor: exact LFB 200 Hz, hobby robot, paper plant",
-        "hobby",
-        "paper",
-        "lfb",
-        {"mode": "exact", "delay": 0},
-        (10.0, 0.0),
-        {"control_period": 5e-3, "motor": HOBBY_MOTOR},
-    ),
-    (
-        "motor: exact LQR 100 Hz, hobby robot, reaction plant, speed ref 0.2",
-        "hobby",
-        "reaction",
-        "lqr",
-        {"mode": "exact", "delay": 0},
-        (-10.0, 20.0),
-        {"control_period": 1e-2, "speed_ref": 0.2, "motor": HOBBY_MOTOR},
-    ),
-    (
-        "motor at 7.4 V: exact LFB 200 Hz, delay 1, limit 1.5 N m, hobby robot, paper plant",
-        "hobby",
-        "paper",
-        "lfb",
-        {"mode": "exact", "delay": 1},
-        (20.0, 0.0),
-        {"control_period": 5e-3, "torque_limit": 1.5, "motor": LOW_SUPPLY_MOTOR},
-    ),
-    (
-        "motor with inductance: noisy LQR 200 Hz, delay 1, hobby robot, paper plant",
-        "hobby",
-        "paper",
-        "lqr",
-        {
-            "mode": "noisy",
-            "noise_std": (0.0, 0.01, math.radians(0.2), math.radians(1.0)),
-            "delay": 1,
-        },
-        (15.0, 0.0),
-        {"control_period": 5e-3, "motor": INDUCTIVE_MOTOR},
-    ),
-    (
-        "motor: kalman LFB 200 Hz, hobby robot, paper plant",
-        "hobby",
-        "paper",
-        "lfb",
-        {"mode": "kalman", "delay": 0},
-        (10.0, 0.0),
-        {"control_period": 5e-3, "motor": HOBBY_MOTOR},
-    ),
-    (
-        "motor: complementary LQR 100 Hz, hobby robot, reaction plant",
-        "hobby",
-        "reaction",
-        "lqr",
-        {"mode": "complementary", "delay": 0},
-        (10.0, 0.0),
-        {"control_period": 1e-2, "motor": HOBBY_MOTOR},
-    ),
-    (
-        "motor with inductance: kalman LQR 200 Hz, hobby robot, reaction plant",
-        "hobby",
-        "reaction",
-        "lqr",
-        {"mode": "kalman", "delay": 0},
-        (10.0, 0.0),
-        {"control_period": 5e-3, "motor": INDUCTIVE_MOTOR},
+    *(
+        _motor_case(*case)
+        for case in [
+            ("exact LFB 200 Hz", "paper", "lfb", "exact", 0, (10.0, 0.0), 5e-3, HOBBY_MOTOR),
+            (
+                "exact LQR 100 Hz, speed ref 0.2",
+                "reaction",
+                "lqr",
+                "exact",
+                0,
+                (-10.0, 20.0),
+                1e-2,
+                HOBBY_MOTOR,
+                {"speed_ref": 0.2},
+            ),
+            (
+                "at 7.4 V: exact LFB 200 Hz, delay 1, limit 1.5 N m",
+                "paper",
+                "lfb",
+                "exact",
+                1,
+                (20.0, 0.0),
+                5e-3,
+                LOW_SUPPLY_MOTOR,
+                {"torque_limit": 1.5},
+            ),
+            (
+                "with inductance: noisy LQR 200 Hz, delay 1",
+                "paper",
+                "lqr",
+                "noisy",
+                1,
+                (15.0, 0.0),
+                5e-3,
+                INDUCTIVE_MOTOR,
+            ),
+            ("kalman LFB 200 Hz", "paper", "lfb", "kalman", 0, (10.0, 0.0), 5e-3, HOBBY_MOTOR),
+            (
+                "complementary LQR 100 Hz",
+                "reaction",
+                "lqr",
+                "complementary",
+                0,
+                (10.0, 0.0),
+                1e-2,
+                HOBBY_MOTOR,
+            ),
+            (
+                "with inductance: kalman LQR 200 Hz",
+                "reaction",
+                "lqr",
+                "kalman",
+                0,
+                (10.0, 0.0),
+                5e-3,
+                INDUCTIVE_MOTOR,
+            ),
+        ]
     ),
 ]
 

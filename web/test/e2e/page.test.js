@@ -47,24 +47,40 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
     return page;
   }
 
-  test('from 30 degrees both robots are back within 1 degree when the library says', async () => {
-    // theta_tilde 70: the designed gains of the default tilt (86 degrees) need 33 s, and the
-    // library's reference run of that length would take most of the suite's minute
-    const { scenario } = buildScenario({ ...defaults(), theta_tilde: 70 });
+  /** The library's recovery times of a page scenario (settle_time.py, twr.simulate on the
+   * numpy engine), with the scenario's plant, timing and any extra keys. */
+  function librarySettle(scenario, tFinal, extra = {}) {
     const expected = librarySettleTimes({
-      params: scenario.params, lfb: scenario.lfb.gains,
-      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: 15,
-      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1,
+      params: scenario.params, lfb: scenario.lfb.gains, plant: scenario.plant,
+      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: tFinal,
+      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1, ...extra,
     });
     assert.ok(expected.lfb > 0 && expected.lqr > 0, `library settle times ${JSON.stringify(expected)}`);
-    const page = await open('?theta_tilde=70&play_speed=8');
+    return expected;
+  }
+
+  /** Play the page past both recovery times; each robot must be running and back within 1
+   * degree at the library's time, to one sample. Returns the page's runs. */
+  async function settlesAsLibrary(page, expected) {
     const until = Math.max(expected.lfb, expected.lqr) + 0.5;
     await page.waitForFunction((t) => window.twrPage.time > t, until, { timeout: 60000 });
     const runs = await page.evaluate(() => window.twrPage.runs());
     for (const run of runs) {
       assert.equal(run.running, true, `${run.name} still running`);
       assert.ok(Math.abs(run.settleTime - expected[run.name]) <= SAMPLE_S + 1e-9,
-        `${run.name}: page ${run.settleTime} s, library ${expected[run.name]} s`);
+        `${run.name}: back within 1 degree at ${run.settleTime} s on the page, ${expected[run.name]} s in the library`);
+    }
+    return runs;
+  }
+
+  test('from 30 degrees both robots are back within 1 degree when the library says', async () => {
+    // theta_tilde 70: the designed gains of the default tilt (86 degrees) need 33 s, and the
+    // library's reference run of that length would take most of the suite's minute
+    const { scenario } = buildScenario({ ...defaults(), theta_tilde: 70 });
+    const expected = librarySettle(scenario, 15);
+    const page = await open('?theta_tilde=70&play_speed=8');
+    const runs = await settlesAsLibrary(page, expected);
+    for (const run of runs) {
       const shown = await page.textContent(`.robot.${run.name} .m-settle`);
       assert.equal(shown, `${run.settleTime.toFixed(2)} s`);
     }
@@ -161,12 +177,7 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
 
   test('the plant switch: a reaction-plant link runs the re-derived law, certified from 85 degrees, back within 1 degree when the library says', async () => {
     const { scenario } = buildScenario({ ...defaults('reaction'), pitch0: 85 });
-    const expected = librarySettleTimes({
-      params: scenario.params, lfb: scenario.lfb.gains, plant: 'reaction',
-      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: 8,
-      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1,
-    });
-    assert.ok(expected.lfb > 0 && expected.lqr > 0, `library settle times ${JSON.stringify(expected)}`);
+    const expected = librarySettle(scenario, 8);
     const page = await open('?plant=reaction&pitch0=85&play_speed=8');
     assert.equal(await page.inputValue('#f-plant'), 'reaction');
     assert.equal(await page.inputValue('#f-theta_tilde'), '89', "the reaction plant's default tilt");
@@ -174,14 +185,7 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
     assert.match(await page.textContent('#d-lfb'), /re-derived for the reaction plant/);
     assert.match(await page.textContent('#d-lqr'), /designed on the reaction plant/);
     assert.equal(await page.getAttribute('.robot.lfb .badge', 'data-status'), 'certified');
-    const until = Math.max(expected.lfb, expected.lqr) + 0.5;
-    await page.waitForFunction((t) => window.twrPage.time > t, until, { timeout: 60000 });
-    const runs = await page.evaluate(() => window.twrPage.runs());
-    for (const run of runs) {
-      assert.ok(run.running, `${run.name} still running`);
-      assert.ok(Math.abs(run.settleTime - expected[run.name]) <= SAMPLE_S + 1e-9,
-        `${run.name}: back within 1 degree at ${run.settleTime} s on the page, ${expected[run.name]} s in the library`);
-    }
+    await settlesAsLibrary(page, expected);
     await page.screenshot({ path: path.join(ARTIFACTS, 'web-reaction.png') });
     // switching back to the paper plant takes its default tilt and leaves the URL empty of both
     await page.selectOption('#f-plant', 'paper');
@@ -251,25 +255,12 @@ describe('the page in headless Chromium', { skip: Boolean(reason) }, () => {
   test('the hobby robot through its motors on the exact state: back within 1 degree when twr.simulate says', async () => {
     const query = '?preset=hobby&motor=pololu_37d_30&control_rate=200&pitch0=10&play_speed=8';
     const { scenario } = buildScenario(parseQuery(query).values);
-    const expected = librarySettleTimes({
-      params: scenario.params, lfb: scenario.lfb.gains,
-      lqr: { q: scenario.lqr.q, r: scenario.lqr.r }, x0: scenario.x0, t_final: 8,
-      dt: scenario.dt, record_every: scenario.chunkSteps, band_deg: 1,
-      control_period: scenario.holdSteps * scenario.dt, motor: scenario.motor,
-    });
-    assert.ok(expected.lfb > 0 && expected.lqr > 0, `library settle times ${JSON.stringify(expected)}`);
+    const expected = librarySettle(scenario, 8, { control_period: scenario.holdSteps * scenario.dt, motor: scenario.motor });
     const page = await open(query);
     assert.equal(await page.inputValue('#f-motor'), 'pololu_37d_30');
     assert.match(await page.textContent('#h-motor'), /37D Metal Gearmotors datasheet Rev 1\.2/);
     assert.equal(await page.isDisabled('#f-supply_voltage'), false);
-    const until = Math.max(expected.lfb, expected.lqr) + 0.5;
-    await page.waitForFunction((t) => window.twrPage.time > t, until, { timeout: 60000 });
-    const runs = await page.evaluate(() => window.twrPage.runs());
-    for (const run of runs) {
-      assert.ok(run.running, `${run.name} still running`);
-      assert.ok(Math.abs(run.settleTime - expected[run.name]) <= SAMPLE_S + 1e-9,
-        `${run.name}: back within 1 degree at ${run.settleTime} s on the page, ${expected[run.name]} s in the library`);
-    }
+    await settlesAsLibrary(page, expected);
     // no motor: the supply field is off
     await page.selectOption('#f-motor', 'none');
     await page.waitForFunction(() => !location.search.includes('motor='));

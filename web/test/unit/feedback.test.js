@@ -213,18 +213,25 @@ function settingsOf(sc, name) {
   };
 }
 
+/** The page's Simulation of a scenario over 2 s in one advance, equal to many short ones and
+ * to itself after a reset; returns the one-advance simulation. */
+function replays(sc) {
+  const one = new Simulation(engine, sc);
+  one.advanceTo(2);
+  const many = new Simulation(engine, sc);
+  for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
+  many.advanceTo(2);
+  one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
+  one.reset();
+  one.advanceTo(2);
+  one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+  return one;
+}
+
 for (const feedback of ['noisy', 'complementary', 'kalman']) {
   test(`${feedback}: many short advances equal one long one, a reset replays the run, another seed changes it`, () => {
     const sc = pageScenario({ feedback, delay: 1, seed: 11 });
-    const one = new Simulation(engine, sc);
-    one.advanceTo(2);
-    const many = new Simulation(engine, sc);
-    for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
-    many.advanceTo(2);
-    one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
-    one.reset();
-    one.advanceTo(2);
-    one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+    const one = replays(sc);
     const other = new Simulation(engine, { ...sc, feedback: { ...sc.feedback, seed: 12 } });
     other.advanceTo(2);
     other.runs.forEach((run, i) => assert.notDeepEqual(run.theta, one.runs[i].theta, `${run.name} with another seed`));
@@ -278,16 +285,7 @@ test('the page\'s motor scenario is the vectors\' run: the library\'s motor, the
 });
 
 test('motors: many short advances equal one long one, a reset replays the run, a supply the law reaches changes it', () => {
-  const sc = motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10 });
-  const one = new Simulation(engine, sc);
-  one.advanceTo(2);
-  const many = new Simulation(engine, sc);
-  for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
-  many.advanceTo(2);
-  one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
-  one.reset();
-  one.advanceTo(2);
-  one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+  const one = replays(motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10 }));
   const low = new Simulation(engine, motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10, supply_voltage: 4 }));
   low.advanceTo(2);
   // the LFB reaches 4 V (and falls), the LQR's voltage stays below it: its run is unchanged
