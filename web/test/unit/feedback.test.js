@@ -32,8 +32,8 @@ test('the vectors check the gain on three robots, three periods, both plants', (
 });
 
 for (const e of fb.kalman) {
-  test(`Kalman design: ${e.robot} robot, ${e.plant} plant, ${e.period * 1e3} ms, ${e.instruments} instruments`, () => {
-    const d = kalmanDesign(e.params, e.period, e.instrument_settings, e.torque_std, e.plant);
+  test(`Kalman design: ${e.robot} robot${e.motor ? ' through its motors' : ''}, ${e.plant} plant, ${e.period * 1e3} ms, ${e.instruments} instruments`, () => {
+    const d = kalmanDesign(e.params, e.period, e.instrument_settings, e.torque_std, e.plant, e.motor);
     assert.ok(d, 'a design');
     relClose(d.A, e.A, EXPM, 'A');
     relClose(d.B, e.B, EXPM, 'B');
@@ -70,8 +70,8 @@ test('expm of a rotation generator is the rotation', () => {
  * and the encoder counts it read. */
 function runOf(v) {
   const f = v.feedback;
-  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise, scaled: true }) : givenDraws({ spread: f.spread, draws: f.draws });
-  const robot = new FeedbackRobot(engine.robot(0), { mode: f.mode, noiseStd: f.noise_std, delay: f.delay, draws });
+  const draws = f.mode === 'noisy' ? givenDraws({ draws: f.noise, scaled: true }) : givenDraws({ spread: f.spread ?? 0, draws: f.draws ?? [] });
+  const robot = new FeedbackRobot(engine.robot(0), { mode: f.mode, noiseStd: f.noise_std, delay: f.delay, draws, motor: v.motor });
   const c = v.controller;
   const controller = c.kind === 'lqr' ? { kind: 'lqr', K: c.K } : { kind: c.kind, gains: c.gains, guard: c.guard };
   robot.configure({
@@ -92,6 +92,17 @@ test('the runs cover both plants, both laws, every feedback path and the three e
   }
   for (const status of [SIM.RUNNING, SIM.FELL, SIM.SINGULAR]) assert.ok(runs.some((r) => r.status === status), `status ${status}`);
   assert.ok(runs.some((r) => r.feedback.delay > 0 && r.feedback.mode !== 'noisy'), 'an estimator with a delay');
+});
+
+test('the motor runs: the hobby motor and one with inductance, with and without an estimator, both plants, the supply reached', () => {
+  const runs = fb.runs.filter((r) => r.motor);
+  for (const mode of ['exact', 'noisy', 'complementary', 'kalman']) assert.ok(runs.some((r) => r.feedback.mode === mode), mode);
+  for (const plant of ['paper', 'reaction']) assert.ok(runs.some((r) => r.plant === plant), plant);
+  for (const law of ['lfb', 'lqr']) assert.ok(runs.some((r) => (r.controller.kind === 'lqr') === (law === 'lqr')), law);
+  assert.ok(runs.some((r) => r.motor.inductance > 0 && r.feedback.mode === 'kalman'), 'inductance with an estimator');
+  assert.ok(runs.some((r) => r.motor.inductance > 0 && r.feedback.mode !== 'kalman'), 'inductance without');
+  assert.ok(runs.some((r) => r.saturated.includes(true)), 'a run at the supply');
+  assert.ok(fb.kalman.some((e) => e.motor), 'Kalman designs through the motors');
 });
 
 const agreement = [];
@@ -128,7 +139,10 @@ for (const v of fb.runs) {
       });
       const wt = v.torque[j];
       if (wt === null) assert.ok(Number.isNaN(out.torques[j]), `torque[${j}] NaN`);
-      else assert.ok(Math.abs(out.torques[j] - wt) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(wt)), `torque[${j}] ${out.torques[j]} vs ${wt}`);
+      else {
+        assert.ok(Math.abs(out.torques[j] - wt) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(wt)), `torque[${j}] ${out.torques[j]} vs ${wt}`);
+        assert.equal(out.saturated[j] === 1, v.saturated[j], `saturated[${j}]`);
+      }
       compared++;
     });
     assert.ok(compared >= 2, 'samples compared');
@@ -199,18 +213,25 @@ function settingsOf(sc, name) {
   };
 }
 
+/** The page's Simulation of a scenario over 2 s in one advance, equal to many short ones and
+ * to itself after a reset; returns the one-advance simulation. */
+function replays(sc) {
+  const one = new Simulation(engine, sc);
+  one.advanceTo(2);
+  const many = new Simulation(engine, sc);
+  for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
+  many.advanceTo(2);
+  one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
+  one.reset();
+  one.advanceTo(2);
+  one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+  return one;
+}
+
 for (const feedback of ['noisy', 'complementary', 'kalman']) {
   test(`${feedback}: many short advances equal one long one, a reset replays the run, another seed changes it`, () => {
     const sc = pageScenario({ feedback, delay: 1, seed: 11 });
-    const one = new Simulation(engine, sc);
-    one.advanceTo(2);
-    const many = new Simulation(engine, sc);
-    for (let t = 0.01; t <= 2 + 1e-9; t += 0.01 * (1 + (Math.round(t * 100) % 3))) many.advanceTo(t);
-    many.advanceTo(2);
-    one.runs.forEach((run, i) => assert.deepEqual(many.runs[i].theta, run.theta, run.name));
-    one.reset();
-    one.advanceTo(2);
-    one.runs.forEach((run, i) => assert.deepEqual(run.theta, many.runs[i].theta, `${run.name} after reset`));
+    const one = replays(sc);
     const other = new Simulation(engine, { ...sc, feedback: { ...sc.feedback, seed: 12 } });
     other.advanceTo(2);
     other.runs.forEach((run, i) => assert.notDeepEqual(run.theta, one.runs[i].theta, `${run.name} with another seed`));
@@ -236,4 +257,51 @@ test('the exact state with a delay runs the loop; zero torque until the first ou
     assert.deepEqual(run.torque.slice(0, 3), [0, 0, 0], run.name);
     assert.notEqual(run.torque[3], 0, run.name);
   }
+});
+
+/** The page's scenario of the hobby robot through its motors (pololu_37d_30 of generated.js). */
+function motorScenario(extra) {
+  return pageScenario({ preset: 'hobby', motor: 'pololu_37d_30', control_rate: '200', ...extra });
+}
+
+test('the page\'s motor scenario is the vectors\' run: the library\'s motor, the LFB at 70°, 200 Hz, from 10°', () => {
+  const v = fb.runs.find((r) => r.name === 'motor: exact LFB 200 Hz, hobby robot, paper plant');
+  const sc = motorScenario({ ctrl: 'lfb' });
+  assert.deepEqual(sc.motor, v.motor, 'the motor of the page is the library\'s preset');
+  const sim = new Simulation(engine, sc);
+  sim.advanceTo(v.t_final);
+  const run = sim.runs[0];
+  assert.ok(run.robot instanceof FeedbackRobot, 'a motor runs the page\'s loop');
+  let worst = 0;
+  v.state.forEach((want, j) => {
+    const got = [run.x[j], run.xdot[j], run.theta[j], run.thetadot[j]];
+    const scale = Math.max(1, ...want.map(Math.abs));
+    got.forEach((g, q) => {
+      worst = Math.max(worst, Math.abs(g - want[q]) / scale);
+    });
+    assert.ok(Math.abs(run.torque[j] - v.torque[j]) <= FEEDBACK_VS_PYTHON * Math.max(1, Math.abs(v.torque[j])), `torque[${j}]`);
+  });
+  assert.ok(worst <= FEEDBACK_VS_PYTHON, `largest state difference ${worst}`);
+});
+
+test('motors: many short advances equal one long one, a reset replays the run, a supply the law reaches changes it', () => {
+  const one = replays(motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10 }));
+  const low = new Simulation(engine, motorScenario({ feedback: 'kalman', delay: 1, pitch0: 10, supply_voltage: 4 }));
+  low.advanceTo(2);
+  // the LFB reaches 4 V (and falls), the LQR's voltage stays below it: its run is unchanged
+  const [lfb, lqr] = low.runs;
+  assert.ok(lfb.saturated.includes(1) && lfb.status === SIM.FELL, 'the LFB at 4 V reaches the supply and falls');
+  assert.notDeepEqual(lfb.theta, one.runs[0].theta.slice(0, lfb.theta.length), 'the LFB at 4 V');
+  assert.ok(!lqr.saturated.includes(1), 'the LQR stays below 4 V');
+  assert.deepEqual(lqr.theta, one.runs[1].theta, 'the LQR at 4 V');
+  for (const run of one.runs) assert.equal(run.status, SIM.RUNNING, `${run.name} balances`);
+});
+
+test('a motor on a continuous loop or on a robot whose I cannot hold the rotors is refused, naming the field', () => {
+  const cont = buildScenario({ ...defaults(), preset: 'hobby', motor: 'pololu_37d_30' });
+  assert.equal(cont.ok, false);
+  assert.match(cont.errors.motor, /choose a control rate other than continuous/);
+  const small = buildScenario({ ...defaults(), preset: 'custom', motor: 'pololu_37d_30', control_rate: '200', I: 1e-3 });
+  assert.equal(small.ok, false);
+  assert.match(small.errors.motor, /must include the motors' reflected rotor inertia 2 N² J = 0\.0036 kg m²/);
 });
