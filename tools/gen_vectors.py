@@ -42,7 +42,6 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.cengine import PLANT_CODES
 from twr.controllers import ControlOutput, ControlStatus, LFBController, LFBGains, LQRController
 from twr.controllers.lfb import law_v
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
@@ -54,6 +53,7 @@ from twr.instruments import INSTRUMENT_PRESETS, Encoder
 from twr.model import THETA, XDOT, to_normalised_speed, to_normalised_state
 from twr.motor import PRESET_MOTORS
 from twr.params import RobotParams, preset
+from twr.plants import PLANT_CODES
 from twr.sensing import SensorModel
 from twr.simulate import simulate
 

@@ -19,6 +19,7 @@ from .controllers.lfb import LFBController
 from .controllers.lfb_reaction import LFBReactionController
 from .controllers.lqr import LQRController
 from .params import RobotParams
+from .plants import PLANT_CODES
 from .stepmetrics import FIELDS
 
 try:  # the extension is built by ``pip install``; a source tree without it still imports
@@ -52,8 +53,6 @@ _VARIANTS = {"corrected": 0, "printed": 1}
 #: Batch kernels of libtwr (``twr_kernel``): "exact" is bit for bit a loop of single calls
 #: (C_VS_PYTHON of the numpy reference), "fast" rearranges the arithmetic (FAST_KERNEL).
 KERNELS = {"exact": 0, "fast": 1}
-#: Plants of libtwr's rollouts (``twr_plant_kind``), by their names in :mod:`twr.plants`.
-PLANT_CODES = {"paper": 0, "reaction": 1}
 #: The control laws libtwr implements (exactly these classes: a subclass may override the law).
 CONTROLLERS = (LFBController, LQRController, LFBReactionController)
 

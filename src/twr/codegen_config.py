@@ -12,6 +12,7 @@ from . import __version__
 from .controllers import LFBController
 from .controllers.lfb_reaction import LFBReactionController
 from .csources import controller_sources, source_lists
+from .plants import PLANT_CODES
 
 __all__ = [
     "c_literal",
@@ -20,7 +21,6 @@ __all__ = [
     "config_header",
     "export_sources",
     "DEFAULT_TORQUE_LIMIT",
-    "PLANT_CODES",
 ]
 
 #: The torque limit of example.c when the export records none, N m.
@@ -165,10 +165,6 @@ def _law_lines(controller) -> list[str]:
             "twr_lqr_control",
         ),
     ]
-
-
-#: ``TWR_CFG_PLANT`` of each plant the law may be designed for (= ``twr_plant_kind``).
-PLANT_CODES = {"paper": 0, "reaction": 1}
 
 
 def config_header(

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .codegen_config import DEFAULT_TORQUE_LIMIT, PLANT_CODES
+from .codegen_config import DEFAULT_TORQUE_LIMIT
 from .controllers import LFBController, LQRController
 from .controllers.base import ControlOutput
 from .controllers.lfb import LFBGains
@@ -35,6 +35,7 @@ from .controllers.lfb_reaction import LFBReactionController
 from .model import THETA
 from .motor import MotorModel
 from .params import RobotParams
+from .plants import PLANT_CODES
 from .sil_filters import (
     BOARD_FILTERS,
     FILTER_FILES,

@@ -16,6 +16,7 @@ import math
 from dataclasses import asdict, replace
 
 import numpy as np
+from vector_io import floats, rows
 
 from twr.controllers import LFBController, LQRController
 from twr.controllers import lfb_reaction as lr
@@ -39,14 +40,6 @@ HOBBY_MOTOR = PRESET_MOTORS["hobby"]
 INDUCTIVE_MOTOR = HOBBY_MOTOR.replace(inductance=0.5e-3 * HOBBY_MOTOR.resistance)
 #: The hobby motor on a 2S battery: the supply limits the voltage from a larger start.
 LOW_SUPPLY_MOTOR = HOBBY_MOTOR.replace(supply_voltage=7.4)
-
-
-def floats(a) -> list:
-    return [float(v) for v in np.asarray(a, dtype=float).reshape(-1)]
-
-
-def rows(a) -> list:
-    return [floats(r) for r in np.asarray(a, dtype=float)]
 
 
 def page_settings() -> dict:

@@ -49,10 +49,13 @@ def _load(name: str):
     """A module beside this file (loaded by path: this script is also imported by the tests)."""
     spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name(f"{name}.py"))
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # the siblings import each other by name (vector_io)
     spec.loader.exec_module(module)
     return module
 
 
+vector_io = _load("vector_io")
+floats, random_states = vector_io.floats, vector_io.random_states
 web_abi = _load("web_abi")
 reaction_vectors = _load("reaction_vectors")
 feedback_vectors = _load("feedback_vectors")
@@ -124,10 +127,6 @@ def error_codes() -> dict:
     return {k: int(v) for k, v in re.findall(r"(TWR_\w+)\s*=\s*(-?\d+)", body)}
 
 
-def floats(a) -> list:
-    return [float(v) for v in np.asarray(a, dtype=float).reshape(-1)]
-
-
 def robot_entry(name: str, p: RobotParams) -> dict:
     A, B = linearise(p)
     q, r = lqr_default_weights(p)
@@ -184,16 +183,7 @@ def lqr_entries(p: RobotParams) -> list:
 def law_entries(p: RobotParams, rng: np.random.Generator) -> dict:
     gains = [design_lfb(p, math.radians(70.0)), LFBGains(k1=1.5, kd=0.7, kv=1.3, kw=0.2)]
     lqr = LQRController.lqr(p)
-    n = 40
-    states = np.column_stack(
-        [
-            rng.uniform(-1, 1, n),
-            rng.uniform(-2, 2, n) * p.speed_scale,
-            rng.uniform(-1.4, 1.4, n),
-            rng.uniform(-3, 3, n) / p.time_scale,
-        ]
-    )
-    speed_refs = rng.choice([0.0, 0.4, -1.0], n)
+    states, speed_refs = random_states(p, rng, 40, 1.4)
     lfb = []
     for g in gains:
         ctrl = LFBController(p, g)
@@ -227,7 +217,7 @@ def law_entries(p: RobotParams, rng: np.random.Generator) -> dict:
                 "in_region": [bool(ctrl.in_region(s[i], refs[i])) for i in range(len(s))],
             }
         )
-    lqr_out = [float(lqr(states[i], speed_refs[i]).torque) for i in range(n)]
+    lqr_out = [float(lqr(states[i], speed_refs[i]).torque) for i in range(len(states))]
     return {
         "lfb": lfb,
         "lqr": {

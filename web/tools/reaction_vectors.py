@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from vector_io import floats, random_states
 
 from twr.controllers import LQRController
 from twr.controllers import lfb_reaction as lr
@@ -24,10 +25,6 @@ from twr.simulate import simulate
 THETA_TILDES_DEG = (10.0, 30.0, 60.0, 80.0, 85.0, 89.0, 93.0, 95.0, 100.0, 120.0, 150.0)
 #: k1 values of designs by k1: large ones put the singularity below 90 degrees.
 K1S = (0.8, 1.05, 1.2, 1.5, 4.0, 20.0)
-
-
-def floats(a) -> list:
-    return [float(v) for v in np.asarray(a, dtype=float).reshape(-1)]
 
 
 def _gains(g: LFBGains) -> dict:
@@ -80,16 +77,7 @@ def law_entries(p: RobotParams, rng: np.random.Generator) -> list:
     tilts = [max(DEFAULT_REACTION_THETA_TILDE_DEG, low + 3.0), 120.0]
     gains = [lr.design_lfb_reaction(p, math.radians(t)) for t in tilts]
     gains.append(LFBGains(k1=1.1, kd=0.7, kv=1.3, kw=0.2))  # singular below 90 degrees (paper)
-    n = 40
-    states = np.column_stack(
-        [
-            rng.uniform(-1, 1, n),
-            rng.uniform(-2, 2, n) * p.speed_scale,
-            rng.uniform(-1.5, 1.5, n),
-            rng.uniform(-3, 3, n) / p.time_scale,
-        ]
-    )
-    refs = rng.choice([0.0, 0.4, -1.0], n)
+    states, refs = random_states(p, rng, 40, 1.5)
     out = []
     for g in gains:
         ctrl = lr.LFBReactionController(p, g)
@@ -105,8 +93,8 @@ def law_entries(p: RobotParams, rng: np.random.Generator) -> list:
                 "mu": floats(lr.mu(th, g.k1, p)),
                 "V0": floats(lr.V0(th, thp, g.k1, p)),
                 "V1": floats(lr.V1(qp, th, thp, g, p, refs / p.speed_scale)),
-                "in_region": [bool(ctrl.in_region(states[i], refs[i])) for i in range(n)],
-                "torque": [float(ctrl(states[i], refs[i]).torque) for i in range(n)],
+                "in_region": [bool(ctrl.in_region(states[i], refs[i])) for i in range(len(states))],
+                "torque": [float(ctrl(states[i], refs[i]).torque) for i in range(len(states))],
             }
         )
     return out

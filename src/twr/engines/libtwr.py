@@ -15,12 +15,13 @@ import numpy as np
 
 from .. import cengine
 from ..loop import EngineResult, LoopSpec
+from ..plants import PLANT_CODES
 from .libtwr_sensed import ESTIMATORS, needs_sensed, run_sensed
 
 __all__ = ["run", "unsupported", "usable", "PLANTS"]
 
 #: Plant models that libtwr implements.
-PLANTS = tuple(cengine.PLANT_CODES)
+PLANTS = tuple(PLANT_CODES)
 
 
 def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=None) -> str:

@@ -21,6 +21,7 @@ from . import paper, reaction
 __all__ = [
     "PLANTS",
     "PLANT_NAMES",
+    "PLANT_CODES",
     "ROBOT_FILE_PLANT",
     "Accelerations",
     "get_plant",
@@ -46,6 +47,10 @@ PLANTS: dict[str, Accelerations] = {
 
 #: Their names, the paper's first.
 PLANT_NAMES = tuple(PLANTS)
+
+#: Each plant's code in libtwr (``twr_plant_kind`` of twr/twr.h: the rollouts' plant and the
+#: export's ``TWR_CFG_PLANT``).
+PLANT_CODES = {"paper": 0, "reaction": 1}
 
 #: The plant of a robot file that names none: a new robot is a real one, whose motors push
 #: back on its body. The paper's presets and experiments keep ``paper``.
