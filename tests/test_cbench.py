@@ -7,7 +7,8 @@ from __future__ import annotations
 import pytest
 
 from tools import require_tool
-from twr.cbench import M4_LFB_TARGET, M4_LQR_TARGET, _cycles, m4_cycle_estimate, peak
+from twr.cbench import peak
+from twr.m4 import M4_LFB_TARGET, M4_LQR_TARGET, _cycles, m4_cycle_estimate
 
 
 @pytest.mark.parametrize(

@@ -11,7 +11,14 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-__all__ = ["csrc_dir", "source_lists", "library_sources", "controller_sources"]
+__all__ = [
+    "csrc_dir",
+    "source_lists",
+    "library_sources",
+    "controller_sources",
+    "ToolMissing",
+    "tool_csrc_dir",
+]
 
 _ASSIGN = re.compile(r"^([A-Z_]+)\s*:?=\s*(.*)$")
 
@@ -33,6 +40,18 @@ def csrc_dir() -> Path:
         "the C sources of libtwr are neither in a source checkout nor shipped with this "
         "install; reinstall from the source tree (pip install .)"
     )
+
+
+class ToolMissing(RuntimeError):
+    """A compiler or tool a benchmark needs is not installed (the message says how)."""
+
+
+def tool_csrc_dir() -> Path:
+    """:func:`csrc_dir` for the benchmarks: without the sources, :class:`ToolMissing`."""
+    try:
+        return csrc_dir()
+    except FileNotFoundError as exc:
+        raise ToolMissing(str(exc)) from None
 
 
 def source_lists(path: Path | None = None) -> dict[str, list[str]]:

@@ -14,17 +14,15 @@ The emulator runs the Thumb-2 and VFPv4-D16 code of the M4F build on Unicorn's A
 from __future__ import annotations
 
 import math
-import re
-import shutil
 import struct
 import subprocess
 import tempfile
 from pathlib import Path
 
-from .cbench import M4_FLAGS, ToolMissing, _csrc, _cycles
 from .controllers.lfb_reaction import design_lfb_reaction
-from .csources import source_lists
+from .csources import ToolMissing
 from .design import PAPER_THETA_TILDE_DEG, paper_scaling_gains
+from .m4 import _cycles, m4_disassembly, m4_image, m4_instructions, m4_tool
 from .params import preset
 
 __all__ = ["m4_measure", "m4_trace_line", "MEASURED_FUNCTIONS"]
@@ -38,65 +36,15 @@ MEASURED_FUNCTIONS = {
     "twr_complementary_update": "one complementary filter update, newlib's atan2f included",
 }
 
-_MAIN = r"""#include "twr/twr_reaction.h"
-#include "twr/twr_sensed.h"
-volatile float t; twr_lfb c; twr_lqr q; twr_real s[4]; twr_lfb_reaction cr;
-twr_kalman_config k; twr_complementary_config cf; twr_estimator_state e; twr_readings rd;
-int main(void) {
-    twr_lfb_control(&c, s, 0, (twr_real *)&t);
-    twr_lqr_control(&q, s, 0, (twr_real *)&t);
-    twr_lfb_reaction_control(&cr, s, 0, (twr_real *)&t);
-    twr_kalman_update(&k, &e, &rd, 0, s);
-    twr_complementary_update(&cf, &e, &rd, s);
-    return 0;
-}
-"""
-
 #: Where the emulator keeps things: the image at its link address, the stack top, a
 #: breakpoint the calls return to, and the argument blocks.
 _BASE, _STACK, _STOP, _ARGS = 0x8000, 0xF0000, 0xFFF00, 0x80000
 
 
-def _build(tmp: Path) -> tuple[Path, Path]:
-    gcc = shutil.which("arm-none-eabi-gcc")
-    objcopy = shutil.which("arm-none-eabi-objcopy")
-    if not (gcc and objcopy and shutil.which("arm-none-eabi-objdump")):
-        raise ToolMissing(
-            "arm-none-eabi-gcc not found (apt-get install gcc-arm-none-eabi "
-            "libnewlib-arm-none-eabi)"
-        )
-    src = _csrc()
-    lists = source_lists()
-    names = lists["TWR_CONTROLLER_SRCS"] + lists["TWR_REACTION_CONTROLLER_SRCS"] + ["sensed.c"]
-    files = [str(src / "src" / n) for n in dict.fromkeys(names) if n.endswith(".c")]
-    (tmp / "main.c").write_text(_MAIN)
-    elf, image = tmp / "m4.elf", tmp / "m4.bin"
-    subprocess.run(
-        [gcc, *M4_FLAGS, f"-I{src / 'include'}", *files, str(tmp / "main.c")]
-        + ["-specs=nano.specs", "-specs=nosys.specs", "-lm", "-o", str(elf)],
-        check=True,
-    )
-    subprocess.run([objcopy, "-O", "binary", str(elf), str(image)], check=True)
-    return elf, image
-
-
-def _symbols_and_listing(elf: Path) -> tuple[dict[str, int], dict[int, tuple[str, str]]]:
-    nm = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True)
-    symbols = {
-        p[2]: int(p[0], 16) for p in (ln.split() for ln in nm.stdout.splitlines()) if len(p) == 3
-    }
-    dump = subprocess.run(
-        ["arm-none-eabi-objdump", "-d", "--no-show-raw-insn", str(elf)],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    listing = {}
-    for line in dump.splitlines():
-        m = re.match(r"^\s+([0-9a-f]+):\s+(\S+)\s*(.*)$", line)
-        if m and not m.group(2).startswith("."):  # .word: literal-pool data
-            listing[int(m.group(1), 16)] = (m.group(2).split(".")[0], m.group(3))
-    return symbols, listing
+def _symbols(elf: Path) -> dict[str, int]:
+    nm = subprocess.run([m4_tool("nm"), str(elf)], capture_output=True, text=True, check=True)
+    parts = (line.split() for line in nm.stdout.splitlines())
+    return {p[2]: int(p[0], 16) for p in parts if len(p) == 3}
 
 
 class _Machine:
@@ -159,8 +107,10 @@ def m4_measure(pitch: float = 0.0873) -> dict:
         Without the Arm compiler or the unicorn package.
     """
     with tempfile.TemporaryDirectory(prefix="twr-m4-") as tmp:
-        elf, image = _build(Path(tmp))
-        m = _Machine(image, *_symbols_and_listing(elf))
+        elf, image = m4_image(Path(tmp)), Path(tmp) / "m4.bin"
+        subprocess.run([m4_tool("objcopy"), "-O", "binary", str(elf), str(image)], check=True)
+        listing = {a: (m, o) for _, a, m, o in m4_instructions(m4_disassembly(elf))}
+        m = _Machine(image, _symbols(elf), listing)
     p = preset("paper")
     params, law, gains, state, torque = (_ARGS + 0x1000 * i for i in range(5))
     assert m.call("twr_params_init", (params,), (p.M, p.m, p.I, p.Ip, p.l, p.r, p.g))[0] == 0
