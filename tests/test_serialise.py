@@ -39,6 +39,20 @@ def test_floats_are_written_without_representation_noise():
     assert all(abs(b - v) <= JSON_DIGITS * abs(v) for b, v in zip(back, values, strict=True))
 
 
+def test_json_digits_is_the_rounding_of_fifteen_digits():
+    """Half a unit of the 15th digit is 5e-15 relative for a leading digit 1: the tolerance is
+    that bound, and values in [1, 2) come near it (a check at 1e-15 fails on some of them)."""
+    import json as _json
+
+    from tolerances import JSON_DIGITS
+    from twr.serialise import dumps
+
+    values = np.random.default_rng(7).uniform(1.0, 2.0, 20000).tolist()
+    back = _json.loads(dumps(values, indent=None))
+    worst = max(abs(b - v) / v for b, v in zip(back, values, strict=True))
+    assert JSON_DIGITS / 2 < worst <= JSON_DIGITS
+
+
 @pytest.mark.parametrize(
     ("value", "key", "text"),
     [

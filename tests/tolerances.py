@@ -92,9 +92,12 @@ FORWARD_DIFFERENCE = 1e-5
 #: rollout (or, with a delay, the numpy engine: C_VS_PYTHON per step). Ulp-level differences
 #: per step over 2 s of a converging loop (measured: 4e-16).
 ENV_VS_SIMULATE = 1e-12
-# JSON output keeps 15 significant digits (twr.serialise.SIGNIFICANT_DIGITS): a value read back
-# from a command's JSON is within 5e-16 relative of the double that was computed.
-JSON_DIGITS = 1e-15
+#: JSON output keeps 15 significant digits (twr.serialise.SIGNIFICANT_DIGITS): a value read back
+#: from a command's JSON is within half a unit of its 15th digit of the double that was
+#: computed (5e-15 relative when its leading digit is 1) plus the parse's rounding to the
+#: nearest double (1.1e-16); a check at 1e-15 held only where the 16th and 17th digits happened
+#: to round that way (-217.480821761981 for -217.4808217619806 failed).
+JSON_DIGITS = 5.2e-15
 #: Step-accumulated metrics do not depend on record_every: the same additions in the same order
 #: (the issue asks for 1e-9 relative; measured: identical).
 STEP_METRICS_RECORD = 1e-9
@@ -174,3 +177,31 @@ KALMAN_C_VS_PYTHON = 1e-13
 #: estimate carries such errors (measured 2.2e-6 rad/s on the pitch rate, 1.4e-6 m/s on the
 #: speed); 2e-5 leaves a margin of 9.
 KALMAN_FLOAT = 2e-5
+
+# Results that go through LAPACK or BLAS are the same formula only on the same processor: other
+# kernels (OpenBLAS picks them by processor; numpy's SIMD loops too) sum in another order. The
+# regeneration checks of the shared vectors compare them to these, relative to the largest entry
+# of each array; `make test-other-cpu` moves the kernels as another processor would (measured
+# there with OpenBLAS's Sandybridge kernels and numpy's AVX2/AVX-512 loops switched off).
+#: The Riccati solutions of the vectors' LQR designs, expm and eigenvalues, and the runs with such
+#: gains: the worst-conditioned ordinary design (the small robot's fast LQR, a pole at -6193 /s)
+#: moved by 2.3e-12, the runs with such gains by 4e-12.
+LAPACK_REGENERATION = 1e-10
+#: The Kalman gains of the vectors: the designs with exact instruments (measurement variances
+#: near zero) are ill-conditioned; measured 1.0e-8 (web.json) and 9e-12 (sensed_rollout.txt).
+KALMAN_REGENERATION = 1e-6
+#: python-control's LQR for the page's extreme weights (q and r up to 1e16 apart, robots 1e-3 and
+#: 1e3 times the paper's): Riccati problems conditioned to about 1e11; measured 3.5e-5 on K and
+#: 5.1e-6 on the poles (relative to the largest pole).
+EXTREME_LQR_REGENERATION = 1e-3
+
+# A noise floor is an outcome of a run that crosses encoder count boundaries: the last digits of
+# the Kalman gain decide which count is read, so one member's floor moves with the processor.
+# Tested as a distribution over seeds, with the margins measured on 32 seeds x 4 starts.
+#: The hobby robot with the Kalman filter from 2-20 degrees, pitch in the last 2.5 s of 10 s, deg:
+#: ideal torque median 0.031-0.032, 90th percentile 0.040, largest 0.058-0.061; through the 12 V
+#: motors median 0.053, 90th percentile 0.071-0.074, largest 0.107-0.119 (both processors).
+KALMAN_FLOOR_DEG = {
+    "ideal-torque": {"median": 0.05, "p90": 0.07, "max": 0.12},
+    "motors": {"median": 0.08, "p90": 0.12, "max": 0.25},
+}
