@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from tolerances import RICCATI_RESIDUAL
+from tolerances import KALMAN_FLOOR_DEG, RICCATI_RESIDUAL
 from twr import LFBController, SimStatus, preset, simulate
 from twr.design import design_lfb
 from twr.estimators import ComplementaryFilter, KalmanFilter, kalman_design
@@ -71,13 +71,27 @@ def _upright(traj, within_deg):
     return bool(np.all(traj.status == SimStatus.COMPLETED) and np.max(last) < within_deg)
 
 
+#: Seeds of the instruments' noise over which the Kalman filter's noise floor is measured.
+FLOOR_SEEDS = range(1, 33)
+
+
 @pytest.mark.parametrize("motor", [None, MOTOR], ids=["ideal-torque", "motors"])
-def test_the_kalman_filter_balances_the_hobby_robot(motor):
+def test_the_kalman_filter_balances_the_hobby_robot(motor, request):
     """IMU and encoders -> Kalman filter -> LFB at 200 Hz, from 2 to 20 degrees, with and
-    without the 12 V motors: upright to a tenth of a degree (the noise floor, measured
-    0.025-0.046 degrees with ideal torque, 0.045-0.086 through the motors)."""
-    traj = _balance(KalmanFilter(), motor)
-    assert _upright(traj, 0.1)
+    without the 12 V motors: every member of 32 noise seeds x 4 starts stays up, and its pitch
+    in the last 2.5 s (the noise floor) is a few hundredths of a degree. One member's floor
+    moves with the last digits of the Kalman gain (which encoder count is read), so the floor
+    is checked as a distribution: median, 90th percentile and largest (tolerances.py)."""
+    bound = KALMAN_FLOOR_DEG[request.node.callspec.id]
+    floors = []
+    for seed in FLOOR_SEEDS:
+        traj = _balance(KalmanFilter(), motor, instruments=replace(IMU, seed=seed))
+        assert np.all(traj.status == SimStatus.COMPLETED), f"seed {seed}: {traj.message}"
+        floors += np.max(np.abs(np.degrees(traj.state[:, -2500:, 2])), axis=1).tolist()
+    assert len(floors) == len(FLOOR_SEEDS) * len(STARTS)
+    assert np.median(floors) < bound["median"]
+    assert np.percentile(floors, 90) < bound["p90"]
+    assert max(floors) < bound["max"]
     assert traj.meta["estimator"] == {"kind": "KalmanFilter", "torque_std": 0.1}
     assert traj.meta["instruments"]["encoder"]["counts_per_rev"] == 1920
 
