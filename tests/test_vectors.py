@@ -35,17 +35,6 @@ def _generator():
     return module
 
 
-def parse(text: str) -> list[tuple[str, list[float]]]:
-    """Records (keyword, numbers) of a vector file, comments dropped."""
-    records = []
-    for line in text.splitlines():
-        if not line.strip() or line.startswith("#"):
-            continue
-        key, *values = line.split()
-        records.append((key, [float(v) for v in values]))
-    return records
-
-
 #: Cases whose condition estimate is infinite (the LFB at its singularity, a blown-up state):
 #: the relative test would pass anything there, so their torque (0 by the status rule) and
 #: status are checked exactly and V1 at condition 1; this many are in lfb.txt.
@@ -64,45 +53,43 @@ RECORDS = {
 }
 
 
-def close(got, want, cond, tol) -> bool:
-    """``got`` within ``tol`` of ``want`` scaled by the condition estimate ``cond``, which
-    must be finite (an infinite one would accept anything)."""
-    assert math.isfinite(cond), "an infinite condition estimate checks nothing"
-    got, want = float(got), float(want)
-    if math.isnan(want):
-        return math.isnan(got)
-    if math.isinf(want):
-        return got == want
-    return abs(got - want) <= tol * max(1.0, cond) * max(1.0, abs(want))
+GEN = _generator()
+parse, close = GEN.parse, GEN.close
 
 
 @pytest.fixture(scope="module")
 def fresh():
-    return _generator().build()
+    return GEN.build()
 
 
 @pytest.mark.parametrize("name", FILES)
 def test_fresh_regeneration_does_not_drift(name, fresh):
-    committed = parse((VECTORS / name).read_text())
-    regenerated = parse(fresh[name])
-    assert len(committed) == len(regenerated), f"{name}: number of records changed"
-    cases = exact = 0
-    for (k1, v1), (k2, v2) in zip(committed, regenerated, strict=True):
-        assert k1 == k2 and len(v1) == len(v2)
-        cond = v1[-1] if k1 == "case" and not name.endswith("rollout.txt") else 1.0
-        cases += k1 == "case"
-        if not math.isfinite(cond):  # bit for bit where the condition is unbounded
-            exact += 1
-            assert str(v1) == str(v2), f"{name}: {k1} {v1} drifted: {v2}"
-            continue
-        bad = [
-            i
-            for i, (a, b) in enumerate(zip(v1, v2, strict=True))
-            if not close(b, a, cond, SAME_FORMULA)
-        ]
-        assert not bad, f"{name}: {k1} {v1} drifted at columns {bad}: {v2}"
-    assert cases == RECORDS[name]
-    assert exact == (INFINITE_CONDITION_CASES if name == "lfb.txt" else 0)
+    """The committed file is the reference's output: bit for bit where a case's condition is
+    unbounded, LAPACK's records (gains, Kalman designs) to their tolerance, the rest to
+    SAME_FORMULA scaled by each case's condition (tools/gen_vectors.py ``drift``)."""
+    committed = (VECTORS / name).read_text()
+    assert GEN.drift(name, committed, fresh[name]) == []
+    records = parse(committed)
+    assert sum(k == "case" for k, _ in records) == RECORDS[name]
+    unbounded = sum(k == "case" and not math.isfinite(v[-1]) for k, v in records)
+    if not name.endswith("rollout.txt"):
+        assert unbounded == (INFINITE_CONDITION_CASES if name == "lfb.txt" else 0)
+
+
+def test_a_drifted_lapack_record_is_reported(fresh):
+    """A Kalman gain moved by a hundred times its tolerance is drift; by a tenth of it, not."""
+    from tolerances import KALMAN_REGENERATION
+
+    def moved(factor):
+        lines = fresh["sensed_rollout.txt"].splitlines()
+        i = next(i for i, line in enumerate(lines) if line.startswith("kalK "))
+        values = [float(v) for v in lines[i].split()[1:]]
+        values[0] += factor * KALMAN_REGENERATION * max(abs(v) for v in values)
+        lines[i] = "kalK " + " ".join(repr(v) for v in values)
+        return "\n".join(lines) + "\n"
+
+    assert GEN.drift("sensed_rollout.txt", moved(100.0), fresh["sensed_rollout.txt"])
+    assert not GEN.drift("sensed_rollout.txt", moved(0.1), fresh["sensed_rollout.txt"])
 
 
 def _setups(name):
@@ -166,7 +153,7 @@ def test_c_plant_matches_the_dynamics_vectors():
 
 def test_python_reference_reproduces_the_lfb_vectors_exactly():
     """The committed numbers are the reference's own: evaluating it again gives them."""
-    gen = _generator()
+    gen = GEN
     checked = 0
     for robot, setup, v in _setups("lfb.txt"):
         outs = gen.lfb_outputs(_controller(robot, setup), v[:4], v[4])

@@ -2,7 +2,8 @@
 
 The C tests (csrc/tests) and the Python tests (tests/test_vectors.py) read the same files;
 ``--check`` regenerates them in memory and fails when the committed files drift from the
-reference.
+reference (the records computed through LAPACK to their tolerance in tests/tolerances.py, since
+their last digits follow the processor: see ``drift``).
 
 Format: plain text, one record per line, ``#`` starts a comment. A line starts with a
 keyword and continues with numbers written by ``repr`` (shortest round-trip decimal; nan,
@@ -36,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import math
 import sys
 from pathlib import Path
@@ -558,6 +560,84 @@ def build() -> dict[str, str]:
     return files
 
 
+def _tolerances():
+    """tests/tolerances.py, the one table of the suite's tolerances."""
+    spec = importlib.util.spec_from_file_location("tolerances", ROOT / "tests" / "tolerances.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def parse(text: str) -> list[tuple[str, list[float]]]:
+    """Records (keyword, numbers) of a vector file, comments dropped."""
+    records = []
+    for line in text.splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        key, *values = line.split()
+        records.append((key, [float(v) for v in values]))
+    return records
+
+
+#: Records computed through LAPACK (python-control's Riccati solution, expm, the discrete
+#: Riccati equation of the Kalman design): their last digits follow the processor's BLAS
+#: kernels, so a regeneration compares them to a tolerance (relative to the record's largest
+#: entry), and the cases computed with them (until the next robot or law) to
+#: LAPACK_REGENERATION scaled by their condition: a Kalman gain that moved by 9e-12 moved the
+#: estimated runs' final pitch rate by 1.8e-12.
+LAPACK_RECORDS = {
+    "lqr": "LAPACK_REGENERATION",
+    "kalA": "LAPACK_REGENERATION",
+    "kalB": "LAPACK_REGENERATION",
+    "kalK": "KALMAN_REGENERATION",
+}
+#: Records that start the next robot or law: the cases after them no longer use a LAPACK record.
+NEW_SETUP_RECORDS = {"robot", "lfb", "lfbr"}
+
+
+def close(got, want, cond, tol) -> bool:
+    """``got`` within ``tol`` of ``want`` scaled by the condition estimate ``cond``, which
+    must be finite (an infinite one would accept anything)."""
+    assert math.isfinite(cond), "an infinite condition estimate checks nothing"
+    got, want = float(got), float(want)
+    if math.isnan(want):
+        return math.isnan(got)
+    if math.isinf(want):
+        return got == want
+    return abs(got - want) <= tol * max(1.0, cond) * max(1.0, abs(want))
+
+
+def drift(name: str, committed: str, fresh: str) -> list[str]:
+    """What of a fresh regeneration of vector file ``name`` moved past its tolerance: records
+    of a ``case`` with an unbounded condition bit for bit, LAPACK's records at their
+    tolerance relative to their largest entry, every other number at SAME_FORMULA scaled by
+    the case's condition estimate."""
+    tol = _tolerances()
+    old, new = parse(committed), parse(fresh)
+    if len(old) != len(new):
+        return [f"{name}: {len(old)} records, regenerated {len(new)}"]
+    problems = []
+    after_lapack = False  # the cases that follow were computed with a LAPACK record's numbers
+    for (k1, v1), (k2, v2) in zip(old, new, strict=True):
+        if k1 != k2 or len(v1) != len(v2):
+            problems.append(f"{name}: record {k1} ({len(v1)}) became {k2} ({len(v2)})")
+            continue
+        after_lapack = k1 in LAPACK_RECORDS or (after_lapack and k1 not in NEW_SETUP_RECORDS)
+        cond = v1[-1] if k1 == "case" and not name.endswith("rollout.txt") else 1.0
+        if not math.isfinite(cond):
+            bad = [] if str(v1) == str(v2) else list(range(len(v1)))
+        elif k1 in LAPACK_RECORDS:
+            bound = getattr(tol, LAPACK_RECORDS[k1]) * max(abs(v) for v in v1)
+            bad = [i for i, (a, b) in enumerate(zip(v1, v2, strict=True)) if abs(a - b) > bound]
+        else:
+            each = tol.LAPACK_REGENERATION if after_lapack else tol.SAME_FORMULA
+            pairs = enumerate(zip(v1, v2, strict=True))
+            bad = [i for i, (a, b) in pairs if not close(b, a, cond, each)]
+        if bad:
+            problems.append(f"{name}: {k1} {v1} drifted at columns {bad}: {v2}")
+    return problems
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -567,18 +647,21 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     files = build()
     if args.check:
-        stale = [
-            name
+        problems = [
+            problem
             for name, text in files.items()
-            if not (args.out / name).is_file() or (args.out / name).read_text() != text
-        ]
-        if stale:
-            print(
-                f"vectors differ from a fresh regeneration: {stale}; run tools/gen_vectors.py",
-                file=sys.stderr,
+            for problem in (
+                drift(name, (args.out / name).read_text(), text)
+                if (args.out / name).is_file()
+                else [f"{name}: missing"]
             )
+        ]
+        for problem in problems:
+            print(problem, file=sys.stderr)
+        if problems:
+            print("vectors drifted from a fresh regeneration: run tools/gen_vectors.py")
             return 1
-        print(f"vectors up to date ({len(files)} files)")
+        print(f"vectors up to date ({len(files)} files, LAPACK's records to their tolerance)")
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
