@@ -9,6 +9,7 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from twr.design import (
@@ -38,6 +39,37 @@ def fresh(gen):
 def test_committed_files_equal_a_fresh_regeneration(gen, fresh):
     assert len(fresh) == 3
     assert gen.stale_files(fresh) == []
+
+
+def test_a_drifted_lapack_entry_is_reported(gen, fresh, tmp_path):
+    """A Kalman gain of web.json moved by a hundred times its tolerance is drift, by a tenth
+    of it not; an entry computed without LAPACK (the LFB laws) is checked bit for bit."""
+    from tolerances import KALMAN_REGENERATION
+
+    path = next(p for p in fresh if p.name == "web.json")
+    copy = tmp_path / path.name
+
+    def stale_after(change):
+        data = json.loads(fresh[path])
+        change(data)
+        copy.write_text(json.dumps(data))
+        return gen.stale_files({copy: fresh[path]}) == [copy]
+
+    def kalman(factor):
+        def change(data):
+            gain = data["feedback"]["kalman"][0]["K"]
+            scale = max(abs(v) for row in gain for v in row)
+            gain[0][0] += factor * KALMAN_REGENERATION * scale
+
+        return change
+
+    assert stale_after(kalman(100.0)) and not stale_after(kalman(0.1))
+
+    def one_ulp(data):  # the first LFB torque of the laws
+        torques = data["laws"]["paper"]["lfb"][0]["torque"]
+        torques[0] = float(np.nextafter(torques[0], np.inf))
+
+    assert stale_after(one_ulp)
 
 
 def test_a_drifted_file_is_reported(gen, fresh, tmp_path):

@@ -448,6 +448,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         stale = stale_files(files)
         for path in stale:
+            for problem in drift_of(path, files[path])[:20]:
+                print(f"  {problem}", file=sys.stderr)
             print(f"{path} is stale: run python web/tools/gen_web_vectors.py", file=sys.stderr)
         if not stale:
             print(f"{', '.join(str(p) for p in files)} are up to date")
@@ -468,9 +470,40 @@ def outputs(vectors: Path = DEFAULT_OUT) -> dict[Path, str]:
     }
 
 
+#: The entries of web.json computed through LAPACK (python-control's Riccati solutions and
+#: poles, the Kalman designs' expm and discrete Riccati equation) and the runs and torques
+#: computed with them: their last digits follow the processor's BLAS kernels, so a fresh
+#: regeneration is compared to these tolerances (tests/tolerances.py); the rest bit for bit.
+LAPACK_ENTRIES = [
+    ("lqr_sweep*", "EXTREME_LQR_REGENERATION"),
+    ("feedback.kalman[].K", "KALMAN_REGENERATION"),
+    ("feedback.kalman[].P", "KALMAN_REGENERATION"),
+    ("feedback.*", "LAPACK_REGENERATION"),
+    ("lqr.*", "LAPACK_REGENERATION"),
+    ("laws.*.lqr.*", "LAPACK_REGENERATION"),
+    ("reaction.robots.*.lqr*", "LAPACK_REGENERATION"),
+    ("reaction.robots.*.trajectories*", "LAPACK_REGENERATION"),
+    ("trajectories.*", "LAPACK_REGENERATION"),
+]
+
+
 def stale_files(files: dict[Path, str]) -> list[Path]:
-    """The files whose committed text differs from the fresh one."""
-    return [p for p, text in files.items() if not p.exists() or p.read_text() != text]
+    """The files that differ from their fresh text: the generated sources bit for bit, the
+    vectors' JSON with LAPACK's entries to their tolerance (``LAPACK_ENTRIES``)."""
+    return [p for p, text in files.items() if drift_of(p, text)]
+
+
+def drift_of(path: Path, text: str) -> list[str]:
+    """What moved in the committed ``path`` against its fresh ``text`` (empty: up to date)."""
+    if not path.exists():
+        return [f"{path} is missing"]
+    committed = path.read_text()
+    if committed == text:
+        return []
+    if path.suffix != ".json":
+        return [f"{path} differs"]
+    tolerance_of = vector_io.tolerance_table(LAPACK_ENTRIES)
+    return vector_io.drift(json.loads(committed), json.loads(text), tolerance_of)
 
 
 if __name__ == "__main__":
