@@ -25,7 +25,7 @@ REACTION_LFB = L.LFBReactionController(
 
 
 def test_reaction_plant_is_registered():
-    assert plants.get_plant("reaction") is plants.reaction.accelerations
+    assert plants.get_plant("reaction").accelerations is plants.reaction.accelerations
     assert plants.PLANT_NAMES == ("paper", "reaction")
 
 
@@ -56,7 +56,7 @@ def test_lqr_designed_on_the_reaction_plant_is_stable_there_and_differs():
         LQRController.lqr(PARAMS, q=q, r=r, plant="reaction"),
         LQRController.lqr(PARAMS, q=q, r=r),
     )
-    assert ours.plant == "reaction" and np.all(ours.closed_loop_eigenvalues().real < 0)
+    assert ours.plant is plants.REACTION and np.all(ours.closed_loop_eigenvalues().real < 0)
     assert np.max(np.abs(ours.K - theirs.K)) > MEASURABLE_CHANGE
 
 

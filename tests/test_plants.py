@@ -28,12 +28,14 @@ def _heavy_accelerations(params, theta, thetadot, torque):
 
 @pytest.fixture
 def heavy_plant(monkeypatch):
-    monkeypatch.setitem(plants.PLANTS, "heavy", _heavy_accelerations)
+    plant = plants.Plant(name="heavy", summary="g x 1.05", accelerations=_heavy_accelerations)
+    monkeypatch.setitem(plants.PLANTS, "heavy", plant)
     return "heavy"
 
 
 def test_paper_plant_is_registered_and_re_exported_by_model():
-    assert plants.get_plant("paper") is paper.accelerations is model.accelerations
+    assert plants.get_plant("paper").accelerations is paper.accelerations is model.accelerations
+    assert plants.get_plant(plants.PAPER) is plants.PAPER
 
 
 def test_unknown_plant_names_the_known_ones():

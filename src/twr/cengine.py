@@ -19,7 +19,7 @@ from .controllers.lfb import LFBController
 from .controllers.lfb_reaction import LFBReactionController
 from .controllers.lqr import LQRController
 from .params import RobotParams
-from .plants import PLANT_CODES
+from .plants import get_plant
 from .stepmetrics import FIELDS
 
 try:  # the extension is built by ``pip install``; a source tree without it still imports
@@ -158,10 +158,9 @@ def c_controller(controller):
 def _config(
     dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant="paper"
 ):
-    if plant not in PLANT_CODES:
-        raise ValueError(f"plant must be one of {list(PLANT_CODES)}; got {plant!r}")
+    code = get_plant(plant).c_code("the C engine")
     cfg = ffi.new("twr_rollout_config *")
-    cfg.plant = PLANT_CODES[plant]
+    cfg.plant = code
     cfg.dt = c_scalar(dt, "dt", "s", positive=True)
     cfg.n_steps = _count(n_steps, "n_steps", 0)
     cfg.speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
@@ -254,8 +253,8 @@ def rk4_batch(
     the plain scalar loop instead of the SIMD-lane kernel (identical results, slower);
     ``kernel="fast"`` runs the fast kernel (about 2.5x faster, agrees to FAST_KERNEL). The
     horizon runs in chunks (:mod:`twr.chunking`: identical results), so Ctrl-C stops it.
-    ``plant`` is a name of :data:`PLANT_CODES` (the fast kernel implements the paper's plant
-    and runs the exact one for the other, or for the reaction plant's law).
+    ``plant`` is a plant with a libtwr code, or its name (the fast kernel implements the
+    paper's plant and runs the exact one for the other, or for the reaction plant's law).
     """
     x0 = c_states(x0, "initial_state")
     cfg = _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant)

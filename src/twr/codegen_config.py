@@ -12,7 +12,7 @@ from . import __version__
 from .controllers import LFBController
 from .controllers.lfb_reaction import LFBReactionController
 from .csources import controller_sources, source_lists
-from .plants import PLANT_CODES
+from .plants import Plant, get_plant
 
 __all__ = [
     "c_literal",
@@ -173,14 +173,14 @@ def config_header(
     command: str,
     *,
     hardware: list[str] | None = None,
-    plant: str = "paper",
+    plant: str | Plant = "paper",
 ) -> str:
     """The text of ``twr_config.h`` for an LFB, reaction-plant LFB or linear (LQR) controller
     of ``params`` designed for ``plant``; ``command`` is the command line that regenerates
     it; ``hardware`` the lines of :func:`hardware_record` (by default the torque limit of
     example.c only)."""
-    if plant not in PLANT_CODES:
-        raise ValueError(f"plant must be one of {list(PLANT_CODES)}; got {plant!r}")
+    plant = get_plant(plant)
+    code = plant.c_code("the C export")
     p = params
     header = "twr/twr_reaction.h" if isinstance(controller, LFBReactionController) else "twr/twr.h"
     lines = [
@@ -204,9 +204,9 @@ def config_header(
         )
     lines += [
         "",
-        f"/* The plant the law was designed for: {PLANT_CODES[plant]} {plant} (twr_plant_kind: 0 "
+        f"/* The plant the law was designed for: {code} {plant.name} (twr_plant_kind: 0 "
         "the paper's eqs. 1-2, 1 the reaction plant, where the body feels -T). */",
-        f"#define TWR_CFG_PLANT {PLANT_CODES[plant]}",
+        f"#define TWR_CFG_PLANT {code}",
         "",
     ]
     lines += hardware_record() if hardware is None else hardware

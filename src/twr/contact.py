@@ -20,7 +20,7 @@ import numpy as np
 from . import model
 from .model import THETA, THETADOT
 from .params import RobotParams
-from .plants import PLANT_NAMES, get_plant
+from .plants import Plant, get_plant
 
 __all__ = [
     "accelerations_of",
@@ -36,13 +36,13 @@ __all__ = [
 ]
 
 
-def accelerations_of(plant: str):
+def accelerations_of(plant: str | Plant):
     """``accelerations(params, theta, thetadot, torque) -> (xddot, thetaddot)`` of a plant
     (:func:`twr.plants.get_plant`)."""
-    return get_plant(plant)
+    return get_plant(plant).accelerations
 
 
-def contact_forces(params: RobotParams, state, torque, plant: str = "paper"):
+def contact_forces(params: RobotParams, state, torque, plant: str | Plant = "paper"):
     """(F_t, F_n) in N at physical states (..., 4) under total torque ``torque`` (N m)."""
     state = np.asarray(state, dtype=float)
     th, thd = state[..., THETA], state[..., THETADOT]
@@ -54,7 +54,7 @@ def contact_forces(params: RobotParams, state, torque, plant: str = "paper"):
     return f_t, f_n
 
 
-def wheel_traction(params: RobotParams, state, torque, plant: str = "paper"):
+def wheel_traction(params: RobotParams, state, torque, plant: str | Plant = "paper"):
     """F_t (N) from the wheels' own rotation instead: I xddot / r^2 = T / r - F_t (the same
     on both plants, since the motor turns the wheels either way)."""
     state = np.asarray(state, dtype=float)
@@ -69,28 +69,30 @@ def friction_demand(f_t, f_n):
         return np.where(f_n > 0.0, np.abs(f_t) / np.where(f_n > 0.0, f_n, 1.0), np.inf)
 
 
-def peak_friction_demand(params: RobotParams, states, torques, plant: str = "paper") -> float:
+def peak_friction_demand(
+    params: RobotParams, states, torques, plant: str | Plant = "paper"
+) -> float:
     """max |F_t|/F_n over the samples (finite ones only): the mu the run needs to stick."""
     demand = friction_demand(*contact_forces(params, states, torques, plant))
     ok = np.all(np.isfinite(np.asarray(states, dtype=float)), axis=-1)
     return float(np.max(demand[ok])) if np.any(ok) else math.nan
 
 
-def min_normal_force_N(params: RobotParams, states, torques, plant: str = "paper") -> float:
+def min_normal_force_N(params: RobotParams, states, torques, plant: str | Plant = "paper") -> float:
     """Smallest normal force (N) over the finite samples."""
     _, f_n = contact_forces(params, states, torques, plant)
     ok = np.all(np.isfinite(np.asarray(states, dtype=float)), axis=-1)
     return float(np.min(f_n[ok])) if np.any(ok) else math.nan
 
 
-def liftoff_index(params: RobotParams, states, torques, plant: str = "paper") -> int | None:
+def liftoff_index(params: RobotParams, states, torques, plant: str | Plant = "paper") -> int | None:
     """Index of the first sample with F_n <= 0 (the wheels leave the floor), or None."""
     _, f_n = contact_forces(params, states, torques, plant)
     hits = np.nonzero(np.asarray(f_n) <= 0.0)[0]
     return int(hits[0]) if hits.size else None
 
 
-def contact_summary(params: RobotParams, t, states, torques, plant: str = "paper") -> dict:
+def contact_summary(params: RobotParams, t, states, torques, plant: str | Plant = "paper") -> dict:
     """Forces along a run (``t`` s, ``states`` (n, 4), ``torques`` (n,) N m) and its contact
     metrics: ``peak_friction_demand``, ``min_normal_force_N``, ``lifted_off`` and
     ``liftoff_time_s`` (NaN when the wheels stay down)."""
@@ -106,23 +108,18 @@ def contact_summary(params: RobotParams, t, states, torques, plant: str = "paper
     }
 
 
-def _affine_pieces(params: RobotParams, theta: float, plant: str):
+def _affine_pieces(params: RobotParams, theta: float, plant: str | Plant):
     """At thetadot = 0 with thetaddot = -alpha: xddot = (M g l s + alpha J)/K, and
     F_t = A + B alpha, F_n = C + D alpha (docs/reaction-plant.md, 7)."""
-    M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
+    M, m, l, g = params.M, params.m, params.l, params.g
     s, c = math.sin(theta), math.cos(theta)
-    if plant == "paper":
-        J, K = M * l * l + Ip, M * l * c
-    elif plant == "reaction":
-        J, K = M * l * l + Ip + M * l * r * c, r * (M + m) + I / r + M * l * c
-    else:
-        raise ValueError(f"plant must be one of {PLANT_NAMES}; got {plant!r}")
+    J, K = get_plant(plant).rest_pieces(params, theta)
     A = (M + m) * M * g * l * s / K
     B = (M + m) * J / K - M * l * c
     return A, B, (M + m) * g, M * l * s
 
 
-def mu_lower_bound(params: RobotParams, theta0: float, plant: str = "paper") -> float:
+def mu_lower_bound(params: RobotParams, theta0: float, plant: str | Plant = "paper") -> float:
     """Smallest friction coefficient with which any controller can turn the robot back from
     the tilt ``theta0`` (rad, |theta0| < 90 deg) at rest, in closed form.
 
@@ -145,7 +142,7 @@ def mu_lower_bound(params: RobotParams, theta0: float, plant: str = "paper") -> 
 def mu_lower_bound_search(
     params: RobotParams,
     theta0: float,
-    plant: str = "paper",
+    plant: str | Plant = "paper",
     *,
     span: float = 100.0,
     n: int = 20_001,

@@ -23,7 +23,7 @@ from .instruments import Instruments
 from .model import THETA
 from .motor import MotorModel
 from .params import RobotParams
-from .plants import get_plant
+from .plants import Plant, get_plant
 from .sensing import SensorModel
 
 __all__ = [
@@ -96,8 +96,9 @@ class LoopSpec:
         Horizon, s.
     dt : float
         RK4 step and output sampling interval (times ``record_every``), s.
-    plant : str
-        Plant model, a key of :data:`twr.plants.PLANTS`.
+    plant : Plant or str
+        Plant model (:class:`twr.plants.Plant`) or its name in :data:`twr.plants.PLANTS`;
+        the spec holds the object.
     speed_ref : float
         Desired forward speed, m/s.
     torque_limit : float or None
@@ -129,7 +130,7 @@ class LoopSpec:
     controller: Controller
     t_final: float
     dt: float = 1e-3
-    plant: str = "paper"
+    plant: Plant | str = "paper"
     speed_ref: float = 0.0
     torque_limit: float | None = None
     control_period: float | None = None
@@ -162,7 +163,7 @@ class LoopSpec:
                 f"t_final must be a whole multiple of dt = {self.dt:g} s (it would end at "
                 f"{round(steps) * self.dt:.6g} s); got {self.t_final:g}"
             )
-        get_plant(self.plant)
+        put("plant", get_plant(self.plant))
         if self.torque_limit is not None:
             put("torque_limit", _positive("torque_limit", self.torque_limit, "N m"))
         try:

@@ -29,8 +29,9 @@ from __future__ import annotations
 import numpy as np
 
 from .params import RobotParams
-from .plants import get_plant, reaction
-from .plants.paper import accelerations  # re-exported: the paper's eqs. 1-2
+from .plants import Plant, get_plant
+from .plants.layout import STATE_NAMES, STATE_SIZE, STATE_UNITS, THETA, THETADOT, XDOT, X
+from .plants.paper import accelerations, pfl_accelerations, pfl_input  # the paper's eqs. 1-8
 
 __all__ = [
     "X",
@@ -56,14 +57,9 @@ __all__ = [
     "holding_torque",
 ]
 
-X, XDOT, THETA, THETADOT = 0, 1, 2, 3
-STATE_SIZE = 4
-STATE_NAMES = ("x", "xdot", "theta", "thetadot")
-STATE_UNITS = ("m", "m/s", "rad", "rad/s")
-
 
 def dynamics(
-    params: RobotParams, state: np.ndarray, torque: np.ndarray, plant: str = "paper"
+    params: RobotParams, state: np.ndarray, torque: np.ndarray, plant: str | Plant = "paper"
 ) -> np.ndarray:
     """Time derivative of the physical state (units of the state layout per second).
 
@@ -74,78 +70,37 @@ def dynamics(
         Physical state (x m, xdot m/s, theta rad, thetadot rad/s).
     torque : array (...)
         Total wheel torque T, N m.
-    plant : str
-        Name of the plant model in :data:`twr.plants.PLANTS` (default: the paper's eqs. 1-2).
+    plant : str or Plant
+        The plant model or its name in :data:`twr.plants.PLANTS` (default: the paper's eqs.
+        1-2).
     """
     state = np.asarray(state, dtype=float)
-    xddot, thetaddot = get_plant(plant)(params, state[..., THETA], state[..., THETADOT], torque)
+    xddot, thetaddot = get_plant(plant).accelerations(
+        params, state[..., THETA], state[..., THETADOT], torque
+    )
     return np.stack([state[..., XDOT], xddot, state[..., THETADOT], thetaddot], axis=-1)
 
 
-def _reaction(params: RobotParams, plant: str) -> float:
-    """rho = r/l, the weight of the motor's reaction on the body: 0 on the paper's plant."""
-    get_plant(plant)  # a one-line error for an unknown name
-    return reaction.rho(params) if plant == "reaction" else 0.0
-
-
 def normalised_dynamics(
-    params: RobotParams, nstate: np.ndarray, u: np.ndarray, plant: str = "paper"
+    params: RobotParams, nstate: np.ndarray, u: np.ndarray, plant: str | Plant = "paper"
 ) -> np.ndarray:
-    """Derivative with respect to tau of the normalised state (q, q', theta, theta'), eqs. 3-4.
-
-    Eqs. 3-4 as ``[[c, 1+a], [1+delta+b, c]] @ [q'', theta''] = [s - rho u, u + s theta'^2]``
-    with rho = 0 on the paper's plant and rho = r/l on the reaction plant (eq. 3r).
-    """
+    """Derivative with respect to tau of the normalised state (q, q', theta, theta'), eqs. 3-4
+    (eq. 3r on the reaction plant); a plant without a normalised form is refused by name."""
     nstate = np.asarray(nstate, dtype=float)
-    a, e, rh = params.a, 1.0 + params.delta + params.b, _reaction(params, plant)
-    th, thp = nstate[..., THETA], nstate[..., THETADOT]
-    s, c = np.sin(th), np.cos(th)
-    det = c * c - (1.0 + a) * e
-    rhs1 = s - rh * u
-    rhs2 = u + s * thp * thp
-    qpp = (rhs1 * c - (1.0 + a) * rhs2) / det
-    thpp = (c * rhs2 - e * rhs1) / det
+    thp = nstate[..., THETADOT]
+    qpp, thpp = get_plant(plant).normalised_accelerations(params, nstate[..., THETA], thp, u)
     return np.stack([nstate[..., XDOT], qpp, thp, thpp], axis=-1)
 
 
-def pfl_input(params: RobotParams, theta, thetap, v):
-    """Normalised input u that makes q'' = v (eqs. 5-6 with q'' replaced by v).
-
-    u = [1 + delta + b - cos^2(theta)/(1+a)] v + sin(theta) cos(theta)/(1+a) - theta'^2 sin(theta)
-
-    The printed eq. 5 drops the 1/(1+a) of the middle term (see docs/errata.md).
-    """
-    a, delta, b = params.a, params.delta, params.b
-    s, c = np.sin(theta), np.cos(theta)
-    return (1.0 + delta + b - c * c / (1.0 + a)) * v + s * c / (1.0 + a) - thetap * thetap * s
-
-
-def pfl_accelerations(params: RobotParams, theta, v):
-    """(q'', theta'') of the partially linearised system, eqs. 7-8:
-    q'' = v, theta'' = (sin(theta) - v cos(theta)) / (1 + a)."""
-    return v, (np.sin(theta) - v * np.cos(theta)) / (1.0 + params.a)
-
-
-def linearise(params: RobotParams, plant: str = "paper") -> tuple[np.ndarray, np.ndarray]:
+def linearise(params: RobotParams, plant: str | Plant = "paper") -> tuple[np.ndarray, np.ndarray]:
     """Jacobians (A, B) of :func:`dynamics` at the upright, state = 0, T = 0.
 
     Returns A (4x4, per second) and B (4x1, state units per second per N m) for
     d(state)/dt = A state + B T. A is the same for both plants (they coincide at T = 0); on
-    the reaction plant B gains the column of the body's -T.
+    the reaction plant B gains the column of the body's -T. A plant without a linearisation
+    is refused by name.
     """
-    M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
-    a11, a12, a21, a22 = M * l, M * l * l + Ip, r * (M + m) + I / r, M * l * r
-    det = a11 * a22 - a12 * a21
-    k = 1.0 if _reaction(params, plant) else 0.0
-    A = np.zeros((4, 4))
-    A[X, XDOT] = 1.0
-    A[THETA, THETADOT] = 1.0
-    A[XDOT, THETA] = M * g * l * a22 / det
-    A[THETADOT, THETA] = -a21 * M * g * l / det
-    B = np.zeros((4, 1))
-    B[XDOT, 0] = (-a12 - k * a22) / det
-    B[THETADOT, 0] = (a11 + k * a21) / det
-    return A, B
+    return get_plant(plant).linearise(params)
 
 
 def energy(params: RobotParams, state: np.ndarray) -> np.ndarray:
@@ -166,13 +121,14 @@ def energy(params: RobotParams, state: np.ndarray) -> np.ndarray:
     return kinetic + M * g * l * np.cos(th)
 
 
-def power(params: RobotParams, state: np.ndarray, torque, plant: str = "paper") -> np.ndarray:
+def power(
+    params: RobotParams, state: np.ndarray, torque, plant: str | Plant = "paper"
+) -> np.ndarray:
     """Mechanical power (W) the torque puts in, the rate of change of :func:`energy`: T xdot / r
     on the paper's plant; T (xdot/r - thetadot) on the reaction plant, where the motor turns
     the wheels relative to the body."""
     state = np.asarray(state, dtype=float)
-    k = 1.0 if _reaction(params, plant) else 0.0
-    return torque * (state[..., XDOT] / params.r - k * state[..., THETADOT])
+    return get_plant(plant).power(params, state[..., XDOT], state[..., THETADOT], torque)
 
 
 def _state_scales(params: RobotParams) -> np.ndarray:
@@ -206,14 +162,8 @@ def to_normalised_speed(params: RobotParams, speed) -> float:
     return speed / params.speed_scale
 
 
-def holding_torque(params: RobotParams, theta, plant: str = "paper"):
-    """Torque (N m) that holds the body still at a constant tilt ``theta`` (rad).
-
-    A still body at tilt theta needs a wheel acceleration xddot = g tan(theta) (eq. 1 with
-    thetaddot = 0); eq. 2 then gives T = (r(M+m) + I/r) g tan(theta). On the reaction plant
-    see :func:`twr.plants.reaction.holding_torque`.
-    """
-    if _reaction(params, plant):
-        return reaction.holding_torque(params, theta)
-    M, m, I, r, g = params.M, params.m, params.I, params.r, params.g
-    return (r * (M + m) + I / r) * g * np.tan(theta)
+def holding_torque(params: RobotParams, theta, plant: str | Plant = "paper"):
+    """Torque (N m) that holds the body still at a constant tilt ``theta`` (rad):
+    (r(M+m) + I/r) g tan(theta) on the paper's plant (:func:`twr.plants.paper.holding_torque`),
+    :func:`twr.plants.reaction.holding_torque` on the reaction plant."""
+    return get_plant(plant).holding_torque(params, theta)

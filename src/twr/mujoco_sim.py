@@ -23,7 +23,7 @@ import numpy as np
 
 from .model import THETA, THETADOT, XDOT, X
 from .params import RobotParams
-from .plants import PLANT_NAMES
+from .plants import Plant, get_plant
 
 __all__ = ["mjcf", "MujocoRobot", "MujocoRun", "run", "DEFAULT_TIMESTEP", "RECOVERED_PITCH_DEG"]
 
@@ -93,8 +93,10 @@ class MujocoRobot:
     Parameters
     ----------
     params : RobotParams
-    plant : {"paper", "reaction"}
-        "reaction" is the model as built; "paper" cancels the motors' reaction on the body.
+    plant : str or Plant
+        A plant of eqs. 1-2 with the body torque -eps T (:attr:`twr.plants.Plant.body_reaction`):
+        "reaction" (eps = 1) is the model as built; "paper" (eps = 0) cancels the motors'
+        reaction on the body. Another plant is refused by name.
     mu : float
         Wheel-floor friction coefficient.
     timestep : float
@@ -102,12 +104,19 @@ class MujocoRobot:
     """
 
     def __init__(
-        self, params: RobotParams, plant: str, mu: float, *, timestep: float = DEFAULT_TIMESTEP
+        self,
+        params: RobotParams,
+        plant: str | Plant,
+        mu: float,
+        *,
+        timestep: float = DEFAULT_TIMESTEP,
     ):
         import mujoco
 
-        if plant not in PLANT_NAMES:
-            raise ValueError(f"plant must be one of {PLANT_NAMES}; got {plant!r}")
+        plant = get_plant(plant)
+        plant.require("body_reaction", "the MuJoCo model")
+        #: The share of the stator's reaction cancelled by an applied pitch torque.
+        self._cancelled = 1.0 - plant.body_reaction
         self._mj = mujoco
         self.params, self.plant, self.mu = params, plant, float(mu)
         self.model = mujoco.MjModel.from_xml_string(mjcf(params, mu, timestep=timestep))
@@ -174,8 +183,8 @@ class MujocoRobot:
         d = self.data
         d.ctrl[:] = 0.5 * torque
         d.qfrc_applied[:] = 0.0
-        if self.plant == "paper":
-            d.qfrc_applied[self._dof["pitch"]] = torque  # cancel the stator's reaction
+        if self._cancelled:
+            d.qfrc_applied[self._dof["pitch"]] = self._cancelled * torque  # the stator's reaction
         self._mj.mj_step(self.model, d, n)
 
 
@@ -196,7 +205,7 @@ class MujocoRun:
 def run(
     params: RobotParams,
     *,
-    plant: str,
+    plant: str | Plant,
     mu: float,
     initial_state,
     t_final: float,

@@ -28,6 +28,7 @@ from .experiments import (
 from .htmlpage import CSS, table_cell, to_html
 from .outputs import locked, output_set
 from .params import preset
+from .plants import PAPER, get_plant
 from .progress import Progress
 from .provenance import git_commit
 from .serialise import value_text, write_json
@@ -172,7 +173,7 @@ def _section_links(name: str, scenario: dict) -> list[tuple[str, str]]:
             )
             for start in scenario.get("run", {}).get("pitch0_deg", ())
         ]
-    if plant != "paper":
+    if plant is None or get_plant(plant) is not PAPER:
         return []  # F's friction and H's motors are not on the page, H reaction
     run = scenario.get("run", {})
     params = preset(scenario.get("robot", {}).get("preset", "paper"))

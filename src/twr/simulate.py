@@ -250,7 +250,7 @@ def _trajectory(result, spec: LoopSpec, method: str, engine: str) -> Trajectory:
         controller=getattr(spec.controller, "name", type(spec.controller).__name__),
         method=method,
         engine=engine,
-        plant=spec.plant,
+        plant=spec.plant.name,
         dt=spec.dt,
         t_final=spec.t_final,
         speed_ref=spec.speed_ref,

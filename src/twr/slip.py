@@ -28,7 +28,7 @@ from scipy.integrate import solve_ivp
 from .contact import accelerations_of, contact_forces
 from .model import THETA, THETADOT, XDOT, X
 from .params import RobotParams
-from .plants import PLANT_NAMES
+from .plants import Plant, get_plant
 
 __all__ = ["PHI", "PHIDOT", "SlipRun", "slip_accelerations", "run_slip", "energy_with_spin"]
 
@@ -39,12 +39,16 @@ PHI, PHIDOT = 4, 5
 _RECOVERED_PITCH_DEG = 2.0
 
 
-def slip_accelerations(params: RobotParams, state6, torque: float, mu: float, sign: float, plant):
-    """(xddot, thetaddot, phiddot, F_t, F_n) while slipping with sign(v_s) = ``sign``."""
+def slip_accelerations(
+    params: RobotParams, state6, torque: float, mu: float, sign: float, plant: str | Plant
+):
+    """(xddot, thetaddot, phiddot, F_t, F_n) while slipping with sign(v_s) = ``sign``; the
+    plant's body feels -eps T (:attr:`twr.plants.Plant.body_reaction`), a plant of another
+    form is refused by name."""
     M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
     th, thd = state6[THETA], state6[THETADOT]
     s, c = math.sin(th), math.cos(th)
-    eps = 1.0 if plant == "reaction" else 0.0
+    eps = _body_reaction(plant)
     k = sign * mu
     # F_t = -k F_n with F_n = (M+m) g - M l (s thdd + c thd^2), moved to the left
     a11, a12 = M + m, M * l * c - k * M * l * s
@@ -57,6 +61,12 @@ def slip_accelerations(params: RobotParams, state6, torque: float, mu: float, si
     f_n = (M + m) * g - M * l * (s * thdd + c * thd * thd)
     f_t = -k * f_n
     return xdd, thdd, (torque - r * f_t) / I, f_t, f_n
+
+
+def _body_reaction(plant: str | Plant) -> float:
+    plant = get_plant(plant)
+    plant.require("body_reaction", "the slip model")
+    return plant.body_reaction
 
 
 def energy_with_spin(params: RobotParams, state6) -> np.ndarray:
@@ -94,7 +104,7 @@ def run_slip(
     params: RobotParams,
     controller,
     *,
-    plant: str,
+    plant: str | Plant,
     mu: float,
     initial_state,
     t_final: float,
@@ -109,8 +119,8 @@ def run_slip(
     """Closed loop with Coulomb slip from ``initial_state`` (x, xdot, theta, thetadot; the
     wheels rolling) for ``t_final`` s. Status: "completed", "fell", "lifted_off" (F_n <= 0)
     or "chattering" (more than ``max_switches`` stick/slip switches)."""
-    if plant not in PLANT_NAMES:
-        raise ValueError(f"plant must be one of {PLANT_NAMES}; got {plant!r}")
+    plant = get_plant(plant)
+    _body_reaction(plant)
     if not (math.isfinite(mu) and mu > 0):
         raise ValueError(f"mu (wheel-floor friction coefficient) must be > 0; got {mu}")
     if speed_from not in ("true", "encoder"):

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..model import THETA, THETADOT, XDOT, X, linearise
 from ..params import RobotParams
+from ..plants import PAPER, Plant, get_plant
 from .base import ControlOutput, ControlStatus, nonfinite_guard
 
 __all__ = [
@@ -29,7 +30,7 @@ __all__ = [
 
 
 def reduced_linearisation(
-    params: RobotParams, include_position: bool = False, plant: str = "paper"
+    params: RobotParams, include_position: bool = False, plant: str | Plant = "paper"
 ):
     """(A, B) of the plant's linearisation on the feedback state (with or without x)."""
     A, B = linearise(params, plant)
@@ -50,7 +51,9 @@ def _weights(q, r, n):
     return Q, np.array([[R]])
 
 
-def lqr_gain(params: RobotParams, q, r, include_position: bool = False, plant: str = "paper"):
+def lqr_gain(
+    params: RobotParams, q, r, include_position: bool = False, plant: str | Plant = "paper"
+):
     """LQR gain K (1 x n), Riccati solution P and closed-loop eigenvalues.
 
     Minimises the integral of z' Q z + R T^2 on the linearisation. ``q`` is the diagonal of
@@ -112,8 +115,9 @@ class LQRController:
         Whether z includes x (then the speed reference must be 0).
     P : array (n, n), optional
         Riccati solution; :meth:`lyapunov` returns z' P z when given.
-    plant : str
-        The plant whose linearisation K was designed on (for the eigenvalues and reports).
+    plant : Plant or str
+        The plant whose linearisation K was designed on (for the eigenvalues and reports);
+        the controller holds the :class:`~twr.plants.Plant`.
     """
 
     def __init__(
@@ -124,7 +128,7 @@ class LQRController:
         include_position: bool = False,
         P=None,
         name="LQR",
-        plant: str = "paper",
+        plant: str | Plant = "paper",
     ):
         K = np.asarray(K, dtype=float).reshape(-1)
         n = 4 if include_position else 3
@@ -135,7 +139,7 @@ class LQRController:
         self.include_position = include_position
         self.P = None if P is None else np.asarray(P, dtype=float)
         self.name = name
-        self.plant = plant
+        self.plant = get_plant(plant)
 
     @classmethod
     def lqr(
@@ -145,12 +149,13 @@ class LQRController:
         r: float = 1e-2,
         *,
         include_position: bool = False,
-        plant: str = "paper",
+        plant: str | Plant = "paper",
     ) -> LQRController:
         """LQR on the linearisation of ``plant`` with Q = diag(q) (units of z) and R = r
         (1/(N m)^2)."""
         K, P, _ = lqr_gain(params, q, r, include_position, plant)
-        name = "LQR" if plant == "paper" else f"LQR ({plant})"
+        plant = get_plant(plant)
+        name = "LQR" if plant is PAPER else f"LQR ({plant.name})"  # the paper's is the default
         ctrl = cls(params, K, include_position=include_position, P=P, name=name, plant=plant)
         ctrl.q, ctrl.r = tuple(np.atleast_1d(q)), float(r)
         return ctrl

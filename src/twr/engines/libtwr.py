@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import cengine
 from ..loop import EngineResult, LoopSpec
-from ..plants import PLANT_CODES
+from ..plants import PLANT_CODES, get_plant
 from .libtwr_sensed import ESTIMATORS, needs_sensed, run_sensed
 
 __all__ = ["run", "unsupported", "usable", "PLANTS"]
@@ -32,8 +32,12 @@ def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=No
             f"engine='c' implements the estimators {names} only; got "
             f"{type(estimator).__name__} (use engine='numpy')"
         )
-    if plant not in PLANTS:
-        return f"engine='c' implements the plants {PLANTS} only; got plant={plant!r}"
+    try:
+        plant = get_plant(plant)
+    except ValueError as exc:
+        return str(exc)
+    if not plant.has("c"):
+        return f"engine='c' implements the plants {PLANTS} only; got plant={plant.name!r}"
     if not cengine.supports(controller):
         return (
             f"engine='c' implements {', '.join(c.__name__ for c in cengine.CONTROLLERS)} only; "

@@ -1,8 +1,10 @@
-"""Plant models: each module gives ``accelerations(params, theta, thetadot, torque) ->
-(xddot, thetaddot)`` (m/s^2, rad/s^2) for the state layout of :mod:`twr.model`.
+"""Plant models: each is a :class:`Plant` (:mod:`.base`) that says everything the rest of twr
+needs of it (accelerations for the state layout of :mod:`twr.model`, and where it has them its
+linearisation, normalised form, PFL, power, holding torque, friction-bound pieces and libtwr
+code); a piece it lacks is refused by name.
 
-A new plant is one module here plus one entry in :data:`PLANTS`; a simulation picks it by
-name (``LoopSpec.plant``, ``simulate(..., plant=...)``).
+A new plant is one module here with its ``PLANT`` plus one entry in :data:`PLANTS`; a simulation
+picks it by name or takes the object (``LoopSpec.plant``, ``simulate(..., plant=...)``).
 
 - ``paper``: eqs. 1-2 as printed, the torque does not act on the body (the reproduction).
 - ``reaction``: the motor sits between body and wheels, so the body feels the reaction -T
@@ -11,64 +13,57 @@ name (``LoopSpec.plant``, ``simulate(..., plant=...)``).
 
 from __future__ import annotations
 
-from typing import Protocol
-
-import numpy as np
-
 from ..params import read_toml
 from . import paper, reaction
+from .base import PIECES, Accelerations, Plant
 
 __all__ = [
     "PLANTS",
     "PLANT_NAMES",
     "PLANT_CODES",
+    "PAPER",
+    "REACTION",
     "ROBOT_FILE_PLANT",
+    "PIECES",
     "Accelerations",
+    "Plant",
     "get_plant",
     "plant_of_table",
     "robot_file_plant",
 ]
 
-
-class Accelerations(Protocol):
-    """What a plant module provides: wheel and pitch accelerations (m/s^2, rad/s^2) at the
-    pitch theta (rad), pitch rate thetadot (rad/s) and total wheel torque T (N m)."""
-
-    def __call__(
-        self, params, theta: np.ndarray, thetadot: np.ndarray, torque: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]: ...
-
+#: The paper's plant (the default of the library's functions) and the reaction plant.
+PAPER, REACTION = paper.PLANT, reaction.PLANT
 
 #: Registered plants by name.
-PLANTS: dict[str, Accelerations] = {
-    "paper": paper.accelerations,
-    "reaction": reaction.accelerations,
-}
+PLANTS: dict[str, Plant] = {p.name: p for p in (PAPER, REACTION)}
 
 #: Their names, the paper's first.
 PLANT_NAMES = tuple(PLANTS)
 
 #: Each plant's code in libtwr (``twr_plant_kind`` of twr/twr.h: the rollouts' plant and the
-#: export's ``TWR_CFG_PLANT``).
-PLANT_CODES = {"paper": 0, "reaction": 1}
+#: export's ``TWR_CFG_PLANT``), from the plants themselves.
+PLANT_CODES = {name: p.code for name, p in PLANTS.items() if p.code is not None}
 
 #: The plant of a robot file that names none: a new robot is a real one, whose motors push
 #: back on its body. The paper's presets and experiments keep ``paper``.
 ROBOT_FILE_PLANT = "reaction"
 
 
-def get_plant(name: str) -> Accelerations:
-    """The ``accelerations`` function of the plant called ``name``.
+def get_plant(plant: str | Plant) -> Plant:
+    """The :class:`Plant` called ``plant`` (a :class:`Plant` is returned as it is).
 
     Raises
     ------
     ValueError
         For a name not in :data:`PLANTS`, listing the known ones.
     """
+    if isinstance(plant, Plant):
+        return plant
     try:
-        return PLANTS[name]
+        return PLANTS[plant]
     except (KeyError, TypeError):
-        raise ValueError(f"plant must be one of {sorted(PLANTS)}; got {name!r}") from None
+        raise ValueError(f"plant must be one of {sorted(PLANTS)}; got {plant!r}") from None
 
 
 def plant_of_table(table, where: str, default: str) -> str:

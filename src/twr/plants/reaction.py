@@ -15,23 +15,28 @@ rho = r/l::
     (1 + delta + b) q'' + c theta'' - s theta'^2 = u                          (4)
 
 All functions are vectorised like those of :mod:`twr.model`, which gives the state-level
-functions of this plant by name (``dynamics``, ``normalised_dynamics``, ``linearise``,
-``power``, ``holding_torque`` with ``plant="reaction"``).
+functions of this plant through :data:`PLANT` (``dynamics``, ``normalised_dynamics``,
+``linearise``, ``power``, ``holding_torque`` with ``plant="reaction"``).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from ..params import RobotParams
 from . import paper
+from .base import Plant
 
 __all__ = [
+    "PLANT",
     "rho",
     "accelerations",
     "pfl_input",
     "pfl_accelerations",
     "holding_torque",
+    "rest_pieces",
 ]
 
 
@@ -86,3 +91,32 @@ def holding_torque(params: RobotParams, theta):
     s, c = np.sin(theta), np.cos(theta)
     k = r * (M + m) + I / r
     return k * M * g * l * s / (M * l * c + k)
+
+
+def rest_pieces(params: RobotParams, theta: float) -> tuple[float, float]:
+    """(J, K) of xddot = (M g l s + alpha J) / K at thetadot = 0, thetaddot = -alpha (eqs.
+    1r and 2)."""
+    M, m, I, Ip, l, r = params.M, params.m, params.I, params.Ip, params.l, params.r
+    c = math.cos(theta)
+    return M * l * l + Ip + M * l * r * c, r * (M + m) + I / r + M * l * c
+
+
+#: The reaction plant as a :class:`~.base.Plant`.
+PLANT = Plant(
+    name="reaction",
+    summary="the motor between body and wheels: the body feels -T (docs/reaction-plant.md)",
+    accelerations=accelerations,
+    code=1,
+    body_reaction=1.0,
+    linearise=lambda params: paper.linearisation(params, 1.0),
+    normalised_accelerations=lambda params, theta, thetap, u: paper.normalised(
+        params, theta, thetap, u, rho(params)
+    ),
+    pfl_input=pfl_input,
+    pfl_accelerations=pfl_accelerations,
+    power=lambda params, xdot, thetadot, torque: paper.planar_power(
+        params, xdot, thetadot, torque, 1.0
+    ),
+    holding_torque=holding_torque,
+    rest_pieces=rest_pieces,
+)
