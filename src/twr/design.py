@@ -13,12 +13,21 @@ sigma = 1/sqrt(3 (1+a)(k1-1)) (normalised time). A triple pole at -sigma reaches
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers.lfb import LFBGains, k1_for_theta_tilde
-from .controllers.lfb_reaction import design_lfb_reaction
+from .controllers.lfb import (
+    DEFAULT_SINGULAR_GUARD,
+    LFBController,
+    LFBGains,
+    k1_for_theta_tilde,
+    theta_tilde,
+)
+from .controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from .params import RobotParams
+from .plants import Plant, get_plant
 
 __all__ = [
     "lfb_characteristic_polynomial",
@@ -30,6 +39,9 @@ __all__ = [
     "DEFAULT_THETA_TILDE_DEG",
     "DEFAULT_REACTION_THETA_TILDE_DEG",
     "default_theta_tilde_deg",
+    "LFBLaw",
+    "LFB_LAWS",
+    "lfb_law",
     "GAIN_PRESETS",
     "DEFAULT_GAIN_PRESET",
     "lfb_gains",
@@ -59,9 +71,9 @@ PAPER_THETA_TILDE_DEG = 86.0
 DEFAULT_REACTION_THETA_TILDE_DEG = 89.0
 
 
-def default_theta_tilde_deg(plant: str = "paper") -> float:
+def default_theta_tilde_deg(plant: str | Plant = "paper") -> float:
     """The default certified tilt (degrees) of the LFB law designed for ``plant``."""
-    return DEFAULT_REACTION_THETA_TILDE_DEG if plant == "reaction" else DEFAULT_THETA_TILDE_DEG
+    return lfb_law(plant).default_theta_tilde_deg
 
 
 def lfb_characteristic_polynomial(params: RobotParams, gains: LFBGains) -> np.ndarray:
@@ -138,32 +150,122 @@ GAIN_PRESETS = ("designed", "paper")
 DEFAULT_GAIN_PRESET = "designed"
 
 
+@dataclass(frozen=True)
+class LFBLaw:
+    """The LFB law derived for one plant (:data:`LFB_LAWS`).
+
+    Attributes
+    ----------
+    controller : type
+        Its controller class, built as ``controller(params, gains)`` (the paper's law also
+        takes ``variant``).
+    default_theta_tilde_deg : float
+        Default certified tilt of its gain presets, degrees.
+    presets : dict
+        Gain preset name -> ``design(params, theta_tilde)`` (theta_tilde in rad).
+    variants : tuple of str
+        The law's variants (the corrected law first).
+    printed_constants : bool
+        Whether its region has the paper's printed constants beside the corrected ones.
+    tilt_limit : str
+        What bounds its certified tilt, in words.
+    gains_for_k1 : callable
+        ``(params, preset, k1) -> LFBGains``: the preset's gains at a given k1, a
+        ``ValueError`` naming k1 and its range when the law has no certified tilt there.
+    """
+
+    controller: type
+    default_theta_tilde_deg: float
+    presets: dict[str, Callable[[RobotParams, float], LFBGains]]
+    variants: tuple[str, ...]
+    printed_constants: bool
+    tilt_limit: str
+    gains_for_k1: Callable[[RobotParams, str, float], LFBGains]
+
+    def build(self, params: RobotParams, gains: LFBGains, variant: str = "corrected"):
+        """The controller of ``gains``; ``variant`` one of :attr:`variants`."""
+        if variant not in self.variants:
+            raise ValueError(f"LFB variant must be one of {self.variants}; got {variant!r}")
+        if len(self.variants) > 1:
+            return self.controller(params, gains, variant=variant)
+        return self.controller(params, gains)
+
+
+def _paper_gains_for_k1(params: RobotParams, preset: str, k1: float) -> LFBGains:
+    """The paper's law's preset at the certified tilt arccos(1/sqrt(k1))."""
+    if not k1 > 1.0 + DEFAULT_SINGULAR_GUARD:
+        raise ValueError(
+            f"k1 must be greater than {1.0 + DEFAULT_SINGULAR_GUARD:g} (1 + the law's "
+            f"singularity guard; closer to 1 the law is singular near upright); got {k1!r}"
+        )
+    return lfb_gains(params, preset, theta_tilde(k1), "paper")
+
+
+#: The LFB law derived for each plant, by plant name: the paper's (eqs. 9-16 corrected) and
+#: the law re-derived for the reaction plant (:mod:`twr.controllers.lfb_reaction`), which has
+#: the ``designed`` preset only (the paper's scaling belongs to the paper's plant).
+LFB_LAWS: dict[str, LFBLaw] = {
+    "paper": LFBLaw(
+        controller=LFBController,
+        default_theta_tilde_deg=DEFAULT_THETA_TILDE_DEG,
+        presets={"designed": design_lfb, "paper": paper_scaling_gains},
+        variants=("corrected", "printed"),
+        printed_constants=True,
+        tilt_limit="the law is singular there",
+        gains_for_k1=_paper_gains_for_k1,
+    ),
+    "reaction": LFBLaw(
+        controller=LFBReactionController,
+        default_theta_tilde_deg=DEFAULT_REACTION_THETA_TILDE_DEG,
+        presets={"designed": design_lfb_reaction},
+        variants=("corrected",),
+        printed_constants=False,
+        tilt_limit="its singularity or the floor",
+        gains_for_k1=lambda params, _preset, k1: design_lfb_reaction(params, k1=k1),
+    ),
+}
+
+
+def lfb_law(plant: str | Plant) -> LFBLaw:
+    """The LFB law derived for ``plant``; a ``ValueError`` naming a plant that has none."""
+    plant = get_plant(plant)
+    try:
+        return LFB_LAWS[plant.name]
+    except KeyError:
+        raise ValueError(
+            f"no LFB law is derived for the plant {plant.name!r} (there is one for "
+            f"{sorted(LFB_LAWS)})"
+        ) from None
+
+
 def lfb_gains(
     params: RobotParams,
     preset: str = DEFAULT_GAIN_PRESET,
     theta_tilde: float | None = None,
-    plant: str = "paper",
+    plant: str | Plant = "paper",
 ) -> LFBGains:
     """The gains of the named preset (:data:`GAIN_PRESETS`) certifying |theta| < theta_tilde
-    (rad; default :func:`default_theta_tilde_deg` of the plant) for the LFB law of ``plant``.
+    (rad; default :func:`default_theta_tilde_deg` of the plant) for the LFB law of ``plant``
+    (:data:`LFB_LAWS`).
 
     The reaction plant's law has the ``designed`` preset only
     (:func:`twr.controllers.lfb_reaction.design_lfb_reaction`): the paper's scaling belongs
     to the paper's plant.
     """
+    plant = get_plant(plant)
+    law = lfb_law(plant)
     if theta_tilde is None:
-        theta_tilde = math.radians(default_theta_tilde_deg(plant))
-    if plant == "reaction":
-        if preset != "designed":
+        theta_tilde = math.radians(law.default_theta_tilde_deg)
+    try:
+        design = law.presets[preset]
+    except (KeyError, TypeError):
+        names = tuple(law.presets)
+        if len(names) == 1:
             raise ValueError(
-                f"LFB gain preset of the reaction plant must be 'designed'; got {preset!r}"
-            )
-        return design_lfb_reaction(params, theta_tilde)
-    if preset == "designed":
-        return design_lfb(params, theta_tilde)
-    if preset == "paper":
-        return paper_scaling_gains(params, theta_tilde)
-    raise ValueError(f"LFB gain preset must be one of {GAIN_PRESETS}; got {preset!r}")
+                f"LFB gain preset of the {plant.name} plant must be {names[0]!r}; got {preset!r}"
+            ) from None
+        raise ValueError(f"LFB gain preset must be one of {names}; got {preset!r}") from None
+    return design(params, theta_tilde)
 
 
 # --- LQR families and the certified-tilt trade-off --------------------------------------------

@@ -7,9 +7,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..controllers import LFBController, LFBGains, LQRController
-from ..controllers.lfb import DEFAULT_SINGULAR_GUARD
-from ..controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+from ..controllers import LFBGains, LQRController
 from ..controllers.lqr import NoLqrGain
 from ..design import (
     DEFAULT_GAIN_PRESET,
@@ -17,6 +15,7 @@ from ..design import (
     DEFAULT_THETA_TILDE_DEG,
     GAIN_PRESETS,
     lfb_gains,
+    lfb_law,
     lqr_default_weights,
 )
 from ..params import RobotParams
@@ -77,39 +76,35 @@ def add_lfb_options(parser: argparse.ArgumentParser) -> None:
 
 
 def lfb_from_args(params: RobotParams, args):
-    """The LFB controller of the parsed gain options for the robot ``params``, the law of the
-    paper (:class:`LFBController`) or of the reaction plant (:class:`LFBReactionController`)."""
+    """The LFB controller of the parsed gain options for the robot ``params``: the law derived
+    for the plant of ``--plant`` (:func:`twr.design.lfb_law`)."""
     plant = plant_from_args(args)
     tt = math.radians(args.theta_tilde) if args.theta_tilde is not None else None
     if args.k1 is not None and tt is not None:
         raise CliError("give --k1 or --theta-tilde, not both")
-    if plant == "reaction":
-        if (args.gains or "designed") != "designed" or (args.variant or "corrected") != "corrected":
-            raise CliError("on the reaction plant the LFB law has --gains designed only")
-        base = (
-            design_lfb_reaction(params, k1=args.k1)
-            if args.k1
-            else lfb_gains(params, "designed", tt, plant)
-        )
+    try:
+        law = lfb_law(plant)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    if len(law.presets) == 1 or len(law.variants) == 1:
+        only = next(iter(law.presets))
+        if (args.gains or only) != only or (args.variant or "corrected") != "corrected":
+            raise CliError(f"on the {plant} plant the LFB law has --gains {only} only")
+    preset = args.gains or DEFAULT_GAIN_PRESET
+    if args.k1 is not None:
+        try:
+            base = law.gains_for_k1(params, preset, args.k1)
+        except ValueError as exc:
+            raise CliError(f"--{exc}") from None
     else:
-        if args.k1 is not None:
-            if not args.k1 > 1.0 + DEFAULT_SINGULAR_GUARD:
-                raise CliError(
-                    f"--k1 must be greater than {1.0 + DEFAULT_SINGULAR_GUARD:g} (1 + the law's "
-                    f"singularity guard; closer to 1 the law is singular near upright); "
-                    f"got {args.k1!r}"
-                )
-            tt = math.acos(1.0 / math.sqrt(args.k1))
-        base = lfb_gains(params, args.gains or DEFAULT_GAIN_PRESET, tt)
+        base = lfb_gains(params, preset, tt, plant)
     gains = LFBGains(
         k1=base.k1,
         kd=args.kd if args.kd is not None else base.kd,
         kv=args.kv if args.kv is not None else base.kv,
         kw=args.kw if args.kw is not None else base.kw,
     )
-    if plant == "reaction":
-        return LFBReactionController(params, gains)
-    return LFBController(params, gains, variant=args.variant or "corrected")
+    return law.build(params, gains, args.variant or "corrected")
 
 
 def _triple(text: str):

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import math
 
-from ..controllers import LFBController, LQRController, lfb_reaction
-from ..design import DEFAULT_THETA_TILDE_DEG, design_lfb
+from ..controllers import LQRController
+from ..design import DEFAULT_REACTION_THETA_TILDE_DEG, DEFAULT_THETA_TILDE_DEG, lfb_gains, lfb_law
 from ..plants import PLANT_NAMES
 from .common import CliError, add_robot_options, number, print_json, robot_from_args
 from .controller_options import add_lqr_options, lqr_weights_from_args
 from .run_options import add_start_options
-
-#: Default certified tilt of the reaction plant's LFB gains, degrees (k1 = 1.21 certifies 90).
-REACTION_THETA_TILDE_DEG = 89.0
 
 
 def register(sub) -> None:
@@ -43,8 +40,8 @@ def register(sub) -> None:
         type=number(0, 180, unit="deg"),
         metavar="DEG",
         help="certified tilt of the LFB gains, degrees (default "
-        f"{DEFAULT_THETA_TILDE_DEG:g} on the paper plant, {REACTION_THETA_TILDE_DEG:g} on the "
-        "reaction plant)",
+        f"{DEFAULT_THETA_TILDE_DEG:g} on the paper plant, "
+        f"{DEFAULT_REACTION_THETA_TILDE_DEG:g} on the reaction plant)",
     )
     add_lqr_options(p)
     add_start_options(p, pitch_required=True, pitch_help="initial pitch, degrees")
@@ -69,14 +66,9 @@ def _controller(params, args):
     if args.controller == "lqr":
         q, r = lqr_weights_from_args(params, args)
         return LQRController.lqr(params, q=q, r=r, plant=args.plant)
-    if args.plant == "reaction":
-        deg = args.theta_tilde if args.theta_tilde is not None else REACTION_THETA_TILDE_DEG
-        gains = lfb_reaction.design_lfb_reaction(params, math.radians(deg))
-        return lfb_reaction.LFBReactionController(params, gains)
-    deg = args.theta_tilde if args.theta_tilde is not None else DEFAULT_THETA_TILDE_DEG
-    if deg >= 90.0:
-        raise CliError("--theta-tilde must be below 90 degrees on the paper plant")
-    return LFBController(params, design_lfb(params, math.radians(deg)))
+    law = lfb_law(args.plant)
+    deg = args.theta_tilde if args.theta_tilde is not None else law.default_theta_tilde_deg
+    return law.build(params, lfb_gains(params, "designed", math.radians(deg), args.plant))
 
 
 def run(args) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..design import lfb_law
 from ..margins import controller_margins
 from ..region import levels
 from .common import (
@@ -48,6 +49,7 @@ def run(args) -> int:
     ctrl = lfb_from_args(params, args)
     g = ctrl.gains
     plant = plant_from_args(args)
+    law = lfb_law(plant)
     out = {
         **ctrl.describe(),
         "plant": plant,
@@ -64,7 +66,7 @@ def run(args) -> int:
         }
         out["V1"] = float(ctrl.lyapunov(state, args.speed_ref))
         out["certified"] = bool(ctrl.in_region(state, args.speed_ref))
-        if plant == "paper":
+        if law.printed_constants:
             printed = ctrl.in_region(state, args.speed_ref, "printed")
             out["certified_printed_constants"] = bool(printed)
     if args.roa is not None and not args.plot:
@@ -76,8 +78,7 @@ def run(args) -> int:
         return 0
     print(f"k1 = {g.k1:.6g}, kd = {g.kd:.6g}, kv = {g.kv:.6g}, kw = {g.kw:.6g}")
     tt = out["theta_tilde_deg"]
-    why = "the law is singular there" if plant == "paper" else "its singularity or the floor"
-    print(f"{plant} plant: theta_tilde = {tt:.4f} deg ({why})")
+    print(f"{plant} plant: theta_tilde = {tt:.4f} deg ({law.tilt_limit})")
     for k in ("0", "1"):
         level, printed = out[f"omega{k}_level"], out.get(f"omega{k}_level_printed")
         extra = f"   (printed constant: {printed:.6g})" if printed is not None else ""
@@ -104,7 +105,7 @@ def _plot(params, ctrl, args, plant: str) -> str:
     if args.roa is not None:
         roa = empirical_roa(
             params, ctrl, theta[::8], rate[::8], t_final=args.roa, speed=args.speed0,
-            speed_ref=args.speed_ref, plant_model=plant,
+            speed_ref=args.speed_ref, plant=plant,
         )  # fmt: skip
     fig = region_figure(ctrl, speed=args.speed0, speed_ref=args.speed_ref, roa=roa)
     write_atomic(args.plot, figure_png(fig, dpi=120, fmt=args.plot.suffix[1:].lower()))

@@ -18,9 +18,8 @@ from dataclasses import replace
 import numpy as np
 
 from ..batching import Group, simulate_groups
-from ..controllers import LFBController, LQRController
-from ..controllers.lfb_reaction import LFBReactionController
-from ..design import lfb_gains, lqr_default_weights
+from ..controllers import LQRController
+from ..design import lfb_gains, lfb_law, lqr_default_weights
 from ..estimators import ComplementaryFilter, KalmanFilter
 from ..instruments import instruments_from_table
 from ..motor import motor_from_table
@@ -40,7 +39,7 @@ ESTIMATORS = ("kalman", "complementary", "complementary_uncompensated")
 def _lfb(params, theta_tilde_deg: float, plant: str):
     """The designed LFB law of ``plant`` certifying ``theta_tilde_deg``."""
     gains = lfb_gains(params, "designed", math.radians(theta_tilde_deg), plant)
-    ctrl = (LFBReactionController if plant == "reaction" else LFBController)(params, gains)
+    ctrl = lfb_law(plant).build(params, gains)
     ctrl.name = f"LFB {theta_tilde_deg:g}°"
     return ctrl
 
