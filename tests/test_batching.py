@@ -66,7 +66,7 @@ def test_simulate_groups_batch_equals_separate_runs():
     x0 = np.array([[0.0, 0.0, math.radians(20), 0.0], [0.0, 0.3, math.radians(-10), 0.1]])
     groups = [
         Group(lfb, x0),
-        Group(lqr, x0, plant=heavy),
+        Group(lqr, x0, robot=heavy),
         Group(lqr, x0, torque_limit=30.0),
         Group(LQRController(PARAMS, lqr.K * 1.5), x0),
     ]
@@ -74,7 +74,7 @@ def test_simulate_groups_batch_equals_separate_runs():
     batched = simulate_groups(PARAMS, groups, force_batch=True, **kw)
     for g, tb in zip(groups, batched, strict=True):
         ts = simulate(
-            params=g.plant or PARAMS,
+            params=g.robot or PARAMS,
             controller=g.controller,
             initial_state=g.states,
             torque_limit=g.torque_limit,

@@ -123,7 +123,7 @@ def test_the_reaction_plants_region_is_sound_on_its_plant_and_drawn():
     ctrl = LFBReactionController(PARAMS, design_lfb_reaction(PARAMS, math.radians(89.0)))
     grid = dict(t_final=4.0, dt=2e-3, record_every=10)
     theta, rate = np.linspace(-88, 88, 12), np.linspace(-300, 300, 7)
-    roa = empirical_roa(PARAMS, ctrl, theta, rate, plant_model="reaction", **grid)
+    roa = empirical_roa(PARAMS, ctrl, theta, rate, plant="reaction", **grid)
     assert roa.confusion["certified_failed"] == 0 and roa.confusion["certified_converged"] > 20
     assert roa.max_v1_increase_certified <= V1_INCREASE
     other = empirical_roa(PARAMS, ctrl, theta, rate, **grid)  # the paper's plant

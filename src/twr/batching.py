@@ -173,13 +173,13 @@ class PerMemberLimit:
 
 @dataclass
 class Group:
-    """Members that share a plant, a controller and a torque limit: ``states`` (n, 4) are
-    their physical initial states; ``plant`` defaults to the robot of the call and
-    ``torque_limit`` (N m) to none."""
+    """Members that share a robot, a controller and a torque limit: ``states`` (n, 4) are
+    their physical initial states; ``robot`` (their parameters) defaults to the robot of the
+    call and ``torque_limit`` (N m) to none."""
 
     controller: object
     states: np.ndarray
-    plant: RobotParams | None = None
+    robot: RobotParams | None = None
     torque_limit: float | None = None
 
 
@@ -207,14 +207,14 @@ def simulate_groups(
     """
     groups = [
         Group(
-            g.controller, np.atleast_2d(np.asarray(g.states, dtype=float)), g.plant, g.torque_limit
+            g.controller, np.atleast_2d(np.asarray(g.states, dtype=float)), g.robot, g.torque_limit
         )
         for g in groups
     ]
     if not force_batch and all(_fast_engine(g.controller, kwargs) for g in groups):
         return [
             simulate(
-                params=g.plant or params,
+                params=g.robot or params,
                 controller=g.controller,
                 initial_state=g.states,
                 torque_limit=g.torque_limit,
@@ -251,14 +251,14 @@ def simulate_groups(
     limits = [np.inf if g.torque_limit is None else g.torque_limit for g in groups]
     if any(np.isfinite(limits)):
         ctrl = PerMemberLimit(ctrl, np.repeat(limits, sizes))
-    plants = [g.plant or params for g in groups]
-    plant = (
+    robots = [g.robot or params for g in groups]
+    members = (
         params
-        if all(p == params for p in plants)
-        else PlantBatch.of([p for p, n in zip(plants, sizes, strict=True) for _ in range(n)])
+        if all(p == params for p in robots)
+        else PlantBatch.of([p for p, n in zip(robots, sizes, strict=True) for _ in range(n)])
     )
     traj = simulate(
-        params=plant, controller=ctrl, initial_state=states, engine=BATCH_ENGINE, **kwargs
+        params=members, controller=ctrl, initial_state=states, engine=BATCH_ENGINE, **kwargs
     )
     bounds = np.concatenate([[0], np.cumsum(sizes)])
     return [select(traj, slice(bounds[i], bounds[i + 1])) for i in range(len(groups))]

@@ -23,6 +23,7 @@ from .controllers import lfb_reaction
 from .controllers.lfb import V0, LFBController, omega0_level, omega1_level
 from .model import THETA, THETADOT, XDOT
 from .params import RobotParams
+from .plants import Plant
 from .simulate import SimStatus, Trajectory, simulate
 
 __all__ = [
@@ -210,26 +211,26 @@ def empirical_roa(
     speed_ref: float = 0.0,
     ball: dict | None = None,
     engine: str | None = None,
-    plant=None,
-    plant_model: str = "paper",
+    robot: RobotParams | None = None,
+    plant: str | Plant = "paper",
 ) -> RoaResult:
     """Simulate every grid state as one batch and classify it. For an LFB controller (either
     plant's law) the certified mask (corrected constants) and the confusion matrix are
     included; a certified state that fails is a bug of the certificate and shows in
-    ``confusion["certified_failed"]``. ``plant`` (default ``params``) is the simulated robot,
-    ``plant_model`` its plant model (a key of :data:`twr.plants.PLANTS`)."""
+    ``confusion["certified_failed"]``. ``robot`` (default ``params``) is the simulated robot,
+    ``plant`` its plant model (a :class:`twr.plants.Plant` or its name)."""
     states = _plane_states(theta_deg, rate_deg_s, speed)
     shape = states.shape[:-1]
     kwargs = {} if engine is None else {"engine": engine}
     traj = simulate(
-        params=plant if plant is not None else params,
+        params=robot if robot is not None else params,
         controller=controller,
         initial_state=states.reshape(-1, 4),
         t_final=t_final,
         dt=dt,
         record_every=record_every,
         speed_ref=speed_ref,
-        plant=plant_model,
+        plant=plant,
         **kwargs,
     )
     outcome = classify(traj, ball).reshape(shape)

@@ -140,7 +140,7 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
         for M, Ip, l in itertools.product(*grid_vals)
     ]
     all_plants = [p for ps in plants_sweep.values() for p in ps] + plants_grid
-    runs = simulate_groups(params, [Group(ctrl, starts, plant=p) for p in all_plants], **sim)
+    runs = simulate_groups(params, [Group(ctrl, starts, robot=p) for p in all_plants], **sim)
     outcomes = [classify(tr) for tr in runs]
     metrics = {
         "pitches_deg": pitches,
