@@ -174,3 +174,6 @@ KALMAN_C_VS_PYTHON = 1e-13
 #: estimate carries such errors (measured 2.2e-6 rad/s on the pitch rate, 1.4e-6 m/s on the
 #: speed); 2e-5 leaves a margin of 9.
 KALMAN_FLOAT = 2e-5
+#: Relative energy drift of DOP853 (rtol 1e-10) over 0.1 s of the unforced toy cart-pole of
+#: tests/test_toy_plant.py: the local error control keeps it at a few rtol.
+TOY_ENERGY_DRIFT = 1e-8

@@ -1,0 +1,278 @@
+"""A third plant defined here, by the recipe of twr.plants (a :class:`~twr.plants.Plant` with
+accelerations only): every library function that takes a plant either works for it or refuses
+it with an error naming it. None falls back on the paper's formulas."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import pkgutil
+
+import numpy as np
+import pytest
+
+import twr
+from tolerances import (
+    EQUIVALENT_FORMULATIONS,
+    MEASURABLE_CHANGE,
+    RK4_VS_REFERENCE,
+    TOY_ENERGY_DRIFT,
+)
+from twr import contact, design, estimators, margins, model, preset, simulate, slip
+from twr.cengine import rk4_batch, rollout_final
+from twr.ckalman import kalman_export
+from twr.codegen import export_c
+from twr.codegen_config import config_header
+from twr.controllers.lqr import LQRController, lqr_gain, reduced_linearisation
+from twr.engines import libtwr
+from twr.instruments import Instruments
+from twr.interop import control as interop
+from twr.plants import Plant, get_plant
+from twr.region import empirical_roa
+
+PARAMS = preset("paper")
+
+
+def _cart_pole(params, theta, thetadot, torque):
+    """A point mass M on a massless rod of length l, hinged on a cart of mass m pushed by the
+    force T / r (no wheel inertia, no reaction on the body): xddot and thetaddot (m/s^2,
+    rad/s^2) of (M + m) xdd + M l (c thdd - s thd^2) = T / r and l thdd + c xdd = g s."""
+    M, m, l, r, g = params.M, params.m, params.l, params.r, params.g
+    s, c = np.sin(theta), np.cos(theta)
+    xdd = (np.asarray(torque) / r - M * c * g * s + M * l * s * thetadot**2) / (M + m - M * c * c)
+    return xdd, (g * s - c * xdd) / l
+
+
+TOY = Plant(name="toy", summary="a cart-pole pushed by T/r", accelerations=_cart_pole)
+STATE = np.array([0.1, 0.4, 0.3, -0.2])
+K_PAPER = LQRController.lqr(PARAMS).K
+FREE = LQRController(PARAMS, [0.0, 0.0, 0.0], name="no torque")  # T = 0 at every state
+
+
+def _energy(state):
+    """Energy of the cart-pole (J): it is conserved when T = 0."""
+    M, m, l, g = PARAMS.M, PARAMS.m, PARAMS.l, PARAMS.g
+    xd, th, thd = state[..., 1], state[..., 2], state[..., 3]
+    kinetic = 0.5 * (M + m) * xd**2 + M * l * np.cos(th) * xd * thd + 0.5 * M * l * l * thd**2
+    return kinetic + M * g * l * np.cos(th)
+
+
+# --- what works for a plant with accelerations only ------------------------------------------
+
+
+def test_dynamics_and_contact_forces_are_the_toy_plants():
+    """The state derivative is the toy's, and the floor's traction from the momentum balance
+    is the push T/r (the toy has no wheel inertia), not the paper's."""
+    torque = np.array([-3.0, 0.0, 5.0])
+    xdd, thdd = _cart_pole(PARAMS, STATE[2], STATE[3], torque)
+    d = model.dynamics(PARAMS, np.tile(STATE, (3, 1)), torque, TOY)
+    np.testing.assert_array_equal(d[:, 1], xdd)
+    np.testing.assert_array_equal(d[:, 3], thdd)
+    f_t, _ = contact.contact_forces(PARAMS, STATE, torque, TOY)
+    np.testing.assert_allclose(f_t, torque / PARAMS.r, rtol=0, atol=EQUIVALENT_FORMULATIONS)
+    paper = model.dynamics(PARAMS, STATE, 5.0)
+    assert abs(d[2, 3] - paper[3]) > MEASURABLE_CHANGE
+
+
+@pytest.mark.parametrize("engine", ["numpy", "auto"])
+def test_simulate_integrates_the_toy_plant_and_conserves_its_energy(engine):
+    """RK4 and DOP853 agree on the toy, which conserves its own energy when T = 0 (engine
+    "auto" picks numpy: libtwr has no model of it)."""
+    start = np.array([0.0, 0.4, 0.01, 0.0])  # it falls at about 29/s: its cart is light
+    kw = dict(params=PARAMS, controller=FREE, initial_state=start, t_final=0.1, plant=TOY)
+    rk4 = simulate(engine=engine, **kw)
+    ref = simulate(method="reference", **kw)
+    assert rk4.meta["plant"] == "toy" and rk4.status == ref.status == 0
+    np.testing.assert_allclose(rk4.state, ref.state, rtol=0, atol=RK4_VS_REFERENCE)
+    drift = np.abs(_energy(ref.state) - _energy(start)) / abs(_energy(start))
+    assert np.max(drift) < TOY_ENERGY_DRIFT
+    paper = simulate(**{**kw, "plant": "paper"})
+    assert np.max(np.abs(paper.state - rk4.state)) > MEASURABLE_CHANGE
+
+
+def test_the_other_functions_that_work_for_the_toy():
+    torques = np.array([1.0, -2.0])
+    states = np.tile(STATE, (2, 1))
+    f_t, f_n = contact.contact_forces(PARAMS, states, torques, TOY)
+    xdd, _ = _cart_pole(PARAMS, STATE[2], STATE[3], torques)
+    traction = contact.wheel_traction(PARAMS, states, torques, TOY)
+    np.testing.assert_array_equal(traction, torques / PARAMS.r - PARAMS.I * xdd / PARAMS.r**2)
+    assert contact.accelerations_of(TOY) is _cart_pole
+    assert contact.peak_friction_demand(PARAMS, states, torques, TOY) == np.max(np.abs(f_t) / f_n)
+    assert contact.min_normal_force_N(PARAMS, states, torques, TOY) == np.min(f_n)
+    assert contact.liftoff_index(PARAMS, states, torques, TOY) is None  # F_n > 0 here
+    summary = contact.contact_summary(PARAMS, [0.0, 1.0], states, torques, TOY)
+    np.testing.assert_array_equal(summary["traction_N"], f_t)
+    bound = contact.mu_lower_bound_search(PARAMS, 0.3, TOY)
+    assert 0.0 <= bound <= math.tan(0.3) + EQUIVALENT_FORMULATIONS  # held still: F_t/F_n = tan
+    nonlinear = interop.plant_system(PARAMS, plant=TOY)
+    np.testing.assert_array_equal(
+        nonlinear.dynamics(0.0, STATE, [2.0]), model.dynamics(PARAMS, STATE, 2.0, TOY)
+    )
+    interop.closed_loop(PARAMS, FREE, plant=TOY)
+    roa = empirical_roa(PARAMS, FREE, [5.0], [0.0], t_final=0.1, dt=1e-3, plant=TOY)
+    assert roa.outcome.shape == (1, 1)
+    assert libtwr.usable(FREE, TOY) is False
+    assert "'toy'" in libtwr.unsupported(FREE, TOY)
+    assert get_plant(TOY) is TOY
+    assert not TOY.has("linearise") and not TOY.has("c") and TOY.state_size == 4
+
+
+# --- what refuses it by name ------------------------------------------------------------------
+
+INSTRUMENTS = Instruments()
+
+REFUSALS = {
+    "twr.model.linearise": lambda: model.linearise(PARAMS, TOY),
+    "twr.model.normalised_dynamics": lambda: model.normalised_dynamics(PARAMS, STATE, 0.1, TOY),
+    "twr.model.power": lambda: model.power(PARAMS, STATE, 1.0, TOY),
+    "twr.model.holding_torque": lambda: model.holding_torque(PARAMS, 0.3, TOY),
+    "twr.contact.mu_lower_bound": lambda: contact.mu_lower_bound(PARAMS, 0.3, TOY),
+    "twr.controllers.lqr.reduced_linearisation": lambda: reduced_linearisation(PARAMS, False, TOY),
+    "twr.controllers.lqr.lqr_gain": lambda: lqr_gain(PARAMS, (1, 1, 1), 1.0, False, TOY),
+    "twr.controllers.lqr.LQRController.lqr": lambda: LQRController.lqr(PARAMS, plant=TOY),
+    "twr.controllers.lqr.LQRController.__init__": lambda: LQRController(
+        PARAMS, K_PAPER, plant=TOY
+    ).closed_loop_eigenvalues(),
+    "twr.margins.loop_transfer": lambda: margins.loop_transfer(PARAMS, K_PAPER, TOY),
+    "twr.margins.loop_margins": lambda: margins.loop_margins(PARAMS, K_PAPER, TOY),
+    "twr.margins.controller_margins": lambda: margins.controller_margins(PARAMS, FREE, TOY),
+    "twr.design.default_theta_tilde_deg": lambda: design.default_theta_tilde_deg(TOY),
+    "twr.design.lfb_law": lambda: design.lfb_law(TOY),
+    "twr.design.lfb_gains": lambda: design.lfb_gains(PARAMS, plant=TOY),
+    "twr.estimators.kalman_design": lambda: estimators.kalman_design(
+        PARAMS, 0.01, INSTRUMENTS, 0.1, None, TOY
+    ),
+    "twr.estimators.KalmanFilter.start": lambda: estimators.KalmanFilter().start(
+        PARAMS, 0.01, INSTRUMENTS, 1, None, TOY
+    ),
+    "twr.ckalman.kalman_export": lambda: kalman_export(
+        PARAMS, 0.01, INSTRUMENTS, None, "twr export-c", "imu", TOY
+    ),
+    "twr.interop.control.linearised_plant": lambda: interop.linearised_plant(PARAMS, plant=TOY),
+    "twr.slip.slip_accelerations": lambda: slip.slip_accelerations(PARAMS, [0] * 6, 1, 1, 1, TOY),
+    "twr.slip.run_slip": lambda: slip.run_slip(
+        PARAMS, FREE, plant=TOY, mu=1.0, initial_state=STATE, t_final=0.1
+    ),
+    "twr.codegen_config.config_header": lambda: config_header(PARAMS, FREE, "x", plant=TOY),
+    "twr.cengine.rk4_batch": lambda: rk4_batch(
+        STATE[None],
+        1e-3,
+        10,
+        1,
+        params=PARAMS,
+        controller=FREE,
+        plant=TOY,
+        speed_ref=0.0,
+        torque_limit=None,
+        hold_steps=None,
+        fall_angle=1.5,
+    ),
+    "twr.cengine.rollout_final": lambda: rollout_final(
+        STATE[None], params=PARAMS, controller=FREE, t_final=0.01, plant=TOY
+    ),
+    "twr.simulate.simulate": lambda: simulate(
+        params=PARAMS, controller=FREE, initial_state=STATE, t_final=0.1, plant=TOY, engine="c"
+    ),
+}
+
+
+def _mujoco_robot():
+    pytest.importorskip("mujoco")
+    from twr.mujoco_sim import MujocoRobot
+
+    MujocoRobot(PARAMS, TOY, 1.0)
+
+
+REFUSALS["twr.mujoco_sim.MujocoRobot.__init__"] = _mujoco_robot
+
+
+@pytest.mark.parametrize("name", sorted(REFUSALS))
+def test_functions_without_a_formula_for_the_toy_refuse_it_by_name(name):
+    with pytest.raises(ValueError, match="'toy'"):
+        REFUSALS[name]()
+
+
+def test_export_refuses_the_toy_before_writing(tmp_path):
+    out = tmp_path / "export"
+    with pytest.raises(ValueError, match="'toy'"):
+        export_c(PARAMS, FREE, out, "twr export-c", plant=TOY)
+    assert not out.exists()
+
+
+#: Functions with a ``plant`` parameter covered by the tests above, or why not here.
+COVERED = {
+    *REFUSALS,
+    "twr.codegen.export_c",
+    "twr.model.dynamics",
+    "twr.simulate.simulate",
+    "twr.loop.LoopSpec.__init__",
+    "twr.engines.libtwr.usable",
+    "twr.engines.libtwr.unsupported",
+    "twr.plants.get_plant",
+    "twr.region.empirical_roa",
+    "twr.interop.control.plant_system",
+    "twr.interop.control.closed_loop",
+    *(
+        f"twr.contact.{n}"
+        for n in (
+            "accelerations_of",
+            "contact_forces",
+            "wheel_traction",
+            "peak_friction_demand",
+            "min_normal_force_N",
+            "liftoff_index",
+            "contact_summary",
+            "mu_lower_bound_search",
+        )
+    ),
+}
+ELSEWHERE = {
+    # the estimators without a model of the robot never read it
+    "twr.estimators.Estimator.start": "a protocol",
+    "twr.estimators.ComplementaryFilter.start": "no plant model",
+    "twr.estimators.start_feedback": "passes it to Estimator.start (KalmanFilter above)",
+    # firmware folders: their plant is the libtwr code in twr_config.h, refused at export
+    "twr.sil.FirmwareConfig.__init__": "read from twr_config.h",
+    "twr.sil.sil_simulate": "simulates through twr.simulate (above) on an exported folder",
+    "twr.sil_filters.FirmwareEstimator.start": "an exported folder's filter",
+    "twr.sil_filters.python_twin": "kalman_design (above) for an exported folder",
+    "twr.mujoco_sim.run": "builds MujocoRobot (above)",
+    # the Gymnasium environments take the paper's plant by name only
+    "twr.gym.config.BalanceConfig.__init__": "make_config checks it",
+    "twr.gym.config.make_config": "plant must be 'paper'",
+    "twr.experiments.friction.bound_largest_start": "mu_lower_bound (above)",
+}
+
+
+def _functions_taking_a_plant():
+    found = set()
+    for info in pkgutil.walk_packages(twr.__path__, "twr."):
+        if info.name.startswith("twr.cli") or info.name.endswith("__main__"):
+            continue
+        try:
+            module = importlib.import_module(info.name)
+        except ImportError:  # an optional extra that is not installed
+            continue
+        for name, obj in vars(module).items():
+            if getattr(obj, "__module__", None) != module.__name__ or name.startswith("_"):
+                continue
+            members = [(name, obj)] if inspect.isfunction(obj) else []
+            if inspect.isclass(obj):
+                members = [
+                    (f"{name}.{n}", getattr(f, "__func__", f))
+                    for n, f in vars(obj).items()
+                    if inspect.isfunction(getattr(f, "__func__", f))
+                    and (n == "__init__" or not n.startswith("_"))
+                ]
+            for qualname, f in members:
+                if "plant" in inspect.signature(f).parameters:
+                    found.add(f"{module.__name__}.{qualname}")
+    return found
+
+
+def test_every_function_taking_a_plant_is_checked_on_the_toy():
+    found = _functions_taking_a_plant()
+    assert found - COVERED - set(ELSEWHERE) == set()
+    assert len(found) > 40  # the walk did find the library
