@@ -145,7 +145,7 @@ def test_the_c_engine_refuses_only_what_it_lacks():
     class OwnFilter(ComplementaryFilter):
         pass
 
-    assert libtwr.unsupported(LFB, "paper", SensorModel(), MOTOR, KalmanFilter()) == ""
+    assert libtwr.unsupported(LFB, "paper", KalmanFilter()) == ""
     assert "OwnFilter" in libtwr.unsupported(LFB, estimator=OwnFilter())
 
 

@@ -190,7 +190,7 @@ def _fast_engine(controller, kwargs) -> bool:
     its group (and such loops are sampled, so one numpy batch is fast)."""
     if kwargs.get("sensor") is not None or kwargs.get("estimator") is not None:
         return False
-    return libtwr.usable(controller, kwargs.get("plant", "paper"), None, kwargs.get("motor"))
+    return libtwr.usable(controller, kwargs.get("plant", "paper"))
 
 
 def simulate_groups(

@@ -16,27 +16,24 @@ member ending never stops the others; samples after a member's end are NaN.
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 from dataclasses import asdict
 
 import numpy as np
 
-from .controllers.base import Controller
 from .engines import libtwr, numpy_rk4, scipy_reference
-from .estimators import Estimator
-from .instruments import Instruments
 from .loop import STATUS_MESSAGES, LoopSpec, SimStatus
 from .model import STATE_SIZE, THETA
-from .motor import MotorModel
 from .params import RobotParams
-from .sensing import SensorModel
 from .trajectory import Trajectory, load_npz
 
 __all__ = [
     "SimStatus",
     "Trajectory",
     "simulate",
+    "simulate_spec",
     "STATUS_MESSAGES",
     "load_npz",
     "METHODS",
@@ -56,55 +53,13 @@ METHODS = ("rk4", "reference")
 ENGINES = ("auto", "numpy", "c")
 
 
-def simulate(
-    *,
-    params: RobotParams,
-    controller: Controller,
-    initial_state,
-    t_final: float,
-    dt: float = 1e-3,
-    plant: str = "paper",
-    speed_ref: float = 0.0,
-    torque_limit: float | None = None,
-    control_period: float | None = None,
-    sensor: SensorModel | None = None,
-    method: str = "rk4",
-    engine: str = "auto",
-    threads: int = 1,
-    record_every: int = 1,
-    fall_angle: float = math.pi / 2,
-    rtol: float = 1e-10,
-    atol: float = 1e-12,
-    motor: MotorModel | None = None,
-    instruments: Instruments | None = None,
-    estimator: Estimator | None = None,
-) -> Trajectory:
+def simulate(*, initial_state, method: str = "rk4", engine: str = "auto", **loop) -> Trajectory:
     """Simulate the closed loop from one or many initial states.
 
     Parameters
     ----------
-    params : RobotParams
-        The plant's parameters (it may differ from the robot the controller was designed for).
-    controller : Controller
-        Any controller of :mod:`twr.controllers`.
     initial_state : array (4,) or (N, 4)
         Physical initial state(s) (x m, xdot m/s, theta rad, thetadot rad/s).
-    t_final : float
-        Horizon, s.
-    dt : float
-        RK4 step, and the sampling interval of the output (times ``record_every``), s.
-    plant : str
-        Plant model, a key of :data:`twr.plants.PLANTS` (default: the paper's eqs. 1-2).
-    speed_ref : float
-        Desired forward speed, m/s.
-    torque_limit : float, optional
-        Symmetric wheel-torque limit |T| <= torque_limit, N m; None for unlimited.
-    control_period : float, optional
-        Period of a sampled controller with zero-order hold, s, a multiple of ``dt``; None
-        evaluates the law continuously (at every RK4 stage).
-    sensor : SensorModel, optional
-        Measurement noise and transport delay of the sampled controller
-        (:mod:`twr.sensing`); needs ``control_period``.
     method : {"rk4", "reference"}
         Fixed-step RK4, or scipy DOP853 with ``rtol``/``atol`` (output on the same grid).
     engine : {"auto", "numpy", "c"}
@@ -112,51 +67,50 @@ def simulate(
         plants, laws and estimators only), ``"numpy"`` the readable reference,
         ``"auto"`` (default) C when it supports the loop and numpy otherwise. Both give the
         same trajectories (same operation order, to about 1e-12).
-    threads : int
-        Threads of the C engine (results do not depend on it).
-    record_every : int
-        Keep every ``record_every``-th step in the output.
-    fall_angle : float
-        |theta| at which the robot has fallen, rad (default 90 degrees).
-    rtol, atol : float
-        Tolerances of ``method="reference"``.
-    motor : MotorModel, optional
-        DC motors and driver between the law's torque request and the wheels
-        (:mod:`twr.motor`); runs with ``method="rk4"`` (either engine).
-    instruments : Instruments, optional
-        Gyro, accelerometer and encoders read at each control instant (:mod:`twr.instruments`);
-        needs ``control_period`` and an ``estimator``. Runs with ``method="rk4"``.
-    estimator : Estimator, optional
-        Complementary or Kalman filter from the readings to the state the controller sees
-        (:mod:`twr.estimators`).
+    **loop
+        The loop, the keywords of :class:`~twr.loop.LoopSpec` (documented there, validated
+        by it): ``params``, ``controller`` and ``t_final``, and optionally ``dt``, ``plant``,
+        ``speed_ref``, ``torque_limit``, ``control_period``, ``sensor``, ``record_every``,
+        ``fall_angle``, ``rtol``, ``atol``, ``threads``, ``motor``, ``instruments`` and
+        ``estimator``. The motor and the estimator run with ``method="rk4"`` only.
 
     Returns
     -------
     Trajectory
     """
+    _check_choices(method, engine)  # before the loop's own validation
+    return simulate_spec(LoopSpec(**loop), initial_state, method=method, engine=engine)
+
+
+def _signature() -> inspect.Signature:
+    """simulate's keywords as help() shows them: its own and every field of LoopSpec."""
+    fields = [
+        p.replace(kind=inspect.Parameter.KEYWORD_ONLY)
+        for p in inspect.signature(LoopSpec).parameters.values()
+    ]
+    own = inspect.signature(simulate).parameters
+    head = [own["initial_state"], *fields[:3]]
+    tail = [*fields[3:], own["method"], own["engine"]]
+    return inspect.Signature([*head, *tail], return_annotation=Trajectory)
+
+
+simulate.__signature__ = _signature()
+
+
+def _check_choices(method: str, engine: str) -> None:
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}; got {method!r}")
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}; got {engine!r}")
-    spec = LoopSpec(
-        params=params,
-        controller=controller,
-        t_final=t_final,
-        dt=dt,
-        plant=plant,
-        speed_ref=speed_ref,
-        torque_limit=torque_limit,
-        control_period=control_period,
-        sensor=sensor,
-        record_every=record_every,
-        fall_angle=fall_angle,
-        rtol=rtol,
-        atol=atol,
-        threads=threads,
-        motor=motor,
-        instruments=instruments,
-        estimator=estimator,
-    )
+
+
+def simulate_spec(
+    spec: LoopSpec, initial_state, *, method: str = "rk4", engine: str = "auto"
+) -> Trajectory:
+    """:func:`simulate` of a :class:`~twr.loop.LoopSpec` built already: the spec goes to the
+    engine whole. Returns a :class:`~twr.trajectory.Trajectory` (a batch for (N, 4)
+    ``initial_state``)."""
+    _check_choices(method, engine)
     x0 = np.asarray(initial_state, dtype=float)
     single = x0.ndim == 1
     x0 = np.atleast_2d(x0)
@@ -168,7 +122,7 @@ def simulate(
     if method == "rk4":
         engine = resolve_engine(engine, spec)
         result = (libtwr.run if engine == "c" else numpy_rk4.run)(x0, spec)
-    elif motor is not None or estimator is not None:
+    elif spec.motor is not None or spec.estimator is not None:
         raise ValueError("motor and estimator run with method='rk4' only (engine numpy or c)")
     else:
         engine = "scipy"
@@ -221,20 +175,15 @@ def resolve_engine(engine: str, spec: LoopSpec) -> str:
     """
     one_robot = isinstance(spec.params, RobotParams)  # libtwr runs one plant per call
     if engine == "auto":
-        usable = one_robot and libtwr.usable(*_c_loop(spec))
+        usable = one_robot and libtwr.usable(spec.controller, spec.plant, spec.estimator)
         return "c" if usable else "numpy"
     if engine == "c":
-        reason = libtwr.unsupported(*_c_loop(spec))
+        reason = libtwr.unsupported(spec.controller, spec.plant, spec.estimator)
         if not reason and not one_robot:
             reason = "engine='c' runs one robot (RobotParams), not a batch of plants; use 'numpy'"
         if reason:
             raise ValueError(reason)
     return engine
-
-
-def _c_loop(spec: LoopSpec) -> tuple:
-    """What the C engine needs to know to say whether it implements ``spec``."""
-    return spec.controller, spec.plant, spec.sensor, spec.motor, spec.estimator
 
 
 def _trajectory(result, spec: LoopSpec, method: str, engine: str) -> Trajectory:

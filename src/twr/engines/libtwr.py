@@ -24,8 +24,10 @@ __all__ = ["run", "unsupported", "usable", "PLANTS"]
 PLANTS = tuple(PLANT_CODES)
 
 
-def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=None) -> str:
-    """Why the C engine cannot run this loop ("" when it can), whether or not it is built."""
+def unsupported(controller, plant="paper", estimator=None) -> str:
+    """Why the C engine cannot run this loop of ``controller`` on ``plant`` (a name or a
+    :class:`~twr.plants.Plant`) through ``estimator`` ("" when it can), whether or not it is
+    built: it runs every sensor model and motor."""
     if estimator is not None and type(estimator) not in ESTIMATORS:
         names = ", ".join(e.__name__ for e in ESTIMATORS)
         return (
@@ -46,9 +48,9 @@ def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=No
     return ""
 
 
-def usable(controller, plant="paper", sensor=None, motor=None, estimator=None) -> bool:
-    """Whether the C engine is built and implements this loop."""
-    return cengine.available() and not unsupported(controller, plant, sensor, motor, estimator)
+def usable(controller, plant="paper", estimator=None) -> bool:
+    """Whether the C engine is built and implements this loop (:func:`unsupported`)."""
+    return cengine.available() and not unsupported(controller, plant, estimator)
 
 
 def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
@@ -59,7 +61,7 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     ValueError
         When the C engine does not implement the spec (see :func:`unsupported`).
     """
-    reason = unsupported(spec.controller, spec.plant, spec.sensor, spec.motor, spec.estimator)
+    reason = unsupported(spec.controller, spec.plant, spec.estimator)
     if reason:
         raise ValueError(reason)
     if needs_sensed(spec):  # noise and delay, instruments and estimator, motors
