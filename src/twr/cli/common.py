@@ -10,8 +10,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ..params import PRESETS, RobotParams, load_params, preset
-from ..plants import PLANT_NAMES, ROBOT_FILE_PLANT, robot_file_plant
+from ..params import PRESETS
+from ..plants import PLANT_NAMES, ROBOT_FILE_PLANT
+from ..robot import Robot, load_robot, robot_preset
 from ..serialise import dumps
 
 __all__ = [
@@ -87,11 +88,15 @@ def add_robot_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def robot_from_args(args) -> RobotParams:
-    """The robot chosen by --preset / --file (default: the paper's)."""
+def robot_from_args(args) -> Robot:
+    """The robot chosen by --preset / --file (default: the paper's), its file read and
+    validated once, on the plant of --plant when the command has it and it is given."""
     if getattr(args, "file", None):
-        return load_params(args.file)
-    return preset(getattr(args, "preset", None) or "paper")
+        robot = load_robot(args.file)
+    else:
+        robot = robot_preset(getattr(args, "preset", None) or "paper")
+    plant = getattr(args, "plant", None)
+    return robot.on(plant) if plant else robot
 
 
 def display(value) -> str:
@@ -113,18 +118,6 @@ def add_plant_option(parser: argparse.ArgumentParser) -> None:
         f"robot). Default: the robot file's plant key ({ROBOT_FILE_PLANT} if it has none), "
         "paper for the presets",
     )
-
-
-def plant_from_args(args) -> str:
-    """--plant, else the plant of the --file robot, else ``paper`` (the presets). The plant of
-    a robot file is kept in ``args.plant``: a command asks for it several times (controller,
-    run, margins, record) and the file is read once."""
-    if getattr(args, "plant", None):
-        return args.plant
-    if getattr(args, "file", None):
-        args.plant = robot_file_plant(args.file)
-        return args.plant
-    return "paper"
 
 
 def print_json(data) -> None:

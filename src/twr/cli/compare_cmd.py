@@ -34,13 +34,13 @@ def run(args) -> int:
     from ..serialise import write_atomic
 
     out = None if args.out is None else output_folder(args.out)
-    params = robot_from_args(args)
-    controllers = [lfb_from_args(params, args), lqr_from_args(params, args)]
-    results = compare(params, controllers, start_state(args), **run_kwargs(args))
+    robot = robot_from_args(args)
+    controllers = [lfb_from_args(robot, args), lqr_from_args(robot, args)]
+    results = compare(robot.params, controllers, start_state(args), **run_kwargs(args, robot))
     report = {
         "start_pitch_deg": args.pitch0,
         "controllers": {r.name: r.metrics for r in results},
-        "inputs": run_inputs(args, params, controllers),
+        "inputs": run_inputs(args, robot, controllers),
     }
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

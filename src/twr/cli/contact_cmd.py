@@ -39,7 +39,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    params = robot_from_args(args)
+    params = robot_from_args(args).params
     theta0 = math.radians(args.pitch0)
     out = {
         "plant": args.plant,

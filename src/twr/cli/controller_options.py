@@ -1,6 +1,6 @@
 """Command-line options that choose the controller: LFB gain presets and overrides, LQR
-weights or the controller of ``--controller``, each designed for the plant of ``--plant``
-(:func:`.common.plant_from_args`)."""
+weights or the controller of ``--controller``, each designed for the robot of
+:func:`.common.robot_from_args` on its plant (``--plant`` or the robot's)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,8 @@ from ..design import (
     lqr_default_weights,
 )
 from ..params import RobotParams
-from .common import CliError, number, plant_from_args
+from ..robot import Robot
+from .common import CliError, number
 
 __all__ = [
     "add_lfb_options",
@@ -75,10 +76,10 @@ def add_lfb_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def lfb_from_args(params: RobotParams, args):
-    """The LFB controller of the parsed gain options for the robot ``params``: the law derived
-    for the plant of ``--plant`` (:func:`twr.design.lfb_law`)."""
-    plant = plant_from_args(args)
+def lfb_from_args(robot: Robot, args):
+    """The LFB controller of the parsed gain options for ``robot``: the law derived for its
+    plant (:func:`twr.design.lfb_law`)."""
+    params, plant = robot.params, robot.plant.name
     tt = math.radians(args.theta_tilde) if args.theta_tilde is not None else None
     if args.k1 is not None and tt is not None:
         raise CliError("give --k1 or --theta-tilde, not both")
@@ -145,11 +146,11 @@ def lqr_weights_from_args(params: RobotParams, args):
     return (q if args.q is None else args.q), (r if args.r is None else args.r)
 
 
-def lqr_from_args(params: RobotParams, args) -> LQRController:
-    """The LQR controller of the parsed weights for the robot ``params``."""
-    q, r = lqr_weights_from_args(params, args)
+def lqr_from_args(robot: Robot, args) -> LQRController:
+    """The LQR controller of the parsed weights for ``robot``, on its plant's linearisation."""
+    q, r = lqr_weights_from_args(robot.params, args)
     try:
-        return LQRController.lqr(params, q=q, r=r, plant=plant_from_args(args))
+        return LQRController.lqr(robot.params, q=q, r=r, plant=robot.plant)
     except NoLqrGain as exc:
         q_text = ",".join(f"{v:g}" for v in exc.q)
         raise CliError(f"--q {q_text} and --r {exc.r:g} {exc.REASON}") from None
@@ -178,7 +179,8 @@ def start_outside_certified_tilt(controller, state, speed_ref: float = 0.0) -> b
     return in_region is not None and not bool(in_region(state, speed_ref))
 
 
-def controller_from_args(params, args):
-    """The LFB or LQR controller of the parsed options (options of the other one refused)."""
+def controller_from_args(robot: Robot, args):
+    """The LFB or LQR controller of the parsed options for ``robot`` (options of the other
+    one refused)."""
     check_controller_options(args)
-    return lfb_from_args(params, args) if args.controller == "lfb" else lqr_from_args(params, args)
+    return lfb_from_args(robot, args) if args.controller == "lfb" else lqr_from_args(robot, args)

@@ -16,7 +16,6 @@ from .common import (
     add_plant_option,
     add_robot_options,
     output_folder,
-    plant_from_args,
     robot_from_args,
 )
 from .controller_options import (
@@ -91,7 +90,7 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _command(args) -> str:
+def _command(args, robot) -> str:
     """The export command that reproduces this configuration (canonical option order)."""
     parts = ["twr", "export-c", "--controller", args.controller]
     parts += ["--file", args.file] if args.file else ["--preset", args.preset or "paper"]
@@ -107,7 +106,7 @@ def _command(args) -> str:
     elif args.K is not None:
         parts += ["--K=" + ",".join(repr(k) for k in args.K)]
     else:
-        q, r = lqr_weights_from_args(robot_from_args(args), args)
+        q, r = lqr_weights_from_args(robot.params, args)
         parts += ["--q", ",".join(repr(x) for x in q), "--r", repr(r)]
     for name in ("control_period", "torque_limit", "motor", "estimator"):
         if getattr(args, name) is not None:
@@ -119,17 +118,18 @@ def _command(args) -> str:
 
 def run(args) -> int:
     out = output_folder(args.out)
-    params = robot_from_args(args)
+    robot = robot_from_args(args)
+    params = robot.params
     check_controller_options(args, lqr_only=("q", "r", "K"))
-    if args.controller == "lfb":  # the paper's law, or on --plant reaction the re-derived one
-        controller = lfb_from_args(params, args)
+    if args.controller == "lfb":  # the law derived for the robot's plant
+        controller = lfb_from_args(robot, args)
     elif args.K is not None:
         if args.q is not None or args.r is not None:
             raise CliError("give --K or --q/--r, not both")
         controller = LQRController(params, args.K, include_position=len(args.K) == 4)
     else:
-        controller = lqr_from_args(params, args)
-    command = _command(args)
+        controller = lqr_from_args(robot, args)
+    command = _command(args, robot)
     try:
         written = export_c(
             params,
@@ -139,9 +139,9 @@ def run(args) -> int:
             force=args.force,
             control_period=args.control_period,
             torque_limit=args.torque_limit,
-            motor=motor_from_args(args),
-            extra=firmware_estimator_files(args, params, command),
-            plant=plant_from_args(args),
+            motor=motor_from_args(args, robot),
+            extra=firmware_estimator_files(args, robot, command),
+            plant=robot.plant,
         )
     except EditedFiles as exc:
         raise CliError(

@@ -8,9 +8,9 @@ from dataclasses import asdict, replace
 from ..cestimator import complementary_header
 from ..ckalman import kalman_export
 from ..estimators import ComplementaryFilter, KalmanFilter
-from ..instruments import INSTRUMENT_PRESETS, load_instruments
-from ..motor import MOTOR_PRESETS, PRESET_MOTORS, load_motor
-from .common import CliError, number, plant_from_args
+from ..instruments import INSTRUMENT_PRESETS
+from ..motor import MOTOR_PRESETS, PRESET_MOTORS
+from .common import CliError, number
 
 __all__ = [
     "add_hardware_options",
@@ -61,44 +61,40 @@ def add_hardware_options(p) -> None:
         g.add_argument(flag, choices=sorted(names), default=None, help=text)
 
 
-def _own_table(args, flag: str, table: str, load):
-    """The hardware table ``table`` of the robot file of --file, for ``flag``."""
-    if not getattr(args, "file", None):
-        return None
-    found = load(args.file)
-    if found is None:
+def _own(args, flag: str, table: str, found):
+    """The robot's own hardware table ``table`` for ``flag`` (``found``, None when absent)."""
+    if found is None and getattr(args, "file", None):
         raise CliError(f"{flag}: robot file {args.file} has no [{table}] table")
     return found
 
 
-def _sensors(args):
+def _sensors(args, robot):
     if args.sensors != OWN:
         return INSTRUMENT_PRESETS[args.sensors]
-    found = _own_table(args, "--sensors", "sensors", load_instruments)
+    found = _own(args, "--sensors", "sensors", robot.instruments)
     if found is None:
         raise CliError("--sensors robot reads the [sensors] table of --file: give --file")
     return found
 
 
-def _motor(args):
+def _motor(args, robot):
     if args.motor is None:
         return None
     if args.motor != OWN:
         return MOTOR_PRESETS[args.motor]
-    if getattr(args, "file", None):
-        return _own_table(args, "--motor", "motor", load_motor)
-    name = getattr(args, "preset", None) or "paper"
-    if name not in PRESET_MOTORS:
+    found = _own(args, "--motor", "motor", robot.motor)
+    if found is None:
+        name = getattr(args, "preset", None) or "paper"
         raise CliError(
             f"--motor: preset {name!r} has no motors; name one of {sorted(MOTOR_PRESETS)} or "
             f"use a preset with motors {sorted(PRESET_MOTORS)}"
         )
-    return PRESET_MOTORS[name]
+    return found
 
 
-def motor_from_args(args):
-    """The MotorModel of --motor (with --file/--preset), or None without --motor."""
-    return _motor(args)
+def motor_from_args(args, robot):
+    """The MotorModel of --motor (a preset, or the robot's own), or None without --motor."""
+    return _motor(args, robot)
 
 
 def add_firmware_estimator_options(p) -> None:
@@ -127,8 +123,9 @@ def firmware_estimator_command(args) -> list[str]:
     return ["--accel-height", repr(args.accel_height)]
 
 
-def firmware_estimator_files(args, params, command: str) -> dict[str, str]:
-    """The estimator header of --estimator (file name -> text), or none."""
+def firmware_estimator_files(args, robot, command: str) -> dict[str, str]:
+    """The estimator header of --estimator for ``robot`` (file name -> text), or none."""
+    params = robot.params
     if args.estimator is None:
         if args.sensors is not None:
             raise CliError("--sensors is for --estimator kalman: give it too (or drop --sensors)")
@@ -150,26 +147,27 @@ def firmware_estimator_files(args, params, command: str) -> dict[str, str]:
     text = kalman_export(
         params,
         args.control_period,
-        _sensors(args),
-        _motor(args),
+        _sensors(args, robot),
+        _motor(args, robot),
         command,
         args.sensors,
-        plant_from_args(args),
+        robot.plant,
     )
     return {"twr_kalman.h": text}
 
 
-def hardware_kwargs(args) -> dict:
-    """The :func:`twr.simulate` keywords of --motor, --sensors and --estimator."""
+def hardware_kwargs(args, robot) -> dict:
+    """The :func:`twr.simulate` keywords of --motor, --sensors and --estimator for
+    ``robot``."""
     if (args.sensors is None) != (args.estimator is None):
         raise CliError("--sensors and --estimator go together: give both (or neither)")
     if args.sensors is not None and args.control_period is None:
         raise CliError("--sensors and --estimator need a sampled controller: give --control-period")
     if args.sensors is not None and args.noise is not None:
         raise CliError("--noise adds noise to the state; --sensors have their own: give one")
-    kwargs = {"motor": _motor(args)}
+    kwargs = {"motor": _motor(args, robot)}
     if args.sensors is not None:
-        kwargs["instruments"] = replace(_sensors(args), seed=args.seed)
+        kwargs["instruments"] = replace(_sensors(args, robot), seed=args.seed)
         kwargs["estimator"] = ESTIMATORS[args.estimator]()
     return kwargs
 

@@ -76,7 +76,7 @@ def run(args) -> int:
         from .. import mujoco_sim
     except ImportError:
         raise CliError("twr mujoco needs the mujoco package (pip install mujoco)") from None
-    params = robot_from_args(args)
+    params = robot_from_args(args).params
     ctrl = _controller(params, args)
     state0 = [0.0, 0.0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
     result = mujoco_sim.run(

@@ -19,7 +19,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    params = robot_from_args(args)
+    params = robot_from_args(args).params
     if args.json:
         print_json({"params": params.to_dict(), **params.derived()})
         return 0

@@ -11,7 +11,6 @@ from .common import (
     add_robot_options,
     number,
     output_file,
-    plant_from_args,
     print_json,
     robot_from_args,
 )
@@ -45,10 +44,11 @@ def register(sub) -> None:
 def run(args) -> int:
     if args.plot is not None:
         args.plot = _plot_path(args.plot)
-    params = robot_from_args(args)
-    ctrl = lfb_from_args(params, args)
+    robot = robot_from_args(args)
+    params = robot.params
+    ctrl = lfb_from_args(robot, args)
     g = ctrl.gains
-    plant = plant_from_args(args)
+    plant = robot.plant.name
     law = lfb_law(plant)
     out = {
         **ctrl.describe(),

@@ -8,7 +8,7 @@ import math
 
 from ..provenance import provenance
 from ..sensing import SensorModel
-from .common import CliError, number, plant_from_args
+from .common import CliError, number
 
 __all__ = [
     "add_start_options",
@@ -158,10 +158,11 @@ def sensor_from_args(args):
     return SensorModel(noise_std=args.noise or (0.0,) * 4, delay_periods=args.delay, seed=args.seed)
 
 
-def run_kwargs(args) -> dict:
-    """The :func:`twr.simulate` keywords of the options of :func:`add_run_options`."""
+def run_kwargs(args, robot) -> dict:
+    """The :func:`twr.simulate` keywords of the options of :func:`add_run_options`, on the
+    plant of ``robot``."""
     return dict(
-        plant=plant_from_args(args),
+        plant=robot.plant,
         t_final=args.t_final,
         dt=args.dt,
         speed_ref=args.speed_ref,
@@ -183,12 +184,12 @@ def start_state(args) -> list[float]:
     ]
 
 
-def run_inputs(args, params, controllers) -> dict:
+def run_inputs(args, robot, controllers) -> dict:
     """Everything a run's metrics depend on, for its metrics.json: the robot, each controller
     with its gains, the start, the run options, the command line, version and commit."""
     return provenance(
         getattr(args, "argv", None),
-        robot=params.to_dict(),
+        robot=robot.params.to_dict(),
         controllers={c.name: c.describe() for c in controllers},
         initial_state={
             "x_m": getattr(args, "x0", 0.0),
@@ -197,7 +198,7 @@ def run_inputs(args, params, controllers) -> dict:
             "pitch_rate_deg_s": args.pitch_rate0,
         },
         run={
-            "plant": plant_from_args(args),
+            "plant": robot.plant.name,
             "t_final_s": args.t_final,
             "dt_s": args.dt,
             "record_every": args.record_every,

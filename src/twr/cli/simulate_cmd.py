@@ -14,7 +14,6 @@ from .common import (
     add_robot_options,
     display,
     output_folder,
-    plant_from_args,
     print_json,
     robot_from_args,
 )
@@ -64,12 +63,13 @@ def register(sub) -> None:
 def run(args) -> int:
     """Simulate, print the metrics table (or JSON) and write the files of --out."""
     out = None if args.out is None else output_folder(args.out)
-    params = robot_from_args(args)
-    controller = controller_from_args(params, args)
+    robot = robot_from_args(args)
+    params = robot.params
+    controller = controller_from_args(robot, args)
     state0 = start_state(args)
     outside = start_outside_certified_tilt(controller, state0, args.speed_ref)
-    hardware = hardware_kwargs(args)
-    run_args = {**run_kwargs(args), **hardware}
+    hardware = hardware_kwargs(args, robot)
+    run_args = {**run_kwargs(args, robot), **hardware}
     traj = simulate(
         params=params, controller=controller, initial_state=state0, engine=args.engine, **run_args
     )
@@ -78,14 +78,14 @@ def run(args) -> int:
     gains = controller.describe()
     report = {
         "controller": controller.name,
-        "plant": plant_from_args(args),
+        "plant": robot.plant.name,
         **gains,
-        **controller_margins(params, controller, plant_from_args(args)),
+        **controller_margins(params, controller, robot.plant),
         **metrics,
     }
     if hasattr(controller, "in_region"):
         report["start_certified"] = not outside
-    report["inputs"] = run_inputs(args, params, [controller])
+    report["inputs"] = run_inputs(args, robot, [controller])
     report["inputs"]["hardware"] = hardware_inputs(args, hardware)
     report["inputs"]["run"]["engine"] = args.engine
     report["engine"] = traj.meta["engine"]
