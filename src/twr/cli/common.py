@@ -107,16 +107,22 @@ def display(value) -> str:
     return str(value)
 
 
-def add_plant_option(parser: argparse.ArgumentParser) -> None:
-    """Add --plant (the plant model simulated and designed for) to ``parser``."""
+#: Where the robot of --preset / --file has its plant: the default of --plant.
+ROBOT_PLANT = (
+    f"the robot file's plant key ({ROBOT_FILE_PLANT} if it has none), paper for the presets"
+)
+
+
+def add_plant_option(parser: argparse.ArgumentParser, robot_plant: str = ROBOT_PLANT) -> None:
+    """Add --plant (the plant model simulated and designed for) to ``parser``; its default
+    (None) is always the robot's own plant, which ``robot_plant`` says where to find."""
     parser.add_argument(
         "--plant",
         choices=PLANT_NAMES,
         default=None,
         help="paper: eqs. 1-2 as printed, the wheel torque does not act on the body; "
         "reaction: the motor sits between body and wheels, so the body feels -T (every real "
-        f"robot). Default: the robot file's plant key ({ROBOT_FILE_PLANT} if it has none), "
-        "paper for the presets",
+        f"robot). Default: the robot's own, {robot_plant}",
     )
 
 

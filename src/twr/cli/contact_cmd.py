@@ -7,8 +7,7 @@ import math
 
 from .. import model
 from ..contact import mu_lower_bound
-from ..plants import PLANT_NAMES
-from .common import add_robot_options, number, print_json, robot_from_args
+from .common import add_plant_option, add_robot_options, number, print_json, robot_from_args
 
 
 def register(sub) -> None:
@@ -20,13 +19,7 @@ def register(sub) -> None:
         "equations: at the largest tilt the pitch rate is 0 and the pitch acceleration <= 0.",
     )
     add_robot_options(p)
-    p.add_argument(
-        "--plant",
-        choices=PLANT_NAMES,
-        default="reaction",
-        help="paper: eqs. 1-2 (the torque does not act on the body); reaction: the motor "
-        "sits between body and wheels, so the body feels -T (default)",
-    )
+    add_plant_option(p)
     p.add_argument(
         "--pitch0",
         type=number(-90, 90, unit="deg"),
@@ -39,19 +32,20 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    params = robot_from_args(args).params
+    robot = robot_from_args(args)
+    params, plant = robot.params, robot.plant
     theta0 = math.radians(args.pitch0)
     out = {
-        "plant": args.plant,
+        "plant": plant.name,
         "pitch0_deg": args.pitch0,
-        "mu_lower_bound": mu_lower_bound(params, theta0, args.plant),
-        "holding_torque_Nm": float(model.holding_torque(params, theta0, args.plant)),
+        "mu_lower_bound": mu_lower_bound(params, theta0, plant),
+        "holding_torque_Nm": float(model.holding_torque(params, theta0, plant)),
     }
     if args.json:
         print_json(out)
         return 0
     print(
-        f"{args.plant} plant, tilt {args.pitch0:g} deg at rest: any recovery needs "
+        f"{plant.name} plant, tilt {args.pitch0:g} deg at rest: any recovery needs "
         f"mu >= {out['mu_lower_bound']:.4g} (holding the body still takes "
         f"{out['holding_torque_Nm']:.4g} N m)"
     )

@@ -23,6 +23,7 @@ from ..robot import Robot
 from .common import CliError, number
 
 __all__ = [
+    "add_controller_option",
     "add_lfb_options",
     "lfb_from_args",
     "add_lqr_options",
@@ -36,6 +37,11 @@ __all__ = [
 #: The options (argparse destinations) that only one controller reads.
 LFB_ONLY = ("gains", "theta_tilde", "k1", "kd", "kv", "kw", "variant")
 LQR_ONLY = ("q", "r")
+
+
+def add_controller_option(parser: argparse.ArgumentParser) -> None:
+    """Add --controller lfb|lqr (required: the law is always named) to ``parser``."""
+    parser.add_argument("--controller", choices=("lfb", "lqr"), required=True, help="the law")
 
 
 def add_lfb_options(parser: argparse.ArgumentParser) -> None:

@@ -19,6 +19,7 @@ from .common import (
     robot_from_args,
 )
 from .controller_options import (
+    add_controller_option,
     add_lfb_options,
     add_lqr_options,
     check_controller_options,
@@ -61,7 +62,7 @@ def register(sub) -> None:
         "the law re-derived for the reaction plant (docs/reaction-plant.md) and the LQR is "
         "designed on that plant.",
     )
-    p.add_argument("--controller", choices=("lfb", "lqr"), required=True)
+    add_controller_option(p)
     add_robot_options(p)
     add_plant_option(p)
     add_lfb_options(p)

@@ -18,6 +18,8 @@ __all__ = [
     "hardware_inputs",
     "motor_from_args",
     "add_motor_option",
+    "add_sensors_option",
+    "add_estimator_option",
     "add_firmware_estimator_options",
     "firmware_estimator_files",
     "ESTIMATORS",
@@ -44,21 +46,27 @@ def add_hardware_options(p) -> None:
         "DC motors and driver between the law and the wheels: a motor preset, or without "
         "a name the robot's own (the [motor] table of --file, or the preset's motors)",
     )
-    named = (
-        (
-            "--sensors",
-            [OWN, *INSTRUMENT_PRESETS],
-            "gyro, accelerometer and encoders read at each control instant (seeded by --seed): "
-            "a preset, or robot for the [sensors] table of --file",
-        ),
-        (
-            "--estimator",
-            ESTIMATORS,
-            "the filter from the --sensors readings to the state the controller sees",
-        ),
+    add_sensors_option(
+        g,
+        "gyro, accelerometer and encoders read at each control instant (seeded by --seed): "
+        "a preset, or robot for the [sensors] table of --file",
     )
-    for flag, names, text in named:
-        g.add_argument(flag, choices=sorted(names), default=None, help=text)
+    add_estimator_option(
+        g, "the filter from the --sensors readings to the state the controller sees"
+    )
+
+
+def add_sensors_option(p, text: str, *, own: bool = True) -> None:
+    """Add --sensors (an instrument preset, or with ``own`` the robot's own table; default
+    none) with the help ``text`` to ``p``."""
+    names = [*([OWN] if own else []), *INSTRUMENT_PRESETS]
+    p.add_argument("--sensors", choices=sorted(names), default=None, help=text)
+
+
+def add_estimator_option(p, text: str, extra: tuple[str, ...] = ()) -> None:
+    """Add --estimator (one of :data:`ESTIMATORS`, or of ``extra``; default none) with the
+    help ``text`` to ``p``."""
+    p.add_argument("--estimator", choices=[*sorted(ESTIMATORS), *extra], default=None, help=text)
 
 
 def _own(args, flag: str, table: str, found):
@@ -99,19 +107,17 @@ def motor_from_args(args, robot):
 
 def add_firmware_estimator_options(p) -> None:
     """Add --estimator complementary|kalman, --accel-height and --sensors to export-c."""
-    p.add_argument(
-        "--estimator",
-        choices=["complementary", "kalman"],
-        default=None,
-        help="also write the filter in C: twr_complementary.h (default settings) or "
+    add_estimator_option(
+        p,
+        "also write the filter in C: twr_complementary.h (default settings) or "
         "twr_kalman.h (designed for --sensors and --motor); needs --control-period",
     )
     text = "the accelerometer's height above the axle, m, for --estimator complementary"
     height = number(-100, 100, unit="m")
     p.add_argument("--accel-height", type=height, default=0.0, metavar="M", help=text)
-    names = [OWN, *INSTRUMENT_PRESETS]
-    text = "the instruments --estimator kalman is designed for (their noise, the height)"
-    p.add_argument("--sensors", choices=names, default=None, help=text)
+    add_sensors_option(
+        p, "the instruments --estimator kalman is designed for (their noise, the height)"
+    )
 
 
 def firmware_estimator_command(args) -> list[str]:

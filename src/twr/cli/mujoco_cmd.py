@@ -4,12 +4,21 @@ from __future__ import annotations
 
 import math
 
-from ..controllers import LQRController
-from ..design import DEFAULT_REACTION_THETA_TILDE_DEG, DEFAULT_THETA_TILDE_DEG, lfb_gains, lfb_law
-from ..plants import PLANT_NAMES
-from .common import CliError, add_robot_options, number, print_json, robot_from_args
-from .controller_options import add_lqr_options, lqr_weights_from_args
-from .run_options import add_start_options
+from .common import (
+    CliError,
+    add_plant_option,
+    add_robot_options,
+    number,
+    print_json,
+    robot_from_args,
+)
+from .controller_options import (
+    add_controller_option,
+    add_lfb_options,
+    add_lqr_options,
+    controller_from_args,
+)
+from .run_options import add_start_options, add_t_final
 
 
 def register(sub) -> None:
@@ -21,37 +30,18 @@ def register(sub) -> None:
         "or LQR law designed for the chosen plant. Needs the mujoco package.",
     )
     add_robot_options(p)
-    p.add_argument(
-        "--plant",
-        choices=PLANT_NAMES,
-        default="reaction",
-        help="reaction: the motors push back on the body (default; MuJoCo's own physics); "
-        "paper: that reaction cancelled, as in eqs. 1-2",
-    )
-    p.add_argument("--controller", choices=("lfb", "lqr"), default="lfb", help="the law")
+    add_plant_option(p)  # reaction is MuJoCo's own physics; paper cancels the reaction
+    add_controller_option(p)
     p.add_argument(
         "--mu",
         type=number(0, 100, unit="", high_open=False),
         required=True,
         help="wheel-floor friction coefficient, in (0, 100]",
     )
-    p.add_argument(
-        "--theta-tilde",
-        type=number(0, 180, unit="deg"),
-        metavar="DEG",
-        help="certified tilt of the LFB gains, degrees (default "
-        f"{DEFAULT_THETA_TILDE_DEG:g} on the paper plant, "
-        f"{DEFAULT_REACTION_THETA_TILDE_DEG:g} on the reaction plant)",
-    )
+    add_lfb_options(p)
     add_lqr_options(p)
     add_start_options(p, pitch_required=True, pitch_help="initial pitch, degrees")
-    p.add_argument(
-        "--t-final",
-        type=number(0, 600, unit="s", high_open=False),
-        default=5.0,
-        metavar="S",
-        help="duration, s (default 5)",
-    )
+    add_t_final(p, 5.0)
     p.add_argument(
         "--speed-from",
         choices=("true", "encoder"),
@@ -62,26 +52,18 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _controller(params, args):
-    if args.controller == "lqr":
-        q, r = lqr_weights_from_args(params, args)
-        return LQRController.lqr(params, q=q, r=r, plant=args.plant)
-    law = lfb_law(args.plant)
-    deg = args.theta_tilde if args.theta_tilde is not None else law.default_theta_tilde_deg
-    return law.build(params, lfb_gains(params, "designed", math.radians(deg), args.plant))
-
-
 def run(args) -> int:
     try:
         from .. import mujoco_sim
     except ImportError:
         raise CliError("twr mujoco needs the mujoco package (pip install mujoco)") from None
-    params = robot_from_args(args).params
-    ctrl = _controller(params, args)
+    robot = robot_from_args(args)
+    params, plant = robot.params, robot.plant
+    ctrl = controller_from_args(robot, args)
     state0 = [0.0, 0.0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
     result = mujoco_sim.run(
         params,
-        plant=args.plant,
+        plant=plant,
         mu=args.mu,
         initial_state=state0,
         t_final=args.t_final,
@@ -89,12 +71,12 @@ def run(args) -> int:
         speed_ref=args.speed_ref,
         speed_from=args.speed_from,
     )
-    out = {"plant": args.plant, "controller": ctrl.name, "mu": args.mu, **result.summary}
+    out = {"plant": plant.name, "controller": ctrl.name, "mu": args.mu, **result.summary}
     if args.json:
         print_json(out)
         return 0
     print(
-        f"{ctrl.name} on the {args.plant} plant in MuJoCo, mu = {args.mu:g}, from "
+        f"{ctrl.name} on the {plant.name} plant in MuJoCo, mu = {args.mu:g}, from "
         f"{args.pitch0:g} deg: {out['status']}, recovered: {out['recovered']}, "
         f"final pitch {out['final_pitch_deg']:.3g} deg, max slip {out['max_slip_m']:.3g} m, "
         f"peak friction demand {out['peak_friction_demand']:.3g}"

@@ -13,6 +13,7 @@ from .common import CliError, number
 __all__ = [
     "add_start_options",
     "add_run_options",
+    "add_t_final",
     "sensor_from_args",
     "run_kwargs",
     "start_state",
@@ -71,13 +72,7 @@ def add_run_options(p) -> None:
         metavar="N",
         help="keep every N-th integration step in the trajectory (default 1)",
     )
-    p.add_argument(
-        "--t-final",
-        type=number(0, 1e4, unit="s", high_open=False),
-        default=20.0,
-        metavar="S",
-        help="horizon, s (default 20)",
-    )
+    add_t_final(p, 20.0)
     p.add_argument(
         "--dt",
         type=number(0, 0.1, unit="s", high_open=False),
@@ -115,6 +110,17 @@ def add_run_options(p) -> None:
         choices=("rk4", "reference"),
         default="rk4",
         help="fixed-step RK4 (default) or the adaptive DOP853 reference",
+    )
+
+
+def add_t_final(p, default: float) -> None:
+    """Add --t-final (the horizon, s, in (0, 1e4]) with the command's ``default`` to ``p``."""
+    p.add_argument(
+        "--t-final",
+        type=number(0, 1e4, unit="s", high_open=False),
+        default=default,
+        metavar="S",
+        help=f"horizon, s (default {default:g})",
     )
 
 

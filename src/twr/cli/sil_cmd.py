@@ -8,11 +8,10 @@ from dataclasses import replace
 
 from ..instruments import INSTRUMENT_PRESETS
 from ..loop import SimStatus
-from ..plants import PLANTS
 from ..sil import CompilerMissing, sil_simulate
-from .common import CliError, number, print_json
-from .hardware_options import ESTIMATORS
-from .run_options import add_control_period
+from .common import CliError, add_plant_option, number, print_json
+from .hardware_options import ESTIMATORS, add_estimator_option, add_sensors_option
+from .run_options import add_control_period, add_t_final
 
 __all__ = ["register"]
 
@@ -31,24 +30,18 @@ def register(sub) -> None:
     )
     p.add_argument("folder", metavar="FOLDER", help="a folder written by twr export-c")
     p.add_argument("--pitch0", type=number(-90, 90, unit="deg"), required=True, metavar="DEG")
-    p.add_argument("--t-final", type=number(0, 600, unit="s"), default=5.0, metavar="S")
+    add_t_final(p, 5.0)
     p.add_argument(
         "--dt", type=number(0, 0.1, unit="s"), default=1e-3, metavar="S", help="RK4 step, s"
     )
     add_control_period(p, "s, a multiple of --dt (default: the one twr_config.h records)")
-    p.add_argument(
-        "--plant",
-        choices=sorted(PLANTS),
-        default=None,
-        help="plant model (default: the one twr_config.h records the law was designed for)",
-    )
-    p.add_argument("--sensors", choices=sorted(INSTRUMENT_PRESETS), default=None)
-    p.add_argument(
-        "--estimator",
-        choices=[*sorted(ESTIMATORS), FIRMWARE],
-        default=None,
-        help="the filter of the --sensors readings; firmware: the folder's own C filter "
+    add_plant_option(p, "the one twr_config.h records the law was designed for")
+    add_sensors_option(p, "the instruments read at each control instant", own=False)
+    add_estimator_option(
+        p,
+        "the filter of the --sensors readings; firmware: the folder's own C filter "
         "(export-c --estimator complementary|kalman) against the Python one it mirrors",
+        extra=(FIRMWARE,),
     )
     p.add_argument(
         "--seed", type=number(0, 2**63, low_open=False, integer=True), default=0, metavar="N"

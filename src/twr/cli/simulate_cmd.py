@@ -18,6 +18,7 @@ from .common import (
     robot_from_args,
 )
 from .controller_options import (
+    add_controller_option,
     add_lfb_options,
     add_lqr_options,
     controller_from_args,
@@ -36,7 +37,7 @@ def register(sub) -> None:
         "LQR controller designed for the plant; print metrics, write the trajectory (CSV, "
         "NPZ) and a figure.",
     )
-    p.add_argument("--controller", choices=("lfb", "lqr"), required=True)
+    add_controller_option(p)
     add_robot_options(p)
     add_plant_option(p)
     add_lfb_options(p)

@@ -1,0 +1,56 @@
+"""Each shared command-line option is defined in one place (one type, one range, one default
+rule), and the commands that take --plant default to the robot's own plant alike."""
+
+from __future__ import annotations
+
+import ast
+import json
+import pathlib
+
+import pytest
+
+from test_cli import run_cli
+
+CLI = pathlib.Path(__file__).resolve().parents[1] / "src" / "twr" / "cli"
+SHARED = ("--plant", "--sensors", "--estimator", "--t-final", "--controller", "--theta-tilde")
+
+
+def _definitions(flag: str) -> list[str]:
+    """Where ``add_argument(flag, ...)`` is written in src/twr/cli."""
+    found = []
+    for path in sorted(CLI.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if (
+                isinstance(node, ast.Call)
+                and getattr(node.func, "attr", None) == "add_argument"
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+                and node.args[0].value == flag
+            ):
+                found.append(f"{path.name}:{node.lineno}")
+    return found
+
+
+@pytest.mark.parametrize("flag", SHARED)
+def test_a_shared_option_is_defined_once(flag):
+    assert len(_definitions(flag)) == 1, _definitions(flag)
+
+
+def test_contact_takes_the_robots_plant_by_default(capsys, tmp_path):
+    """A preset's plant is the paper's, a robot file without a plant key the reaction plant
+    (twr contact defaulted to reaction for every robot)."""
+    runs = {}
+    robot = tmp_path / "robot.toml"
+    robot.write_text('base = "paper"\n')
+    for key, extra in {
+        "preset": [],
+        "paper": ["--plant", "paper"],
+        "file": ["--file", str(robot)],
+        "reaction": ["--plant", "reaction"],
+    }.items():
+        code, out, err = run_cli(capsys, "contact", "--pitch0", "60", *extra, "--json")
+        assert code == 0, err
+        runs[key] = json.loads(out)
+    assert runs["preset"] == runs["paper"] and runs["preset"]["plant"] == "paper"
+    assert runs["file"] == runs["reaction"] and runs["file"]["plant"] == "reaction"
+    assert runs["paper"]["mu_lower_bound"] > runs["reaction"]["mu_lower_bound"]
