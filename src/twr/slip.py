@@ -125,84 +125,113 @@ def run_slip(
         raise ValueError(f"mu (wheel-floor friction coefficient) must be > 0; got {mu}")
     if speed_from not in ("true", "encoder"):
         raise ValueError(f"speed_from must be 'true' or 'encoder'; got {speed_from!r}")
-    r = params.r
-    accel = accelerations_of(plant)
+    loop = _SlipLoop(params, controller, plant, mu, speed_ref, speed_from, fall_angle)
+    solver = dict(method="DOP853", rtol=rtol, atol=atol, dense_output=True)
+    phases = _phases(loop, initial_state, t_final, sample_dt, solver, max_switches)
+    t_all, y_all, stick_all = (np.concatenate(c, axis=-1) for c in phases.samples)
+    y_all = y_all.T
+    torque, f_t, f_n = _forces(loop, y_all, stick_all, phases.sign)
+    summary = _summary(params, phases.status, t_all, y_all, stick_all, f_t, f_n)
+    return SlipRun(t_all, y_all, torque, stick_all, f_t, f_n, phases.status, summary)
 
-    def torque_of(y):
+
+class _SlipLoop:
+    """The closed loop of :func:`run_slip`: the torque the law gives at a 6-state, the
+    right-hand sides and switching events of the sticking and slipping phases."""
+
+    def __init__(self, params, controller, plant, mu, speed_ref, speed_from, fall_angle):
+        self.params, self.controller, self.plant, self.mu = params, controller, plant, mu
+        self.speed_ref, self.speed_from, self.fall_angle = speed_ref, speed_from, fall_angle
+        self.r = params.r
+        self.accel = accelerations_of(plant)
+
+    def torque_of(self, y):
         seen = np.array(y[:4], dtype=float)
-        if speed_from == "encoder":
-            seen[XDOT] = r * y[PHIDOT]
-        return float(controller(seen, speed_ref).torque)
+        if self.speed_from == "encoder":
+            seen[XDOT] = self.r * y[PHIDOT]
+        return float(self.controller(seen, self.speed_ref).torque)
 
-    def stick_forces(y, T):
-        f_t, f_n = contact_forces(params, np.asarray(y[:4]), T, plant)
+    def stick_forces(self, y, T):
+        f_t, f_n = contact_forces(self.params, np.asarray(y[:4]), T, self.plant)
         return float(f_t), float(f_n)
 
-    def rhs_stick(_t, y):
-        T = torque_of(y)
-        xdd, thdd = accel(params, y[THETA], y[THETADOT], T)
-        return [y[XDOT], xdd, y[THETADOT], thdd, y[XDOT] / r, xdd / r]
+    def slip(self, y, T, sign):
+        return slip_accelerations(self.params, y, T, self.mu, sign, self.plant)
 
-    def rhs_slip(sign):
-        def f(_t, y):
-            xdd, thdd, phdd, _, _ = slip_accelerations(params, y, torque_of(y), mu, sign, plant)
+    def sticking_phase(self):
+        """(right-hand side, events: fall, leaving the cone, lift-off) while sticking."""
+        r = self.r
+
+        def rhs(_t, y):
+            xdd, thdd = self.accel(self.params, y[THETA], y[THETADOT], self.torque_of(y))
+            return [y[XDOT], xdd, y[THETADOT], thdd, y[XDOT] / r, xdd / r]
+
+        def ev_cone(_t, y):  # stick -> slip: the needed traction leaves the cone
+            f_t, f_n = self.stick_forces(y, self.torque_of(y))
+            return self.mu * f_n - abs(f_t)
+
+        def ev_normal(_t, y):
+            return self.stick_forces(y, self.torque_of(y))[1]
+
+        ev_cone.terminal = ev_normal.terminal = True
+        ev_cone.direction = -1.0  # leaving the cone (it may start on its boundary)
+        return rhs, [self._ev_fall(), ev_cone, ev_normal]
+
+    def slipping_phase(self, sign: float):
+        """(right-hand side, events: fall, slip speed back to zero, lift-off) while slipping
+        with sign(v_s) = ``sign``."""
+        r = self.r
+
+        def rhs(_t, y):
+            xdd, thdd, phdd, _, _ = self.slip(y, self.torque_of(y), sign)
             return [y[XDOT], xdd, y[THETADOT], thdd, y[PHIDOT], phdd]
 
-        return f
-
-    def ev_fall(_t, y):
-        return fall_angle - abs(y[THETA])
-
-    def ev_cone(_t, y):  # stick -> slip: the needed traction leaves the cone
-        f_t, f_n = stick_forces(y, torque_of(y))
-        return mu * f_n - abs(f_t)
-
-    def ev_normal_stick(_t, y):
-        return stick_forces(y, torque_of(y))[1]
-
-    def ev_stop(sign):  # slip -> stick candidate: the slip speed returns to zero
-        def f(_t, y):
+        def ev_stop(_t, y):  # slip -> stick candidate: the slip speed returns to zero
             return y[XDOT] - r * y[PHIDOT]
 
-        f.terminal, f.direction = True, -sign  # v_s starts at 0 with the sign of ``sign``
-        return f
+        def ev_normal(_t, y):
+            return self.slip(y, self.torque_of(y), sign)[4]
 
-    def ev_normal_slip(sign):
-        def f(_t, y):
-            return slip_accelerations(params, y, torque_of(y), mu, sign, plant)[4]
+        ev_stop.terminal, ev_stop.direction = True, -sign  # v_s starts at 0 with that sign
+        ev_normal.terminal = True
+        return rhs, [self._ev_fall(), ev_stop, ev_normal]
 
-        return f
+    def _ev_fall(self):
+        fall_angle = self.fall_angle
 
-    for ev in (ev_fall, ev_cone, ev_normal_stick):
-        ev.terminal = True
-    ev_cone.direction = -1.0  # leaving the cone (it may start on its boundary)
+        def ev_fall(_t, y):
+            return fall_angle - abs(y[THETA])
+
+        ev_fall.terminal = True
+        return ev_fall
+
+
+@dataclass
+class _Phases:
+    """The samples (t, 6-states, sticking flags) of the phases run so far, the status and the
+    last phase's slip direction."""
+
+    samples: tuple
+    status: str
+    sign: float
+
+
+def _phases(loop: _SlipLoop, initial_state, t_final, sample_dt, solver, max_switches):
+    """Stick and slip phases, each integrated up to its switching event, until the horizon,
+    a fall, a lift-off or ``max_switches`` switches."""
+    r, mu = loop.r, loop.mu
     x0 = [float(v) for v in initial_state]
     y = np.array([*x0, x0[X] / r, x0[XDOT] / r])
     t, sign, status = 0.0, 0.0, "completed"
-    f_t, f_n = stick_forces(y, torque_of(y))
+    f_t, f_n = loop.stick_forces(y, loop.torque_of(y))
     sticking = abs(f_t) <= mu * f_n
     if not sticking:  # the first torque already asks for more than the cone: slip at once
         sign = -math.copysign(1.0, f_t)
     ts, ys, modes = [np.array([0.0])], [y[:, None]], [np.array([sticking])]
     for _ in range(max_switches):
-        if sticking:
-            fun, events = rhs_stick, [ev_fall, ev_cone, ev_normal_stick]
-        else:
-            normal = ev_normal_slip(sign)
-            normal.terminal = True
-            fun, events = rhs_slip(sign), [ev_fall, ev_stop(sign), normal]
+        fun, events = loop.sticking_phase() if sticking else loop.slipping_phase(sign)
         grid = np.arange(t, t_final, sample_dt)[1:]
-        sol = solve_ivp(
-            fun,
-            (t, t_final),
-            y,
-            method="DOP853",
-            rtol=rtol,
-            atol=atol,
-            events=events,
-            t_eval=grid,
-            dense_output=True,
-        )
+        sol = solve_ivp(fun, (t, t_final), y, events=events, t_eval=grid, **solver)
         t_end = float(sol.t_events and min((e[0] for e in sol.t_events if e.size), default=t_final))
         if sol.status < 0:
             raise RuntimeError(f"slip model: the integrator failed at t = {t:g} s: {sol.message}")
@@ -223,37 +252,50 @@ def run_slip(
         if hit[2]:
             status = "lifted_off"
             break
-        if sticking:  # left the cone: slide in the direction opposite to the needed traction
-            f_t, _ = stick_forces(y, torque_of(y))
-            sticking, sign = False, -math.copysign(1.0, f_t)
-        else:  # slip speed zero: stick if the cone allows it, otherwise slide the other way
-            y[PHIDOT] = y[XDOT] / r
-            f_t, f_n = stick_forces(y, torque_of(y))
-            sticking = abs(f_t) <= mu * f_n
-            sign = -math.copysign(1.0, f_t)
+        sticking, sign = _switch(loop, y, sticking)
     else:
         status = "chattering"
     ts.append(np.array([t]))
     ys.append(y[:, None])
     modes.append(np.array([sticking]))
-    t_all, y_all, stick_all = (
-        np.concatenate(ts),
-        np.concatenate(ys, axis=1).T,
-        np.concatenate(modes),
-    )
-    torque = np.array([torque_of(row) for row in y_all])
-    f_t, f_n = contact_forces(params, y_all[:, :4], torque, plant)
+    return _Phases((ts, ys, modes), status, sign)
+
+
+def _switch(loop: _SlipLoop, y, sticking: bool) -> tuple[bool, float]:
+    """The phase after a switching event at the state ``y`` (changed in place when the wheels
+    may stick again): (sticking, slip direction)."""
+    if sticking:  # left the cone: slide in the direction opposite to the needed traction
+        f_t, _ = loop.stick_forces(y, loop.torque_of(y))
+        return False, -math.copysign(1.0, f_t)
+    # slip speed zero: stick if the cone allows it, otherwise slide the other way
+    y[PHIDOT] = y[XDOT] / loop.r
+    f_t, f_n = loop.stick_forces(y, loop.torque_of(y))
+    return abs(f_t) <= loop.mu * f_n, -math.copysign(1.0, f_t)
+
+
+def _forces(loop: _SlipLoop, y_all, stick_all, sign: float):
+    """The law's torque (N m) and the floor's F_t, F_n (N) at every sample: the no-slip forces
+    while sticking, the Coulomb force while slipping."""
+    r = loop.r
+    torque = np.array([loop.torque_of(row) for row in y_all])
+    f_t, f_n = contact_forces(loop.params, y_all[:, :4], torque, loop.plant)
     for i in np.nonzero(~stick_all)[0]:  # slipping samples carry the Coulomb force
         v_s = y_all[i, XDOT] - r * y_all[i, PHIDOT]
-        *_, f_t[i], f_n[i] = slip_accelerations(
-            params, y_all[i], torque[i], mu, math.copysign(1.0, v_s) if v_s else sign, plant
+        *_, f_t[i], f_n[i] = loop.slip(
+            y_all[i], torque[i], math.copysign(1.0, v_s) if v_s else sign
         )
+    return torque, f_t, f_n
+
+
+def _summary(params: RobotParams, status, t_all, y_all, stick_all, f_t, f_n) -> dict:
+    """The summary keys of :class:`SlipRun`."""
+    r = params.r
     slip = y_all[:, X] - r * y_all[:, PHI] - (y_all[0, X] - r * y_all[0, PHI])
     with np.errstate(divide="ignore", invalid="ignore"):
         demand = np.where(f_n > 0, np.abs(f_t) / f_n, np.inf)
     dt = np.diff(t_all)
     final_pitch = math.degrees(y_all[-1, THETA])
-    summary = {
+    return {
         "status": status,
         "recovered": status == "completed" and abs(final_pitch) < _RECOVERED_PITCH_DEG,
         "max_slip_m": float(np.max(np.abs(slip))),
@@ -261,4 +303,3 @@ def run_slip(
         "slip_time_s": float(np.sum(dt[~stick_all[:-1]])),
         "final_pitch_deg": final_pitch,
     }
-    return SlipRun(t_all, y_all, torque, stick_all, f_t, f_n, status, summary)
