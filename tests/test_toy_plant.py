@@ -19,7 +19,7 @@ from tolerances import (
     RK4_VS_REFERENCE,
     TOY_ENERGY_DRIFT,
 )
-from twr import contact, design, estimators, margins, model, preset, simulate, slip
+from twr import contact, design, estimators, margins, model, preset, robot, simulate, slip
 from twr.cengine import rk4_batch, rollout_final
 from twr.ckalman import kalman_export
 from twr.codegen import export_c
@@ -116,6 +116,8 @@ def test_the_other_functions_that_work_for_the_toy():
     assert libtwr.usable(FREE, TOY) is False
     assert "'toy'" in libtwr.unsupported(FREE, TOY)
     assert get_plant(TOY) is TOY
+    toy_robot = robot.robot_preset("paper").on(TOY)
+    assert toy_robot.plant is TOY and robot.Robot(PARAMS, TOY).plant is TOY
     assert not TOY.has("linearise") and not TOY.has("c") and TOY.state_size == 4
 
 
@@ -211,6 +213,8 @@ COVERED = {
     "twr.engines.libtwr.usable",
     "twr.engines.libtwr.unsupported",
     "twr.plants.get_plant",
+    "twr.robot.Robot.__init__",
+    "twr.robot.Robot.on",
     "twr.region.empirical_roa",
     "twr.interop.control.plant_system",
     "twr.interop.control.closed_loop",
