@@ -221,6 +221,32 @@ def write_report(
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
     errors = errors or {}
+    figures, figure_errors = _draw_all(results, progress)
+    claims = judge_all({name: r.metrics for name, r in results.items()}, errors)
+    doc = _metrics_document(results, claims, quick, runtime_s, errors, figure_errors)
+    write_json(out / "metrics.json", doc, indent=1)
+    md = _report_head(doc, claims, quick, runtime_s, errors, figure_errors)
+    html_md = list(md)
+    for name in (n for n in ORDER if n in results):
+        md_sec, html_sec = _experiment_section(name, results[name], figures, figure_errors, figdir)
+        md += md_sec
+        html_md += html_sec
+    web = _web_links_section()
+    md += web
+    html_md += web[len(web) - len(WEB_PARAMETERS) - 6 :]
+    (out / "report.md").write_text("\n".join(md) + "\n")
+    body = to_html("\n".join(html_md))
+    page = (
+        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>twr reproduction"
+        f"</title><style>{CSS}</style></head><body>{body}</body></html>\n"
+    )
+    (out / "report.html").write_text(page)
+    return doc
+
+
+def _draw_all(results: dict, progress: Progress | None) -> tuple[dict, dict]:
+    """Every experiment's figures (name -> [(file, png, caption)]) and the errors of those
+    that could not be drawn."""
     figures, figure_errors = {}, {}
     for name in (n for n in ORDER if n in results):
         if progress:
@@ -228,9 +254,12 @@ def write_report(
         figures[name], error = draw_figures(results[name])
         if error:
             figure_errors[name] = error
-    metrics = {name: r.metrics for name, r in results.items()}
-    claims = judge_all(metrics, errors)
-    doc = {
+    return figures, figure_errors
+
+
+def _metrics_document(results, claims, quick, runtime_s, errors, figure_errors) -> dict:
+    """The metrics.json document: the run, every experiment's metrics and the claims."""
+    return {
         "generated": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "quick": quick,
         "runtime_s": runtime_s,
@@ -255,8 +284,11 @@ def write_report(
             for c in claims
         ],
     }
-    write_json(out / "metrics.json", doc, indent=1)
 
+
+def _report_head(doc, claims, quick, runtime_s, errors, figure_errors) -> list[str]:
+    """The report's lines before the experiments: title, failures, claims, rules, choices
+    and errata."""
     md = [
         f"# Reproduction of “Nonlinear Control Design Using Lyapunov Function for Two-Wheeled "
         f"Mobile Robots”{' (quick mode)' if quick else ''}",
@@ -300,39 +332,43 @@ def write_report(
     md += ["", "## Errata", ""] + [
         ("###" + ln[1:] if ln.startswith("# ") else ln) for ln in errata[1:]
     ]
-    html_md = list(md)
-    for name in ORDER:
-        if name not in results:
-            continue
-        r = results[name]
-        exp = get(name)
-        where = exp.paper if exp.paper.startswith("beyond") else f"paper: {exp.paper}"
-        section = [f"## {name}: {exp.title} ({where})", ""]
-        md_sec, html_sec = list(section), list(section)
-        if name in figure_errors:
-            md_sec += [f"Its figures could not be drawn: `{figure_errors[name]}`.", ""]
-            html_sec += md_sec[len(section) :]
-        for fname, png, caption in figures[name]:  # embedded from memory, never read back
-            (figdir / fname).write_bytes(png)
-            data = base64.b64encode(png).decode()
-            md_sec += [f"![{name}](figures/{fname})", "", f"*{caption}*", ""]
-            html_sec += [f"![{name}](data:image/png;base64,{data})", "", caption, ""]
-        links = _section_links(name, r.meta.get("scenario", {}))
-        tail = [
-            "Open in the interactive page (start `twr web` first): "
-            + " · ".join(f"[{label}]({link})" for label, link in links),
-            "",
-            f"Computed in {r.meta.get('seconds', float('nan')):.1f} s"
-            f"{' (reused from the cache)' if r.meta.get('cached') else ''}"
-            f"{' (' + r.meta['cache_note'] + ')' if r.meta.get('cache_note') else ''}.",
-            "",
-            "| metric | value |",
-            "|---|---|",
-        ]
-        tail += [_row(f"`{k}`", v) for k, v in _flat(r.metrics)]
-        md += md_sec + tail + [""]
-        html_md += html_sec + tail + [""]
-    md += [
+    return md
+
+
+def _experiment_section(name, r, figures, figure_errors, figdir) -> tuple[list, list]:
+    """One experiment's section, for report.md (figures as files written to ``figdir``) and
+    for report.html (figures embedded)."""
+    exp = get(name)
+    where = exp.paper if exp.paper.startswith("beyond") else f"paper: {exp.paper}"
+    section = [f"## {name}: {exp.title} ({where})", ""]
+    md_sec, html_sec = list(section), list(section)
+    if name in figure_errors:
+        md_sec += [f"Its figures could not be drawn: `{figure_errors[name]}`.", ""]
+        html_sec += md_sec[len(section) :]
+    for fname, png, caption in figures[name]:  # embedded from memory, never read back
+        (figdir / fname).write_bytes(png)
+        data = base64.b64encode(png).decode()
+        md_sec += [f"![{name}](figures/{fname})", "", f"*{caption}*", ""]
+        html_sec += [f"![{name}](data:image/png;base64,{data})", "", caption, ""]
+    links = _section_links(name, r.meta.get("scenario", {}))
+    tail = [
+        "Open in the interactive page (start `twr web` first): "
+        + " · ".join(f"[{label}]({link})" for label, link in links),
+        "",
+        f"Computed in {r.meta.get('seconds', float('nan')):.1f} s"
+        f"{' (reused from the cache)' if r.meta.get('cached') else ''}"
+        f"{' (' + r.meta['cache_note'] + ')' if r.meta.get('cache_note') else ''}.",
+        "",
+        "| metric | value |",
+        "|---|---|",
+    ]
+    tail += [_row(f"`{k}`", v) for k, v in _flat(r.metrics)]
+    return md_sec + tail + [""], html_sec + tail + [""]
+
+
+def _web_links_section() -> list[str]:
+    """How the report's links reach the interactive page, and the parameters they set."""
+    md = [
         "## Links to the interactive page",
         "",
         "The links above open the interactive page when this report is served with it: "
@@ -343,16 +379,7 @@ def write_report(
         "| parameter | meaning |",
         "|---|---|",
     ]
-    md += [_row(f"`{k}`", v) for k, v in WEB_PARAMETERS.items()]
-    html_md += md[len(md) - len(WEB_PARAMETERS) - 6 :]
-    (out / "report.md").write_text("\n".join(md) + "\n")
-    body = to_html("\n".join(html_md))
-    page = (
-        f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>twr reproduction"
-        f"</title><style>{CSS}</style></head><body>{body}</body></html>\n"
-    )
-    (out / "report.html").write_text(page)
-    return doc
+    return md + [_row(f"`{k}`", v) for k, v in WEB_PARAMETERS.items()]
 
 
 def reproduce(
