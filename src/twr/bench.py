@@ -228,13 +228,65 @@ def _accuracy(p, ctrl):
 
 def bench_all(quick: bool = False) -> str:
     """Run every benchmark once and return the Markdown report."""
-
     p, ctrl = _controller()
+    plan = _plan(quick)
+    rows, fast_vs_exact, two_vs_one = _run_plan(plan)
+    print(
+        f"bench {len(plan) + 1}/{len(plan) + 1}: one long trajectory, law costs, accuracy",
+        file=sys.stderr,
+        flush=True,
+    )
+    long_ns = _long_trajectory_ns(p, ctrl, quick)
+    laws = law_ns_per_call(2_000_000 if quick else 20_000_000)
+    m4 = _unless_missing(m4_cycle_estimate)
+    acc = _accuracy(p, ctrl)
+    n_numpy = plan["numpy"][1]
+    dev = deviation_from_numpy(*_controller(), roa_states(max(8, n_numpy // 10)), T_FINAL, DT)
+    cg = _unless_missing(lambda: callgrind_per_state_step(("exact", "fast", "scalar")))
+    r = {k: v["state_steps_per_s"] for k, v in rows.items()}
+    lines = _engine_table(rows, r, dev)
+    lines += _target_lines(r, fast_vs_exact, two_vs_one, long_ns, laws)
+    lines += _accuracy_lines(acc, laws)
+    c_rates = {"fast": r["c1"], "exact": r["exact"], "scalar": r["scalar"], "numpy": r["numpy"]}
+    lines += c_report_lines(cg, m4, c_rates, FLOPS_PER_STATE_STEP)
+    traced = _unless_missing(m4_measure)
+    lines += ["", m4_trace_line(traced)]
+    raw = {
+        "rates": rows,
+        "fast_vs_exact_median_round_ratio": fast_vs_exact,
+        "two_vs_one_thread_median_round_ratio": two_vs_one,
+        "long_trajectory_ns_per_step": long_ns,
+        "laws_ns": laws,
+        "m4": m4,
+        "m4_traced": traced,
+        "callgrind_instructions_per_state_step": cg,
+        "deviation_from_numpy": dev,
+        "accuracy": acc,
+    }
+    lines += ["", "Raw figures (JSON):", "", "```json", json.dumps(raw, indent=1, default=str)]
+    lines += ["```", ""]
+    return "\n".join(lines)
+
+
+#: The engines of the table, by key of :func:`_plan`.
+ENGINE_LABELS = {
+    "c1": "libtwr fast batch kernel, 1 thread",
+    "exact": "libtwr exact batch kernel (today's baseline), 1 thread",
+    "c2": "libtwr fast batch kernel, 2 threads",
+    "scalar": "plain scalar C loop (same RK4, baseline)",
+    "numpy": "numpy batch (reference)",
+    "scipy": "solve_ivp per trajectory, default tolerance (RK45, rtol 1e-3)",
+    "scipy_tight": f"solve_ivp per trajectory, rtol {TIGHT['rtol']:g} (RK4-1 ms accuracy)",
+    "control": "python-control input_output_response per trajectory",
+}
+
+
+def _plan(quick: bool) -> dict:
+    """key -> (engine, trajectories, threads, runs) of the workload table."""
     scale = 0.1 if quick else 1.0
     n_c, n_scalar, n_numpy = int(10000 * scale), int(1000 * scale), int(1000 * scale)
     n_scipy, n_control = max(2, int(12 * scale)), max(2, int(4 * scale))
-    machine = machine_description()
-    plan = {
+    return {
         "c1": ("c", n_c, 1, 3),
         "exact": ("c-exact", n_c, 1, 5),
         "c2": ("c", n_c, 2, 5),
@@ -244,6 +296,11 @@ def bench_all(quick: bool = False) -> str:
         "scipy_tight": ("scipy-tight", n_scipy, 1, 1),
         "control": ("control", n_control, 1, 1),
     }
+
+
+def _run_plan(plan: dict) -> tuple[dict, float, float]:
+    """The rows of every engine, and the fast/exact and 2/1-thread ratios of the rounds that
+    alternate them (the same load for both)."""
     rows = {}
     for i, (key, (engine, n, threads, runs)) in enumerate(plan.items(), start=1):
         print(
@@ -259,39 +316,37 @@ def bench_all(quick: bool = False) -> str:
             (rows[key], _), two_vs_one = _alternate((("c", 2), ("c", 1)), n, runs)
         elif key != "c1":
             rows[key] = _median_runs(engine, n, threads, runs=runs)
-    print(
-        f"bench {len(plan) + 1}/{len(plan) + 1}: one long trajectory, law costs, accuracy",
-        file=sys.stderr,
-        flush=True,
-    )
-    # One long trajectory from Python (full output at every step) against the scalar loop.
+    return rows, fast_vs_exact, two_vs_one
+
+
+def _long_trajectory_ns(p, ctrl, quick: bool) -> float:
+    """ns per step of one long trajectory from Python (full output at every step)."""
     long_t = 20.0 if quick else 100.0
     times = []
     for _ in range(3):
         start = time.perf_counter()
         simulate(params=p, controller=ctrl, initial_state=[0, 0, 0.3, 0], t_final=long_t, dt=DT)
         times.append(time.perf_counter() - start)
-    long_ns = statistics.median(times) / (long_t / DT) * 1e9
-    scalar_ns = 1e9 / rows["scalar"]["state_steps_per_s"]
-    laws = law_ns_per_call(2_000_000 if quick else 20_000_000)
+    return statistics.median(times) / (long_t / DT) * 1e9
+
+
+def _unless_missing(measure):
+    """``measure()``, or ``{"error": ...}`` when a tool it needs is missing."""
     try:
-        m4 = m4_cycle_estimate()
+        return measure()
     except ToolMissing as exc:
-        m4 = {"error": str(exc)}
-    acc = _accuracy(p, ctrl)
-    dev = deviation_from_numpy(*_controller(), roa_states(max(8, n_numpy // 10)), T_FINAL, DT)
-    try:
-        cg = callgrind_per_state_step(("exact", "fast", "scalar"))
-    except ToolMissing as exc:
-        cg = {"error": str(exc)}
-    r = {k: v["state_steps_per_s"] for k, v in rows.items()}
+        return {"error": str(exc)}
+
+
+def _engine_table(rows: dict, r: dict, dev: dict) -> list[str]:
+    """The report's head and the table of engines."""
     date = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     lines = [
         "# Benchmarks",
         "",
         f"Generated by `make bench` (`twr bench all --out docs/benchmarks.md`) on {date}.",
         "",
-        f"Machine: {machine}.",
+        f"Machine: {machine_description()}.",
         "",
         "Workload (region of attraction): initial states on a grid over theta in [-85, 85] "
         "deg and theta' in [-2, 2] rad/s, 10 s each, RK4 at 1 ms (10 000 steps), the paper's "
@@ -305,23 +360,18 @@ def bench_all(quick: bool = False) -> str:
         "max rel. dev. from numpy |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    names = {
-        "c1": "libtwr fast batch kernel, 1 thread",
-        "exact": "libtwr exact batch kernel (today's baseline), 1 thread",
-        "c2": "libtwr fast batch kernel, 2 threads",
-        "scalar": "plain scalar C loop (same RK4, baseline)",
-        "numpy": "numpy batch (reference)",
-        "scipy": "solve_ivp per trajectory, default tolerance (RK45, rtol 1e-3)",
-        "scipy_tight": f"solve_ivp per trajectory, rtol {TIGHT['rtol']:g} (RK4-1 ms accuracy)",
-        "control": "python-control input_output_response per trajectory",
-    }
-    for key, label in names.items():
+    for key, label in ENGINE_LABELS.items():
         row = rows[key]
         lines.append(
             f"| {label} | {row['n_trajectories']} | {row['runs']} | "
             f"{row['state_steps_per_s']:.3g} | {row['converged_fraction']:.3f} | "
             f"{r[key] / r['scalar']:.3g} | {_dev_cell(dev, row['engine'])} |"
         )
+    return lines
+
+
+def _target_lines(r: dict, fast_vs_exact, two_vs_one, long_ns, laws) -> list[str]:
+    """The table of the speed targets and whether each is met."""
     checks = [
         (
             "fast kernel / exact kernel (1 thread, same run; median of the rounds' ratios)",
@@ -333,11 +383,12 @@ def bench_all(quick: bool = False) -> str:
         ("libtwr batch / solve_ivp at equal accuracy", r["c1"] / r["scipy_tight"], 300.0),
         ("2 threads / 1 thread (same run; median of the rounds' ratios)", two_vs_one, 1.8),
     ]
-    lines += ["", "| target | measured | target | met |", "| --- | ---: | ---: | :---: |"]
+    lines = ["", "| target | measured | target | met |", "| --- | ---: | ---: | :---: |"]
     for label, value, target in checks:
         lines.append(
             f"| {label} | {value:.3g}x | >= {target:g}x | {'yes' if value >= target else 'no'} |"
         )
+    scalar_ns = 1e9 / r["scalar"]
     ratio_long = long_ns / scalar_ns
     lines.append(
         f"| one long trajectory from Python / scalar C loop, per step | "
@@ -349,7 +400,12 @@ def bench_all(quick: bool = False) -> str:
         f"| LFB law / LQR law, per call | {ratio_law:.3g}x ({laws['lfb']:.1f} vs "
         f"{laws['lqr']:.1f} ns) | <= 10x | {'yes' if ratio_law <= 10 else 'no'} |"
     )
-    lines += [
+    return lines
+
+
+def _accuracy_lines(acc: dict, laws: dict) -> list[str]:
+    """The accuracy of the engines and the laws' cost on the host, then the note."""
+    return [
         "",
         f"Accuracy (max state error at t = 2 s against DOP853 at rtol 1e-12, 8 converging "
         f"states): RK4 at 1 ms {acc['rk4_1ms']:.2g}; solve_ivp default "
@@ -361,37 +417,6 @@ def bench_all(quick: bool = False) -> str:
         f"Control laws on the host (double, ns per call, out-of-line calls): LFB "
         f"{laws['lfb']:.1f}, LQR {laws['lqr']:.1f}, dynamics {laws['dynamics']:.1f}.",
         "",
-    ]
-    lines += [NOTE, ""]
-    c_rates = {"fast": r["c1"], "exact": r["exact"], "scalar": r["scalar"], "numpy": r["numpy"]}
-    lines += c_report_lines(cg, m4, c_rates, FLOPS_PER_STATE_STEP)
-    try:
-        traced = m4_measure()
-    except ToolMissing as exc:
-        traced = {"error": str(exc)}
-    lines += ["", m4_trace_line(traced)]
-    lines += [
-        "",
-        "Raw figures (JSON):",
-        "",
-        "```json",
-        json.dumps(
-            {
-                "rates": rows,
-                "fast_vs_exact_median_round_ratio": fast_vs_exact,
-                "two_vs_one_thread_median_round_ratio": two_vs_one,
-                "long_trajectory_ns_per_step": long_ns,
-                "laws_ns": laws,
-                "m4": m4,
-                "m4_traced": traced,
-                "callgrind_instructions_per_state_step": cg,
-                "deviation_from_numpy": dev,
-                "accuracy": acc,
-            },
-            indent=1,
-            default=str,
-        ),
-        "```",
+        NOTE,
         "",
     ]
-    return "\n".join(lines)
