@@ -11,6 +11,8 @@ import pytest
 
 from tolerances import ESTIMATOR_C_VS_PYTHON, ESTIMATOR_FLOAT
 from tools import require_tool
+from twr.cestimator import complementary_header, estimator_files
+from twr.ckalman import kalman_export
 from twr.cli import main
 from twr.estimators import ComplementaryFilter
 from twr.instruments import INSTRUMENT_PRESETS, Readings
@@ -105,3 +107,17 @@ def test_the_estimator_needs_the_control_period(tmp_path, capsys):
     argv = ["export-c", "--controller", "lqr", "--estimator", "complementary"]
     assert main([*argv, "--out", str(tmp_path / "x")]) == 2
     assert "--control-period" in capsys.readouterr().err
+
+
+def test_estimator_files_write_the_header_of_either_filter():
+    hobby, imu = preset("hobby"), INSTRUMENT_PRESETS["mpu6050"]
+    comp = estimator_files("complementary", hobby, 0.005, "cmd", accel_height=0.03)
+    assert comp == {
+        "twr_complementary.h": complementary_header(
+            ComplementaryFilter(), hobby.r, 0.005, 0.03, "cmd"
+        )
+    }
+    kal = estimator_files("kalman", hobby, 0.005, "cmd", instruments=imu, sensors="mpu6050")
+    assert kal == {"twr_kalman.h": kalman_export(hobby, 0.005, imu, None, "cmd", "mpu6050")}
+    with pytest.raises(ValueError, match="estimator must be one of"):
+        estimator_files("luenberger", hobby, 0.005, "cmd")

@@ -2,14 +2,19 @@
 header ``twr_complementary.h`` that ``twr export-c --estimator complementary`` writes (static
 inline functions on ``twr_real``, so the float build is float throughout). It repeats the
 Python filter's operation order, and its constants are the Python filter's doubles (17
-digits), so the double build gives the Python estimates to libm's rounding."""
+digits), so the double build gives the Python estimates to libm's rounding. The header of
+either filter of an export: :func:`estimator_files`."""
 
 from __future__ import annotations
 
+from .ckalman import kalman_export
 from .codegen import c_comment, c_literal
 from .estimators import ComplementaryFilter
 
-__all__ = ["complementary_header"]
+__all__ = ["complementary_header", "estimator_files", "FIRMWARE_ESTIMATORS"]
+
+#: The filters an export writes in C, by name.
+FIRMWARE_ESTIMATORS = ("complementary", "kalman")
 
 
 FILTER = r"""
@@ -102,3 +107,30 @@ def complementary_header(
         f"#define TWR_CF_COMPENSATE {int(spec.compensate)}",
     ]
     return "\n".join(lines) + "\n" + FILTER + "\n#endif /* TWR_COMPLEMENTARY_H */\n"
+
+
+def estimator_files(
+    kind: str,
+    params,
+    period: float,
+    command: str,
+    *,
+    accel_height: float = 0.0,
+    instruments=None,
+    sensors: str = "",
+    motor=None,
+    plant="paper",
+) -> dict[str, str]:
+    """The C filter ``kind`` of an export (file name -> text): ``twr_complementary.h`` (the
+    default settings, the accelerometer ``accel_height`` m above the axle) or
+    ``twr_kalman.h`` (designed for ``instruments``, named ``sensors`` in its comment, with
+    ``motor`` and on ``plant``), at the control ``period`` (s)."""
+    if kind == "complementary":
+        text = complementary_header(ComplementaryFilter(), params.r, period, accel_height, command)
+        return {"twr_complementary.h": text}
+    if kind == "kalman":
+        if instruments is None:
+            raise ValueError("the Kalman filter of an export needs its instruments")
+        text = kalman_export(params, period, instruments, motor, command, sensors, plant)
+        return {"twr_kalman.h": text}
+    raise ValueError(f"estimator must be one of {FIRMWARE_ESTIMATORS}; got {kind!r}")

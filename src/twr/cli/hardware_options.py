@@ -5,8 +5,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, replace
 
-from ..cestimator import complementary_header
-from ..ckalman import kalman_export
+from ..cestimator import estimator_files
 from ..estimators import ComplementaryFilter, KalmanFilter
 from ..instruments import INSTRUMENT_PRESETS
 from ..motor import MOTOR_PRESETS, PRESET_MOTORS
@@ -130,8 +129,8 @@ def firmware_estimator_command(args) -> list[str]:
 
 
 def firmware_estimator_files(args, robot, command: str) -> dict[str, str]:
-    """The estimator header of --estimator for ``robot`` (file name -> text), or none."""
-    params = robot.params
+    """The estimator header of --estimator for ``robot`` (file name -> text), or none: the
+    options checked here, the header written by :func:`twr.cestimator.estimator_files`."""
     if args.estimator is None:
         if args.sensors is not None:
             raise CliError("--sensors is for --estimator kalman: give it too (or drop --sensors)")
@@ -141,25 +140,20 @@ def firmware_estimator_files(args, robot, command: str) -> dict[str, str]:
     if args.estimator == "complementary":
         if args.sensors is not None:
             raise CliError("--sensors is for --estimator kalman (complementary: --accel-height)")
-        text = complementary_header(
-            ComplementaryFilter(), params.r, args.control_period, args.accel_height, command
-        )
-        return {"twr_complementary.h": text}
+        return estimator_files(
+            "complementary", robot.params, args.control_period, command,
+            accel_height=args.accel_height,
+        )  # fmt: skip
     if args.sensors is None or args.accel_height != 0.0:
         raise CliError(
             f"--estimator kalman needs --sensors (one of {[OWN, *INSTRUMENT_PRESETS]}), whose "
             "accelerometer height it uses (not --accel-height)"
         )
-    text = kalman_export(
-        params,
-        args.control_period,
-        _sensors(args, robot),
-        _motor(args, robot),
-        command,
-        args.sensors,
-        robot.plant,
-    )
-    return {"twr_kalman.h": text}
+    return estimator_files(
+        "kalman", robot.params, args.control_period, command,
+        instruments=_sensors(args, robot), sensors=args.sensors, motor=_motor(args, robot),
+        plant=robot.plant,
+    )  # fmt: skip
 
 
 def hardware_kwargs(args, robot) -> dict:
