@@ -175,6 +175,15 @@ def _config(
     return cfg
 
 
+def _chunk_config(cfg, n_steps: int, record_every: int):
+    """A copy of the validated config ``cfg`` for one chunk of ``n_steps`` steps, recorded
+    every ``record_every`` (the rest, the plant's code included, is checked once)."""
+    chunk = ffi.new("twr_rollout_config *", cfg[0])
+    chunk.n_steps = _count(n_steps, "n_steps", 0)
+    chunk.record_every = _count(record_every, "record_every", 1)
+    return chunk
+
+
 def _count(value, name: str, low: int) -> int:
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
         raise ValueError(f"{name} must be an integer >= {low}; got {value!r}")
@@ -194,7 +203,11 @@ def _ptr(ctype: str, array: np.ndarray | None):
     return ffi.NULL if array is None else ffi.cast(ctype, ffi.from_buffer(array))
 
 
-def _run(x0, cfg, params, controller, speed_ref, threads, scalar, arrays, kernel="exact"):
+def _run(
+    x0, cfg, params, controller, speed_ref, threads, scalar, arrays, kernel="exact", structs=None
+):
+    """One libtwr rollout of ``cfg`` into ``arrays``; ``structs`` the C robot and controller
+    built already (by :func:`_structs`), else built here."""
     L = _lib()
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}")
@@ -214,14 +227,19 @@ def _run(x0, cfg, params, controller, speed_ref, threads, scalar, arrays, kernel
     out.final_state = _ptr("twr_real *", arrays.get("final_state"))
     out.metrics = _ptr("twr_real *", arrays.get("metrics"))
     out.metrics_carry = _ptr("twr_real *", arrays.get("metrics_carry"))
-    plant, ctrl = c_params(params), c_controller(controller)
+    robot, ctrl = structs or _structs(params, controller)
     xp = ffi.cast("twr_real *", ffi.from_buffer(x0))
     n = x0.shape[0]
     if scalar:
-        code = L.twr_rollout_scalar(plant, ctrl, cfg, n, xp, out)
+        code = L.twr_rollout_scalar(robot, ctrl, cfg, n, xp, out)
     else:
-        code = L.twr_rollout_threads(plant, ctrl, cfg, n, xp, out, int(threads), KERNELS[kernel])
+        code = L.twr_rollout_threads(robot, ctrl, cfg, n, xp, out, int(threads), KERNELS[kernel])
     _check(code, "rollout")
+
+
+def _structs(params, controller) -> tuple:
+    """The C robot (``twr_params``) and controller of a rollout."""
+    return c_params(params), c_controller(controller)
 
 
 def _long_array(n):
@@ -261,10 +279,11 @@ def rk4_batch(
     exact = kernel == "exact" or cfg.plant != 0 or type(controller) is LFBReactionController
     n_rec = int(_lib().twr_rollout_n_records(cfg))
     n_metrics = int(_lib().TWR_N_METRICS)
+    structs = _structs(params, controller)
 
     def chunk(x, m, every, carry):
-        cfg = _config(dt, m, speed_ref, torque_limit, hold_steps, every, fall_angle, plant)
-        k = int(_lib().twr_rollout_n_records(cfg))
+        chunk_cfg = _chunk_config(cfg, m, every)
+        k = int(_lib().twr_rollout_n_records(chunk_cfg))
         arrays = {
             "states": np.empty((len(x), k, 4)),
             "torques": np.empty((len(x), k)),
@@ -275,7 +294,7 @@ def rk4_batch(
             "metrics": np.empty((len(x), n_metrics)),
             "metrics_carry": np.ascontiguousarray(carry["metrics_carry"]),
         }
-        _run(x, cfg, params, controller, speed_ref, threads, scalar, arrays, kernel)
+        _run(x, chunk_cfg, params, controller, speed_ref, threads, scalar, arrays, kernel, structs)
         return arrays
 
     unit = 1 if hold_steps is None else cfg.hold_steps
@@ -327,16 +346,18 @@ def rollout_final(
     hold = None
     if control_period is not None:
         hold = int(round(c_scalar(control_period, "control_period", "s", positive=True) / dt))
-    _config(dt, n_steps, float(speed_ref), torque_limit, hold, 1, fall_angle, plant)  # checks
+    cfg = _config(dt, n_steps, float(speed_ref), torque_limit, hold, 1, fall_angle, plant)
+    structs = _structs(params, controller)
 
     def chunk(x, m, _every):
-        cfg = _config(dt, m, float(speed_ref), torque_limit, hold, max(m, 1), fall_angle, plant)
+        chunk_cfg = _chunk_config(cfg, m, max(m, 1))
         arrays = {
             "status": np.zeros(len(x), dtype=np.intc),
             "end_step": _long_array(len(x)),
             "final_state": np.empty((len(x), 4)),
         }
-        _run(x, cfg, params, controller, float(speed_ref), threads, scalar, arrays, kernel)
+        _run(x, chunk_cfg, params, controller, float(speed_ref), threads, scalar, arrays, kernel,
+             structs)  # fmt: skip
         return arrays
 
     out = run_in_chunks(x0, n_steps, max(n_steps, 1), hold or 1, chunk)

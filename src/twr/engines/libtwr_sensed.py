@@ -164,7 +164,7 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
         "metrics": np.empty((n, int(lib.TWR_N_METRICS))),
     }
     ctypes = {"saturated": "unsigned char *", "status": "int *", "end_step": "long *"}
-    plant, ctrl = c_params(spec.params), c_controller(spec.controller)
+    robot, ctrl = c_params(spec.params), c_controller(spec.controller)
     block = max(1, CALL_STEPS // max(1, spec.n_steps))
     for first in range(0, n, block):
         members = slice(first, min(n, first + block))
@@ -176,7 +176,7 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
         out.final_state = out.metrics_carry = ffi.NULL
         x = x0[members]
         code = lib.twr_rollout_sensed(
-            plant, ctrl, cfg, ss, len(x), ffi.cast("twr_real *", ffi.from_buffer(x)), out
+            robot, ctrl, cfg, ss, len(x), ffi.cast("twr_real *", ffi.from_buffer(x)), out
         )
         _check(code, "sensed rollout")
     return (
