@@ -205,3 +205,6 @@ KALMAN_FLOOR_DEG = {
     "ideal-torque": {"median": 0.05, "p90": 0.07, "max": 0.12},
     "motors": {"median": 0.08, "p90": 0.12, "max": 0.25},
 }
+#: Relative energy drift of DOP853 (rtol 1e-10) over 0.1 s of the unforced toy cart-pole of
+#: tests/test_toy_plant.py: the local error control keeps it at a few rtol.
+TOY_ENERGY_DRIFT = 1e-8

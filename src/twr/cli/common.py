@@ -10,8 +10,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ..params import PRESETS, RobotParams, load_params, preset
-from ..plants import PLANT_NAMES, ROBOT_FILE_PLANT, robot_file_plant
+from ..params import PRESETS
+from ..plants import PLANT_NAMES, ROBOT_FILE_PLANT
+from ..robot import Robot, load_robot, robot_preset
 from ..serialise import dumps
 
 __all__ = [
@@ -87,11 +88,15 @@ def add_robot_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def robot_from_args(args) -> RobotParams:
-    """The robot chosen by --preset / --file (default: the paper's)."""
+def robot_from_args(args) -> Robot:
+    """The robot chosen by --preset / --file (default: the paper's), its file read and
+    validated once, on the plant of --plant when the command has it and it is given."""
     if getattr(args, "file", None):
-        return load_params(args.file)
-    return preset(getattr(args, "preset", None) or "paper")
+        robot = load_robot(args.file)
+    else:
+        robot = robot_preset(getattr(args, "preset", None) or "paper")
+    plant = getattr(args, "plant", None)
+    return robot.on(plant) if plant else robot
 
 
 def display(value) -> str:
@@ -102,29 +107,23 @@ def display(value) -> str:
     return str(value)
 
 
-def add_plant_option(parser: argparse.ArgumentParser) -> None:
-    """Add --plant (the plant model simulated and designed for) to ``parser``."""
+#: Where the robot of --preset / --file has its plant: the default of --plant.
+ROBOT_PLANT = (
+    f"the robot file's plant key ({ROBOT_FILE_PLANT} if it has none), paper for the presets"
+)
+
+
+def add_plant_option(parser: argparse.ArgumentParser, robot_plant: str = ROBOT_PLANT) -> None:
+    """Add --plant (the plant model simulated and designed for) to ``parser``; its default
+    (None) is always the robot's own plant, which ``robot_plant`` says where to find."""
     parser.add_argument(
         "--plant",
         choices=PLANT_NAMES,
         default=None,
         help="paper: eqs. 1-2 as printed, the wheel torque does not act on the body; "
         "reaction: the motor sits between body and wheels, so the body feels -T (every real "
-        f"robot). Default: the robot file's plant key ({ROBOT_FILE_PLANT} if it has none), "
-        "paper for the presets",
+        f"robot). Default: the robot's own, {robot_plant}",
     )
-
-
-def plant_from_args(args) -> str:
-    """--plant, else the plant of the --file robot, else ``paper`` (the presets). The plant of
-    a robot file is kept in ``args.plant``: a command asks for it several times (controller,
-    run, margins, record) and the file is read once."""
-    if getattr(args, "plant", None):
-        return args.plant
-    if getattr(args, "file", None):
-        args.plant = robot_file_plant(args.file)
-        return args.plant
-    return "paper"
 
 
 def print_json(data) -> None:

@@ -1,15 +1,13 @@
 """Command-line options that choose the controller: LFB gain presets and overrides, LQR
-weights or the controller of ``--controller``, each designed for the plant of ``--plant``
-(:func:`.common.plant_from_args`)."""
+weights or the controller of ``--controller``, each designed for the robot of
+:func:`.common.robot_from_args` on its plant (``--plant`` or the robot's)."""
 
 from __future__ import annotations
 
 import argparse
 import math
 
-from ..controllers import LFBController, LFBGains, LQRController
-from ..controllers.lfb import DEFAULT_SINGULAR_GUARD
-from ..controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+from ..controllers import LFBGains, LQRController
 from ..controllers.lqr import NoLqrGain
 from ..design import (
     DEFAULT_GAIN_PRESET,
@@ -17,12 +15,15 @@ from ..design import (
     DEFAULT_THETA_TILDE_DEG,
     GAIN_PRESETS,
     lfb_gains,
+    lfb_law,
     lqr_default_weights,
 )
 from ..params import RobotParams
-from .common import CliError, number, plant_from_args
+from ..robot import Robot
+from .common import CliError, number
 
 __all__ = [
+    "add_controller_option",
     "add_lfb_options",
     "lfb_from_args",
     "add_lqr_options",
@@ -36,6 +37,11 @@ __all__ = [
 #: The options (argparse destinations) that only one controller reads.
 LFB_ONLY = ("gains", "theta_tilde", "k1", "kd", "kv", "kw", "variant")
 LQR_ONLY = ("q", "r")
+
+
+def add_controller_option(parser: argparse.ArgumentParser) -> None:
+    """Add --controller lfb|lqr (required: the law is always named) to ``parser``."""
+    parser.add_argument("--controller", choices=("lfb", "lqr"), required=True, help="the law")
 
 
 def add_lfb_options(parser: argparse.ArgumentParser) -> None:
@@ -76,40 +82,36 @@ def add_lfb_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def lfb_from_args(params: RobotParams, args):
-    """The LFB controller of the parsed gain options for the robot ``params``, the law of the
-    paper (:class:`LFBController`) or of the reaction plant (:class:`LFBReactionController`)."""
-    plant = plant_from_args(args)
+def lfb_from_args(robot: Robot, args):
+    """The LFB controller of the parsed gain options for ``robot``: the law derived for its
+    plant (:func:`twr.design.lfb_law`)."""
+    params, plant = robot.params, robot.plant.name
     tt = math.radians(args.theta_tilde) if args.theta_tilde is not None else None
     if args.k1 is not None and tt is not None:
         raise CliError("give --k1 or --theta-tilde, not both")
-    if plant == "reaction":
-        if (args.gains or "designed") != "designed" or (args.variant or "corrected") != "corrected":
-            raise CliError("on the reaction plant the LFB law has --gains designed only")
-        base = (
-            design_lfb_reaction(params, k1=args.k1)
-            if args.k1
-            else lfb_gains(params, "designed", tt, plant)
-        )
+    try:
+        law = lfb_law(plant)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    if len(law.presets) == 1 or len(law.variants) == 1:
+        only = next(iter(law.presets))
+        if (args.gains or only) != only or (args.variant or "corrected") != "corrected":
+            raise CliError(f"on the {plant} plant the LFB law has --gains {only} only")
+    preset = args.gains or DEFAULT_GAIN_PRESET
+    if args.k1 is not None:
+        try:
+            base = law.gains_for_k1(params, preset, args.k1)
+        except ValueError as exc:
+            raise CliError(f"--{exc}") from None
     else:
-        if args.k1 is not None:
-            if not args.k1 > 1.0 + DEFAULT_SINGULAR_GUARD:
-                raise CliError(
-                    f"--k1 must be greater than {1.0 + DEFAULT_SINGULAR_GUARD:g} (1 + the law's "
-                    f"singularity guard; closer to 1 the law is singular near upright); "
-                    f"got {args.k1!r}"
-                )
-            tt = math.acos(1.0 / math.sqrt(args.k1))
-        base = lfb_gains(params, args.gains or DEFAULT_GAIN_PRESET, tt)
+        base = lfb_gains(params, preset, tt, plant)
     gains = LFBGains(
         k1=base.k1,
         kd=args.kd if args.kd is not None else base.kd,
         kv=args.kv if args.kv is not None else base.kv,
         kw=args.kw if args.kw is not None else base.kw,
     )
-    if plant == "reaction":
-        return LFBReactionController(params, gains)
-    return LFBController(params, gains, variant=args.variant or "corrected")
+    return law.build(params, gains, args.variant or "corrected")
 
 
 def _triple(text: str):
@@ -150,11 +152,11 @@ def lqr_weights_from_args(params: RobotParams, args):
     return (q if args.q is None else args.q), (r if args.r is None else args.r)
 
 
-def lqr_from_args(params: RobotParams, args) -> LQRController:
-    """The LQR controller of the parsed weights for the robot ``params``."""
-    q, r = lqr_weights_from_args(params, args)
+def lqr_from_args(robot: Robot, args) -> LQRController:
+    """The LQR controller of the parsed weights for ``robot``, on its plant's linearisation."""
+    q, r = lqr_weights_from_args(robot.params, args)
     try:
-        return LQRController.lqr(params, q=q, r=r, plant=plant_from_args(args))
+        return LQRController.lqr(robot.params, q=q, r=r, plant=robot.plant)
     except NoLqrGain as exc:
         q_text = ",".join(f"{v:g}" for v in exc.q)
         raise CliError(f"--q {q_text} and --r {exc.r:g} {exc.REASON}") from None
@@ -183,7 +185,8 @@ def start_outside_certified_tilt(controller, state, speed_ref: float = 0.0) -> b
     return in_region is not None and not bool(in_region(state, speed_ref))
 
 
-def controller_from_args(params, args):
-    """The LFB or LQR controller of the parsed options (options of the other one refused)."""
+def controller_from_args(robot: Robot, args):
+    """The LFB or LQR controller of the parsed options for ``robot`` (options of the other
+    one refused)."""
     check_controller_options(args)
-    return lfb_from_args(params, args) if args.controller == "lfb" else lqr_from_args(params, args)
+    return lfb_from_args(robot, args) if args.controller == "lfb" else lqr_from_args(robot, args)

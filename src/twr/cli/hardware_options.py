@@ -5,12 +5,11 @@ from __future__ import annotations
 
 from dataclasses import asdict, replace
 
-from ..cestimator import complementary_header
-from ..ckalman import kalman_export
+from ..cestimator import estimator_files
 from ..estimators import ComplementaryFilter, KalmanFilter
-from ..instruments import INSTRUMENT_PRESETS, load_instruments
-from ..motor import MOTOR_PRESETS, PRESET_MOTORS, load_motor
-from .common import CliError, number, plant_from_args
+from ..instruments import INSTRUMENT_PRESETS
+from ..motor import MOTOR_PRESETS, PRESET_MOTORS
+from .common import CliError, number
 
 __all__ = [
     "add_hardware_options",
@@ -18,6 +17,8 @@ __all__ = [
     "hardware_inputs",
     "motor_from_args",
     "add_motor_option",
+    "add_sensors_option",
+    "add_estimator_option",
     "add_firmware_estimator_options",
     "firmware_estimator_files",
     "ESTIMATORS",
@@ -44,78 +45,78 @@ def add_hardware_options(p) -> None:
         "DC motors and driver between the law and the wheels: a motor preset, or without "
         "a name the robot's own (the [motor] table of --file, or the preset's motors)",
     )
-    named = (
-        (
-            "--sensors",
-            [OWN, *INSTRUMENT_PRESETS],
-            "gyro, accelerometer and encoders read at each control instant (seeded by --seed): "
-            "a preset, or robot for the [sensors] table of --file",
-        ),
-        (
-            "--estimator",
-            ESTIMATORS,
-            "the filter from the --sensors readings to the state the controller sees",
-        ),
+    add_sensors_option(
+        g,
+        "gyro, accelerometer and encoders read at each control instant (seeded by --seed): "
+        "a preset, or robot for the [sensors] table of --file",
     )
-    for flag, names, text in named:
-        g.add_argument(flag, choices=sorted(names), default=None, help=text)
+    add_estimator_option(
+        g, "the filter from the --sensors readings to the state the controller sees"
+    )
 
 
-def _own_table(args, flag: str, table: str, load):
-    """The hardware table ``table`` of the robot file of --file, for ``flag``."""
-    if not getattr(args, "file", None):
-        return None
-    found = load(args.file)
-    if found is None:
+def add_sensors_option(p, text: str, *, own: bool = True) -> None:
+    """Add --sensors (an instrument preset, or with ``own`` the robot's own table; default
+    none) with the help ``text`` to ``p``."""
+    names = [*([OWN] if own else []), *INSTRUMENT_PRESETS]
+    p.add_argument("--sensors", choices=sorted(names), default=None, help=text)
+
+
+def add_estimator_option(p, text: str, extra: tuple[str, ...] = ()) -> None:
+    """Add --estimator (one of :data:`ESTIMATORS`, or of ``extra``; default none) with the
+    help ``text`` to ``p``."""
+    p.add_argument("--estimator", choices=[*sorted(ESTIMATORS), *extra], default=None, help=text)
+
+
+def _own(args, flag: str, table: str, found):
+    """The robot's own hardware table ``table`` for ``flag`` (``found``, None when absent)."""
+    if found is None and getattr(args, "file", None):
         raise CliError(f"{flag}: robot file {args.file} has no [{table}] table")
     return found
 
 
-def _sensors(args):
+def _sensors(args, robot):
     if args.sensors != OWN:
         return INSTRUMENT_PRESETS[args.sensors]
-    found = _own_table(args, "--sensors", "sensors", load_instruments)
+    found = _own(args, "--sensors", "sensors", robot.instruments)
     if found is None:
         raise CliError("--sensors robot reads the [sensors] table of --file: give --file")
     return found
 
 
-def _motor(args):
+def _motor(args, robot):
     if args.motor is None:
         return None
     if args.motor != OWN:
         return MOTOR_PRESETS[args.motor]
-    if getattr(args, "file", None):
-        return _own_table(args, "--motor", "motor", load_motor)
-    name = getattr(args, "preset", None) or "paper"
-    if name not in PRESET_MOTORS:
+    found = _own(args, "--motor", "motor", robot.motor)
+    if found is None:
+        name = getattr(args, "preset", None) or "paper"
         raise CliError(
             f"--motor: preset {name!r} has no motors; name one of {sorted(MOTOR_PRESETS)} or "
             f"use a preset with motors {sorted(PRESET_MOTORS)}"
         )
-    return PRESET_MOTORS[name]
+    return found
 
 
-def motor_from_args(args):
-    """The MotorModel of --motor (with --file/--preset), or None without --motor."""
-    return _motor(args)
+def motor_from_args(args, robot):
+    """The MotorModel of --motor (a preset, or the robot's own), or None without --motor."""
+    return _motor(args, robot)
 
 
 def add_firmware_estimator_options(p) -> None:
     """Add --estimator complementary|kalman, --accel-height and --sensors to export-c."""
-    p.add_argument(
-        "--estimator",
-        choices=["complementary", "kalman"],
-        default=None,
-        help="also write the filter in C: twr_complementary.h (default settings) or "
+    add_estimator_option(
+        p,
+        "also write the filter in C: twr_complementary.h (default settings) or "
         "twr_kalman.h (designed for --sensors and --motor); needs --control-period",
     )
     text = "the accelerometer's height above the axle, m, for --estimator complementary"
     height = number(-100, 100, unit="m")
     p.add_argument("--accel-height", type=height, default=0.0, metavar="M", help=text)
-    names = [OWN, *INSTRUMENT_PRESETS]
-    text = "the instruments --estimator kalman is designed for (their noise, the height)"
-    p.add_argument("--sensors", choices=names, default=None, help=text)
+    add_sensors_option(
+        p, "the instruments --estimator kalman is designed for (their noise, the height)"
+    )
 
 
 def firmware_estimator_command(args) -> list[str]:
@@ -127,8 +128,9 @@ def firmware_estimator_command(args) -> list[str]:
     return ["--accel-height", repr(args.accel_height)]
 
 
-def firmware_estimator_files(args, params, command: str) -> dict[str, str]:
-    """The estimator header of --estimator (file name -> text), or none."""
+def firmware_estimator_files(args, robot, command: str) -> dict[str, str]:
+    """The estimator header of --estimator for ``robot`` (file name -> text), or none: the
+    options checked here, the header written by :func:`twr.cestimator.estimator_files`."""
     if args.estimator is None:
         if args.sensors is not None:
             raise CliError("--sensors is for --estimator kalman: give it too (or drop --sensors)")
@@ -138,38 +140,34 @@ def firmware_estimator_files(args, params, command: str) -> dict[str, str]:
     if args.estimator == "complementary":
         if args.sensors is not None:
             raise CliError("--sensors is for --estimator kalman (complementary: --accel-height)")
-        text = complementary_header(
-            ComplementaryFilter(), params.r, args.control_period, args.accel_height, command
-        )
-        return {"twr_complementary.h": text}
+        return estimator_files(
+            "complementary", robot.params, args.control_period, command,
+            accel_height=args.accel_height,
+        )  # fmt: skip
     if args.sensors is None or args.accel_height != 0.0:
         raise CliError(
             f"--estimator kalman needs --sensors (one of {[OWN, *INSTRUMENT_PRESETS]}), whose "
             "accelerometer height it uses (not --accel-height)"
         )
-    text = kalman_export(
-        params,
-        args.control_period,
-        _sensors(args),
-        _motor(args),
-        command,
-        args.sensors,
-        plant_from_args(args),
-    )
-    return {"twr_kalman.h": text}
+    return estimator_files(
+        "kalman", robot.params, args.control_period, command,
+        instruments=_sensors(args, robot), sensors=args.sensors, motor=_motor(args, robot),
+        plant=robot.plant,
+    )  # fmt: skip
 
 
-def hardware_kwargs(args) -> dict:
-    """The :func:`twr.simulate` keywords of --motor, --sensors and --estimator."""
+def hardware_kwargs(args, robot) -> dict:
+    """The :func:`twr.simulate` keywords of --motor, --sensors and --estimator for
+    ``robot``."""
     if (args.sensors is None) != (args.estimator is None):
         raise CliError("--sensors and --estimator go together: give both (or neither)")
     if args.sensors is not None and args.control_period is None:
         raise CliError("--sensors and --estimator need a sampled controller: give --control-period")
     if args.sensors is not None and args.noise is not None:
         raise CliError("--noise adds noise to the state; --sensors have their own: give one")
-    kwargs = {"motor": _motor(args)}
+    kwargs = {"motor": _motor(args, robot)}
     if args.sensors is not None:
-        kwargs["instruments"] = replace(_sensors(args), seed=args.seed)
+        kwargs["instruments"] = replace(_sensors(args, robot), seed=args.seed)
         kwargs["estimator"] = ESTIMATORS[args.estimator]()
     return kwargs
 
