@@ -40,7 +40,10 @@ def test_options_of_the_other_controller_are_an_error(capsys, args, message):
 def test_a_start_outside_the_certified_tilt_says_so(capsys):
     base = ["simulate", "--controller", "lfb", "--theta-tilde", "60", "--t-final", "0.2"]
     code, out, _ = run_cli(capsys, *base, "--pitch0", "65")
-    assert code == 0 and "outside the certified region (theta_tilde = 60 deg)" in out
+    assert (
+        code == 0
+        and "outside the certified region (theta_tilde = 60 deg, certified tilt 59.98 deg)" in out
+    )
     code, out, _ = run_cli(capsys, *base, "--pitch0", "65", "--json")
     assert json.loads(out)["start_certified"] is False
     code, out, _ = run_cli(capsys, *base, "--pitch0", "10", "--json")

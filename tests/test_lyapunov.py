@@ -95,18 +95,19 @@ def test_lfb_stabilises_85_degrees_and_tracks_the_speed():
     assert np.max(np.diff(traj.lyapunov)) < V1_INCREASE
 
 
-def test_every_tilt_below_theta_tilde_is_certified_from_rest():
+def test_every_tilt_below_the_certified_tilt_is_certified_from_rest():
     for k1 in [1.05, 3.0, 30.0, 205.5, 5000.0]:
         for kd in [0.01, 1.0, 100.0]:
             ctrl = LFBController(PARAMS, LFBGains(k1=k1, kd=kd, kv=1.0, kw=0.3))
-            tt = ctrl.theta_tilde
+            tt = ctrl.certified_tilt
+            assert tt < ctrl.theta_tilde
             theta = np.linspace(-tt, tt, 401)[1:-1] * (1 - 1e-9)
             speed = 0.7
             states = np.column_stack(
                 [np.zeros_like(theta), np.full_like(theta, speed), theta, np.zeros_like(theta)]
             )
             assert np.all(ctrl.in_region(states, speed_ref=speed))
-            # and just beyond theta_tilde nothing is
+            # and just beyond the certified tilt (where the guard stops the law) nothing is
             outside = states.copy()
             outside[:, 2] = np.where(theta >= 0, 1.0, -1.0) * (tt + 1e-6)
             assert not np.any(ctrl.in_region(outside, speed_ref=speed))
@@ -114,7 +115,11 @@ def test_every_tilt_below_theta_tilde_is_certified_from_rest():
 
 def test_printed_constants_certify_more_than_the_corrected_ones():
     ctrl = LFBController(PARAMS, DESIGNED)
-    assert ctrl.omega1_level("printed") == pytest.approx(ctrl.omega1_level() * (1 + PARAMS.a))
+    # the paper's constant kd (1 - cos theta_tilde) is larger than the corrected one by 1+a,
+    # and by a little more since the corrected set ends where the guard starts
+    g = ctrl.gains
+    assert ctrl.omega1_level("printed") == pytest.approx(g.kd * (1 - math.cos(ctrl.theta_tilde)))
+    assert ctrl.omega1_level("printed") > ctrl.omega1_level() * (1 + PARAMS.a)
     # a state with pitch rate: outside the corrected Omega_1, inside the printed one
     state = [0.0, 0.0, math.radians(40.0), 0.0]
     v1 = float(ctrl.lyapunov(state))

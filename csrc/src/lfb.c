@@ -27,7 +27,11 @@ int twr_lfb_init(twr_lfb *c, const twr_params *p, const twr_lfb_gains *gains,
     c->variant = variant;
     c->singular_guard = singular_guard;
     c->theta_tilde = tt;
-    c->omega1_level = gains->kd * ((TWR_R(1.0) - TWR_COS(tt)) / (TWR_R(1.0) + p->a));
+    /* the certified set ends where |1 - k1 cos^2| reaches the guard, not at theta_tilde:
+       beyond it the guarded law gives no torque (lfb.certified_tilt) */
+    c->certified_tilt = TWR_ACOS(TWR_SQRT((TWR_R(1.0) + singular_guard) / gains->k1));
+    c->omega1_level =
+        gains->kd * ((TWR_R(1.0) - TWR_COS(c->certified_tilt)) / (TWR_R(1.0) + p->a));
     c->folded = twr__lfb_constants(p, gains, variant, singular_guard);
     return TWR_OK;
 }
@@ -69,5 +73,5 @@ twr_real twr_lfb_v1(const twr_lfb *c, const twr_real state[4], twr_real speed_re
 
 int twr_lfb_in_region(const twr_lfb *c, const twr_real state[4], twr_real speed_ref) {
     twr_real v1 = twr_lfb_v1(c, state, speed_ref);
-    return TWR_FABS(state[TWR_THETA]) < c->theta_tilde && v1 < c->omega1_level;
+    return TWR_FABS(state[TWR_THETA]) < c->certified_tilt && v1 < c->omega1_level;
 }

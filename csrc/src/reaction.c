@@ -22,13 +22,15 @@ void twr_reaction_rk4_step(const twr_params *p, const twr_real state[4], twr_rea
     twr__rk4_step(twr_reaction_dynamics, p, state, torque, dt, out);
 }
 
-/* Smallest |theta| where P = 0 (the larger root in cos theta of a quadratic), capped at
- * pi/2: the body is on the floor there (lfb_reaction.certified_tilt). */
-static twr_real certified_tilt(const twr_params *p, twr_real k1, twr_real rh) {
+/* Smallest |theta| where P equals the singular guard (the larger root in cos theta of a
+ * quadratic), capped at pi/2: beyond it the guarded law gives no torque, and the body is on
+ * the floor at pi/2 (lfb_reaction.certified_tilt). */
+static twr_real certified_tilt(const twr_params *p, twr_real k1, twr_real rh, twr_real guard) {
     twr_real a = p->a, e = TWR_R(1.0) + p->delta + p->b, half_pi = TWR_R(1.5707963267948966);
     twr_real qa = k1 * (TWR_R(1.0) + a);
     twr_real qb = TWR_R(2.0) * rh * (k1 * (TWR_R(1.0) + a) * e - TWR_R(1.0));
-    twr_real qc = k1 * (TWR_R(1.0) + a) * rh * rh * e * e - (TWR_R(1.0) + a) - rh * rh * e;
+    twr_real qc = k1 * (TWR_R(1.0) + a) * rh * rh * e * e - (TWR_R(1.0) + a) - rh * rh * e -
+                  (TWR_R(1.0) + a) * guard;
     twr_real disc = qb * qb - TWR_R(4.0) * qa * qc, root, tt;
     if (disc < 0) return half_pi;
     root = (-qb + TWR_SQRT(disc)) / (TWR_R(2.0) * qa);
@@ -56,8 +58,9 @@ int twr_lfb_reaction_init(twr_lfb_reaction *c, const twr_params *p, const twr_lf
     t.inv1a = TWR_R(1.0) / (TWR_R(1.0) + p->a);
     t.e = TWR_R(1.0) + p->delta + p->b;
     t.re = t.rho * t.e;
-    t.theta_tilde = certified_tilt(p, gains->k1, t.rho);
-    t.omega1_level = gains->kd * ((TWR_R(1.0) - TWR_COS(t.theta_tilde)) / (TWR_R(1.0) + p->a));
+    t.certified_tilt = certified_tilt(p, gains->k1, t.rho, singular_guard);
+    t.omega1_level =
+        gains->kd * ((TWR_R(1.0) - TWR_COS(t.certified_tilt)) / (TWR_R(1.0) + p->a));
     *c = t;
     return TWR_OK;
 }
@@ -86,5 +89,5 @@ twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
 int twr_lfb_reaction_in_region(const twr_lfb_reaction *c, const twr_real state[4],
                                twr_real speed_ref) {
     twr_real v1 = twr_lfb_reaction_v1(c, state, speed_ref);
-    return TWR_FABS(state[TWR_THETA]) < c->theta_tilde && v1 < c->omega1_level;
+    return TWR_FABS(state[TWR_THETA]) < c->certified_tilt && v1 < c->omega1_level;
 }

@@ -362,7 +362,9 @@ def control(controller, states, speed_ref: float = 0.0):
 
 
 def _lfb_each(controller, rows, reference, fn, cast):
-    lfb = ffi.addressof(c_controller(controller).lfb)
+    # keep the owner alive: ffi.addressof does not, and the struct was freed under the loop
+    owner = c_controller(controller)
+    lfb = ffi.addressof(owner.lfb)
     reference = c_scalar(reference, "reference")
     return np.array(
         [cast(fn(lfb, ffi.new("twr_real[4]", r.tolist()), reference)) for r in _rows(rows)]

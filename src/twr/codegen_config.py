@@ -138,7 +138,7 @@ def _law_lines(controller) -> list[str]:
     if isinstance(controller, LFBReactionController):
         return [
             "/* The reaction plant's LFB law (docs/reaction-plant.md: the body feels -T), "
-            f"certified tilt {math.degrees(controller.theta_tilde):.6g} deg. */",
+            f"certified tilt {math.degrees(controller.certified_tilt):.6g} deg. */",
             "#define TWR_CFG_CONTROLLER_LFB_REACTION 1",
             *_gain_lines(controller.gains, controller.singular_guard),
             *_functions(

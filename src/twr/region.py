@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controllers import lfb_reaction
-from .controllers.lfb import V0, LFBController, omega0_level, omega1_level
+from .controllers.lfb import V0, LFBController, omega0_level
 from .model import THETA, THETADOT, XDOT
 from .params import RobotParams
 from .simulate import SimStatus, Trajectory, simulate
@@ -55,22 +55,22 @@ CONVERGENCE_BALL = {"pitch_deg": 2.0, "pitch_rate_deg_s": 10.0, "speed_m_s": 0.5
 
 
 def levels(params: RobotParams, lfb: LFBController) -> dict[str, float]:
-    """theta_tilde (deg) and the levels of Omega_0 and Omega_1 with both constants (for the
-    reaction plant's law: its certified tilt and levels, which have no printed constant)."""
-    g, a = lfb.gains, params.a
+    """theta_tilde and the certified tilt where the guard stops the law (deg), and the levels
+    of Omega_0 and Omega_1 with both constants (for the reaction plant's law, which has no
+    printed constant, the corrected ones only)."""
+    out = {
+        "theta_tilde_deg": math.degrees(lfb.theta_tilde),
+        "certified_tilt_deg": math.degrees(lfb.certified_tilt),
+        "omega0_level": lfb.omega0_level(),
+        "omega1_level": lfb.omega1_level(),
+    }
     if isinstance(lfb, lfb_reaction.LFBReactionController):
-        return {
-            "theta_tilde_deg": math.degrees(lfb.theta_tilde),
-            "omega0_level": lfb_reaction.omega0_level(g.k1, params),
-            "omega1_level": lfb.omega1_level(),
-        }
+        return out
     return {
-        "theta_tilde_deg": math.degrees(g.theta_tilde),
-        "omega0_level": omega0_level(g.k1, a),
-        "omega0_level_printed": omega0_level(g.k1, a, "printed"),
-        "omega1_level": omega1_level(g, a),
-        "omega1_level_printed": omega1_level(g, a, "printed"),
-        "printed_over_corrected": 1.0 + a,
+        **out,
+        "omega0_level_printed": lfb.omega0_level("printed"),
+        "omega1_level_printed": lfb.omega1_level("printed"),
+        "printed_over_corrected": lfb.omega0_level("printed") / lfb.omega0_level(),
     }
 
 
@@ -105,9 +105,11 @@ def level_set_grid(
     return {
         "theta_deg": np.asarray(theta_deg, dtype=float),
         "rate_deg_s": np.asarray(rate_deg_s, dtype=float),
-        "V0": np.where(np.abs(states[..., THETA]) < lfb.theta_tilde, v0, np.nan),
+        "V0": np.where(np.abs(states[..., THETA]) < lfb.certified_tilt, v0, np.nan),
         "V1": np.where(
-            np.abs(states[..., THETA]) < lfb.theta_tilde, lfb.lyapunov(states, speed_ref), np.nan
+            np.abs(states[..., THETA]) < lfb.certified_tilt,
+            lfb.lyapunov(states, speed_ref),
+            np.nan,
         ),
         "certified": lfb.in_region(states, speed_ref),
         "certified_printed": None if reaction else lfb.in_region(states, speed_ref, "printed"),

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .controllers import lfb_reaction
-from .controllers.lfb import LFBController, omega0_level
+from .controllers.lfb import LFBController
 from .region import Outcome, RoaResult, level_set_grid
 
 __all__ = ["region_figure", "plane_grid"]
@@ -56,10 +56,7 @@ def region_figure(
         )
     ax.contourf(T, R, g["certified"].astype(float), levels=[0.5, 1.5], colors=["tab:green"],
                 alpha=0.45)  # fmt: skip
-    if reaction:
-        level0 = lfb_reaction.omega0_level(lfb.gains.k1, lfb.params)
-    else:
-        level0 = omega0_level(lfb.gains.k1, lfb.params.a)
+    level0 = lfb.omega0_level()
     if np.nanmin(g["V0"]) < level0:
         ax.contour(T, R, g["V0"], levels=[level0], colors=["tab:purple"], linewidths=1.2)
     tt = math.degrees(lfb.theta_tilde)

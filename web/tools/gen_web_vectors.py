@@ -29,7 +29,14 @@ import numpy as np
 import scipy.linalg
 
 from twr.controllers import LFBController, LFBGains, LQRController
-from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD, V0, V1, omega0_level, omega1_level
+from twr.controllers.lfb import (
+    DEFAULT_SINGULAR_GUARD,
+    V0,
+    V1,
+    certified_tilt,
+    omega0_level,
+    omega1_level,
+)
 from twr.controllers.lqr import reduced_linearisation
 from twr.design import (
     DEFAULT_REACTION_THETA_TILDE_DEG,
@@ -368,7 +375,7 @@ def region_grid_entries() -> list:
     cases = [("paper", PRESETS["paper"], 70.0), ("small", SMALL_ROBOT, 86.0)]
     for name, p, tt_deg in cases:
         g = design_lfb(p, math.radians(tt_deg))
-        tt = g.theta_tilde
+        tt = g.theta_tilde  # the grid straddles the band between the certified tilt and it
         level0 = omega0_level(g.k1, p.a)
         level1 = omega1_level(g, p.a)
         # the largest |theta'| on the Omega_0 boundary is at theta = 0: sqrt(2 level0 / (k1 - 1))
@@ -386,6 +393,7 @@ def region_grid_entries() -> list:
                 "robot": name,
                 "params": p.to_dict(),
                 "gains": {"k1": g.k1, "kd": g.kd, "kv": g.kv, "kw": g.kw},
+                "certified_tilt_rad": certified_tilt(g.k1),
                 "omega0_level": level0,
                 "omega1_level": level1,
                 "theta": floats(th),

@@ -160,7 +160,8 @@ typedef struct twr_lfb {
     twr_lfb_variant variant;     /**< reading of eqs. 13-16 */
     twr_real singular_guard;     /**< SINGULAR where |1 - k1 cos^2 theta| < guard, 1 */
     twr_real theta_tilde;        /**< arccos(1/sqrt(k1)), rad */
-    twr_real omega1_level;       /**< K of Omega_1 = kd (1 - cos theta_tilde)/(1+a), 1 */
+    twr_real certified_tilt;     /**< arccos(sqrt((1 + guard)/k1)): the law acts inside, rad */
+    twr_real omega1_level;       /**< K of Omega_1 = kd (1 - cos certified_tilt)/(1+a), 1 */
     twr_lfb_folded folded;       /**< constants of the law folded at init */
 } twr_lfb;
 
@@ -178,8 +179,8 @@ typedef struct twr_lfb_reaction {
     twr_lfb_gains gains;     /**< gains (k1 > 1) */
     twr_real singular_guard; /**< SINGULAR where |P(theta)| < guard, 1 */
     twr_real rho;            /**< r / l, 1 */
-    twr_real theta_tilde;    /**< certified tilt min(singularity, pi/2), rad */
-    twr_real omega1_level;   /**< K of Omega_1 = kd (1 - cos theta_tilde)/(1+a), 1 */
+    twr_real certified_tilt; /**< min(tilt where P = guard, pi/2): the law acts inside, rad */
+    twr_real omega1_level;   /**< K of Omega_1 = kd (1 - cos certified_tilt)/(1+a), 1 */
     /* folded by twr_lfb_reaction_init() for the float build's one-division law */
     twr_real inv_speed; /**< 1 / speed_scale, s/m */
     twr_real inv1a;     /**< 1 / (1 + a), 1 */
@@ -333,7 +334,7 @@ twr_real twr_lfb_v1(const twr_lfb *c, const twr_real state[4], twr_real speed_re
 
 /** The Omega_1 monitor: is this state still certified to converge?
  *  @param c controller @param state physical state (SI) @param speed_ref m/s
- *  @return 1 when |theta| < theta_tilde and V1 < omega1_level (corrected constants),
+ *  @return 1 when |theta| < certified_tilt and V1 < omega1_level (corrected constants),
  *          0 otherwise (also for a non-finite state). */
 int twr_lfb_in_region(const twr_lfb *c, const twr_real state[4], twr_real speed_ref);
 

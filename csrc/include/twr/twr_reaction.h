@@ -48,7 +48,7 @@ twr_ctrl_status twr_lfb_reaction_control(const twr_lfb_reaction *c, const twr_re
 twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
                              twr_real speed_ref);
 
-/** The Omega_1 monitor of the reaction law: 1 when |theta| < theta_tilde and V1 <
+/** The Omega_1 monitor of the reaction law: 1 when |theta| < certified_tilt and V1 <
  *  omega1_level, 0 otherwise (also for a non-finite state). */
 int twr_lfb_reaction_in_region(const twr_lfb_reaction *c, const twr_real state[4],
                                twr_real speed_ref);

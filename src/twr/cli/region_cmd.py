@@ -78,6 +78,10 @@ def run(args) -> int:
     tt = out["theta_tilde_deg"]
     why = "the law is singular there" if plant == "paper" else "its singularity or the floor"
     print(f"{plant} plant: theta_tilde = {tt:.4f} deg ({why})")
+    print(
+        f"certified tilt {out['certified_tilt_deg']:.4f} deg (where the singularity guard "
+        "stops the law)"
+    )
     for k in ("0", "1"):
         level, printed = out[f"omega{k}_level"], out.get(f"omega{k}_level_printed")
         extra = f"   (printed constant: {printed:.6g})" if printed is not None else ""

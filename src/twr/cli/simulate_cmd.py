@@ -104,7 +104,8 @@ def run(args) -> int:
     if outside:
         print(
             f"  note: the start is outside the certified region (theta_tilde = "
-            f"{gains['theta_tilde_deg']:.4g} deg): convergence is not guaranteed"
+            f"{gains['theta_tilde_deg']:.4g} deg, certified tilt "
+            f"{gains['certified_tilt_deg']:.4g} deg): convergence is not guaranteed"
         )
     for key, value in gains.items():
         print(f"  {key:<28} {display(value)}")

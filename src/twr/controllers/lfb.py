@@ -43,6 +43,7 @@ __all__ = [
     "V1",
     "law_v",
     "theta_tilde",
+    "certified_tilt",
     "k1_for_theta_tilde",
     "omega0_level",
     "omega1_level",
@@ -117,6 +118,20 @@ def theta_tilde(k1: float) -> float:
     return math.acos(1.0 / math.sqrt(k1))
 
 
+def certified_tilt(k1: float, singular_guard: float = DEFAULT_SINGULAR_GUARD) -> float:
+    """The tilt (rad) where the law stops acting: |1 - k1 cos^2 theta| reaches the guard at
+    arccos(sqrt((1 + guard)/k1)), a little inside theta_tilde. The certified set ends there, so
+    that every certified state is one the guarded law acts on. k1 must exceed 1 + the guard."""
+    if not (math.isfinite(singular_guard) and singular_guard > 0.0):
+        raise ValueError(f"singular_guard must be a finite number > 0; got {singular_guard!r}")
+    if not k1 > 1.0 + singular_guard:
+        raise ValueError(
+            f"k1 must be greater than {1.0 + singular_guard:.15g} (1 + the law's singularity "
+            f"guard) for a certified tilt; got {k1!r}"
+        )
+    return math.acos(math.sqrt((1.0 + singular_guard) / k1))
+
+
 def k1_for_theta_tilde(theta_tilde_rad: float) -> float:
     """The k1 whose theta_tilde is the given angle (rad): 1/cos^2. The angle must leave
     k1 above 1 + :data:`DEFAULT_SINGULAR_GUARD` (about 1.81 degrees), where the law is defined
@@ -179,20 +194,31 @@ def law_v(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, var
     return -(kv * z + gains.k1 * beta(theta, thetap, a)) / gamma(theta, gains.k1, a)
 
 
-def omega0_level(k1: float, a: float, constants: str = "corrected") -> float:
-    """Level of Omega_0 (eq. 17): V0 < (1 - cos theta_tilde)/(1+a); the printed constant is
-    1 - cos theta_tilde, which is too large by the factor 1+a."""
-    tt = theta_tilde(k1)
+def omega0_level(
+    k1: float,
+    a: float,
+    constants: str = "corrected",
+    singular_guard: float = DEFAULT_SINGULAR_GUARD,
+) -> float:
+    """Level of Omega_0 (eq. 17), corrected: V0 < (1 - cos theta_c)/(1+a) with theta_c the
+    :func:`certified_tilt` of the guarded law (eq. 17 has theta_tilde, where the guard has
+    already stopped the law). The printed constant is the paper's 1 - cos theta_tilde, too
+    large by the factor 1+a."""
     if constants == "corrected":
-        return (1.0 - math.cos(tt)) / (1.0 + a)
+        return (1.0 - math.cos(certified_tilt(k1, singular_guard))) / (1.0 + a)
     if constants == "printed":
-        return 1.0 - math.cos(tt)
+        return 1.0 - math.cos(theta_tilde(k1))
     raise ValueError(f"constants must be 'corrected' or 'printed'; got {constants!r}")
 
 
-def omega1_level(gains: LFBGains, a: float, constants: str = "corrected") -> float:
+def omega1_level(
+    gains: LFBGains,
+    a: float,
+    constants: str = "corrected",
+    singular_guard: float = DEFAULT_SINGULAR_GUARD,
+) -> float:
     """Level K of Omega_1 (eq. 18): V1 < kd times the Omega_0 level."""
-    return gains.kd * omega0_level(gains.k1, a, constants)
+    return gains.kd * omega0_level(gains.k1, a, constants, singular_guard)
 
 
 class LFBController:
@@ -238,8 +264,13 @@ class LFBController:
 
     @property
     def theta_tilde(self) -> float:
-        """Certified tilt bound, rad."""
+        """The singularity arccos(1/sqrt(k1)) of the design, rad."""
         return self.gains.theta_tilde
+
+    @property
+    def certified_tilt(self) -> float:
+        """Tilt bound of the certified set, rad: where the guard stops the law."""
+        return certified_tilt(self.gains.k1, self.singular_guard)
 
     def describe(self) -> dict:
         """The gains, the certified tilt (deg) and the variant, for reports and JSON."""
@@ -250,6 +281,7 @@ class LFBController:
             "kv": g.kv,
             "kw": g.kw,
             "theta_tilde_deg": math.degrees(g.theta_tilde),
+            "certified_tilt_deg": math.degrees(self.certified_tilt),
             "variant": self.variant,
         }
 
@@ -286,18 +318,24 @@ class LFBController:
         with np.errstate(invalid="ignore", over="ignore"):
             return V1(qp, theta, thetap, self.gains, self.params.a, qp_ref, self.variant)
 
+    def omega0_level(self, constants: str = "corrected") -> float:
+        """Level of Omega_0 for this k1 and this guard."""
+        return omega0_level(self.gains.k1, self.params.a, constants, self.singular_guard)
+
     def omega1_level(self, constants: str = "corrected") -> float:
-        """K of Omega_1 for these gains."""
-        return omega1_level(self.gains, self.params.a, constants)
+        """K of Omega_1 for these gains and this guard."""
+        return omega1_level(self.gains, self.params.a, constants, self.singular_guard)
 
     def in_region(self, state, speed_ref: float = 0.0, constants: str = "corrected"):
-        """True where the state lies in Omega_1: |theta| < theta_tilde and V1 < K.
+        """True where the state lies in Omega_1: |theta| < the certified tilt and V1 < K.
 
         With the corrected constants every state in Omega_1 is certified to converge (V1 does
-        not increase and V1 < K keeps |theta| < theta_tilde). ``constants="printed"`` applies
-        the paper's larger level, which certifies states that are not safe.
+        not increase and V1 < K keeps |theta| below the certified tilt, where the guarded law
+        acts). ``constants="printed"`` applies the paper's set (|theta| < theta_tilde and its
+        larger level), which certifies states that are not safe.
         """
         state = np.asarray(state, dtype=float)
-        inside = np.abs(state[..., THETA]) < self.theta_tilde
+        tilt = self.certified_tilt if constants == "corrected" else self.theta_tilde
+        inside = np.abs(state[..., THETA]) < tilt
         with np.errstate(invalid="ignore"):
             return inside & (self.lyapunov(state, speed_ref) < self.omega1_level(constants))

@@ -14,7 +14,9 @@ With e = 1 + delta + b, rho = r/l, c = cos th, s = sin th, n = c + rho e, D = 1 
 At rho = 0 every expression is the paper's (corrected) one: n = c, P = k1 c^2 - 1, mu = k1 c,
 drift = k1 beta. The law is singular where P = 0, at |theta| = theta_tilde (the root of a
 quadratic in cos theta); for the paper's robot theta_tilde passes 90 degrees once k1 > 1.21.
-The certified tilt is min(theta_tilde, 90 deg): the body is on the floor at 90 degrees.
+The certified tilt is where P equals the law's singularity guard (a little inside
+theta_tilde: the guarded law gives no torque beyond it), capped at 90 degrees, where the body
+is on the floor.
 
 The design rule (docs/reaction-plant.md, section 5): V0 is positive definite when P(0) > 0,
 that is k1 > k1_min = (1 + a + 2 rho + rho^2 e)/((1+a)(1 + rho e)^2), which is below 1 for
@@ -135,18 +137,19 @@ def k1_lower_bound(params: RobotParams) -> float:
     return (1.0 + a + 2.0 * rh + rh * rh * e) / ((1.0 + a) * (1.0 + rh * e) ** 2)
 
 
-def theta_tilde(k1: float, params: RobotParams) -> float:
-    """Smallest |theta| (rad) where P = 0 and the law is singular; pi if P > 0 everywhere,
-    0 if P(0) <= 0 (k1 at or below :func:`k1_lower_bound`).
+def _tilt_where_p_is(level: float, k1: float, params: RobotParams) -> float:
+    """Smallest |theta| (rad) where P = ``level`` (>= 0); pi if P > level everywhere, 0 if
+    P(0) <= level.
 
-    (1+a) P is the quadratic A c^2 + B c + C in c = cos theta with A = k1 (1+a),
-    B = 2 rho (k1 (1+a) e - 1), C = k1 (1+a) rho^2 e^2 - (1+a) - rho^2 e, opening upwards; with
-    P > 0 at c = 1, theta_tilde = arccos of its larger root when that root lies in (-1, 1).
+    (1+a) (P - level) is the quadratic A c^2 + B c + C in c = cos theta with A = k1 (1+a),
+    B = 2 rho (k1 (1+a) e - 1), C = k1 (1+a) rho^2 e^2 - (1+a) - rho^2 e - (1+a) level,
+    opening upwards; with P > level at c = 1 the tilt is arccos of its larger root when that
+    root lies in (-1, 1).
     """
     a, e, rh = groups(params)
     qa = k1 * (1.0 + a)
     qb = 2.0 * rh * (k1 * (1.0 + a) * e - 1.0)
-    qc = k1 * (1.0 + a) * rh * rh * e * e - (1.0 + a) - rh * rh * e
+    qc = k1 * (1.0 + a) * rh * rh * e * e - (1.0 + a) - rh * rh * e - (1.0 + a) * level
     if qa + qb + qc <= 0.0:
         return 0.0
     disc = qb * qb - 4.0 * qa * qc
@@ -156,9 +159,19 @@ def theta_tilde(k1: float, params: RobotParams) -> float:
     return math.pi if not -1.0 < root < 1.0 else math.acos(root)
 
 
-def certified_tilt(k1: float, params: RobotParams) -> float:
-    """min(theta_tilde, FALL_ANGLE), rad: the tilt bound of the certified region."""
-    return min(theta_tilde(k1, params), FALL_ANGLE)
+def theta_tilde(k1: float, params: RobotParams) -> float:
+    """Smallest |theta| (rad) where P = 0 and the law is singular; pi if P > 0 everywhere,
+    0 if P(0) <= 0 (k1 at or below :func:`k1_lower_bound`)."""
+    return _tilt_where_p_is(0.0, k1, params)
+
+
+def certified_tilt(
+    k1: float, params: RobotParams, singular_guard: float = DEFAULT_SINGULAR_GUARD
+) -> float:
+    """The tilt bound of the certified region, rad: the smallest |theta| where P equals the
+    guard (beyond it the guarded law returns SINGULAR and no torque), capped at FALL_ANGLE.
+    At small theta_tilde the band between this and the singularity is most of the region."""
+    return min(_tilt_where_p_is(singular_guard, k1, params), FALL_ANGLE)
 
 
 def _k1_floor(params: RobotParams, singular_guard: float) -> float:
@@ -200,14 +213,18 @@ def k1_for_theta_tilde(
     return (1.0 + a + 2.0 * rh * c + rh * rh * e) / ((1.0 + a) * (c + rh * e) ** 2)
 
 
-def omega0_level(k1: float, params: RobotParams) -> float:
+def omega0_level(
+    k1: float, params: RobotParams, singular_guard: float = DEFAULT_SINGULAR_GUARD
+) -> float:
     """Level of Omega_0: V0 < (1 - cos theta_c)/(1+a), theta_c = :func:`certified_tilt`."""
-    return (1.0 - math.cos(certified_tilt(k1, params))) / (1.0 + params.a)
+    return (1.0 - math.cos(certified_tilt(k1, params, singular_guard))) / (1.0 + params.a)
 
 
-def omega1_level(gains: LFBGains, params: RobotParams) -> float:
+def omega1_level(
+    gains: LFBGains, params: RobotParams, singular_guard: float = DEFAULT_SINGULAR_GUARD
+) -> float:
     """Level K of Omega_1: V1 < kd times the Omega_0 level."""
-    return gains.kd * omega0_level(gains.k1, params)
+    return gains.kd * omega0_level(gains.k1, params, singular_guard)
 
 
 def characteristic_polynomial(params: RobotParams, gains: LFBGains) -> np.ndarray:
@@ -291,13 +308,22 @@ class LFBReactionController:
 
     @property
     def theta_tilde(self) -> float:
-        """Certified tilt bound min(theta_tilde, 90 deg), rad."""
-        return certified_tilt(self.gains.k1, self.params)
+        """The design's tilt min(singularity, 90 deg), rad."""
+        return min(theta_tilde(self.gains.k1, self.params), FALL_ANGLE)
+
+    @property
+    def certified_tilt(self) -> float:
+        """Tilt bound of the certified region, rad: where |P| reaches the guard (at most 90)."""
+        return certified_tilt(self.gains.k1, self.params, self.singular_guard)
 
     def describe(self) -> dict:
-        """The gains, the certified tilt (deg) and the plant, for reports and JSON."""
-        tilt = math.degrees(self.theta_tilde)
-        return {**asdict(self.gains), "theta_tilde_deg": tilt, "plant": "reaction"}
+        """The gains, the design's tilt and the certified tilt (deg) and the plant."""
+        return {
+            **asdict(self.gains),
+            "theta_tilde_deg": math.degrees(self.theta_tilde),
+            "certified_tilt_deg": math.degrees(self.certified_tilt),
+            "plant": "reaction",
+        }
 
     #: (state, q', theta, theta', q'_ref) of physical states: the same scaling as the paper's.
     _normalised = LFBController._normalised
@@ -325,13 +351,17 @@ class LFBReactionController:
         with np.errstate(invalid="ignore", over="ignore"):
             return V1(qp, theta, thetap, self.gains, self.params, qp_ref)
 
+    def omega0_level(self) -> float:
+        """Level of Omega_0 for this k1 and this guard."""
+        return omega0_level(self.gains.k1, self.params, self.singular_guard)
+
     def omega1_level(self) -> float:
-        """K of Omega_1 for these gains."""
-        return omega1_level(self.gains, self.params)
+        """K of Omega_1 for these gains and this guard."""
+        return omega1_level(self.gains, self.params, self.singular_guard)
 
     def in_region(self, state, speed_ref: float = 0.0):
         """True where the state lies in Omega_1: |theta| < certified tilt and V1 < K."""
         state = np.asarray(state, dtype=float)
-        inside = np.abs(state[..., THETA]) < self.theta_tilde
+        inside = np.abs(state[..., THETA]) < self.certified_tilt
         with np.errstate(invalid="ignore"):
             return inside & (self.lyapunov(state, speed_ref) < self.omega1_level())

@@ -256,7 +256,7 @@ function updateDerived() {
   const rate = sc.lfb.rateBound;
   const law = onReaction
     ? `the law re-derived for the reaction plant (docs/reaction-plant.md): singular at ${(sc.lfb.singularity * DEG).toFixed(2)}°, certified tilt ${(sc.lfb.thetaTilde * DEG).toFixed(2)}° (at most 90°)`
-    : `θ̃ = ${(sc.lfb.thetaTilde * DEG).toFixed(2)}°`;
+    : `θ̃ = ${(sc.lfb.singularity * DEG).toFixed(2)}° (certified tilt ${(sc.lfb.thetaTilde * DEG).toFixed(3)}°, where the guard stops the law)`;
   $('#d-lfb').innerHTML = `k1 = ${g.k1.toPrecision(5)}, kd = ${g.kd.toPrecision(4)}, kv = ${g.kv}, kw = ${g.kw.toPrecision(4)};
     ${law}, Ω1: V1 &lt; ${sc.lfb.omega1Level.toPrecision(4)};
     no LFB gains with this θ̃ decay faster than ${rate.toPrecision(3)} s⁻¹`;

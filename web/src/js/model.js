@@ -12,6 +12,7 @@
 // W = e/(1+a) + mu theta'), with P and mu of the paper's law here and of the reaction plant's
 // law in reaction.js.
 
+import { DEFAULTS } from './generated.js';
 import * as reaction from './reaction.js';
 
 export const X = 0;
@@ -79,9 +80,16 @@ export function V1(qp, theta, thp, gains, a, qpRef) {
   return gains.kd * V0(theta, thp, gains.k1, a) + 0.5 * gains.kw * w * w;
 }
 
-/** Level of Omega_0: V0 < (1 - cos theta_tilde)/(1+a) (the corrected constant). */
+/** The certified tilt of the paper's law, rad: arccos(sqrt((1 + guard)/k1)), where
+ * |1 - k1 cos^2 theta| reaches the singularity guard (twr.controllers.lfb.certified_tilt). */
+export function paperCertifiedTilt(k1, guard = DEFAULTS.singular_guard) {
+  return Math.acos(Math.sqrt((1 + guard) / k1));
+}
+
+/** Level of Omega_0: V0 < (1 - cos theta_c)/(1+a), theta_c the certified tilt (the corrected
+ * constant). */
 export function omega0Level(k1, a) {
-  return (1 - Math.cos(thetaTilde(k1))) / (1 + a);
+  return (1 - Math.cos(paperCertifiedTilt(k1))) / (1 + a);
 }
 
 /** Level K of Omega_1: V1 < kd times the Omega_0 level. */
@@ -91,7 +99,8 @@ export function omega1Level(gains, a) {
 
 /**
  * The shape of the LFB law of a plant for its region: P(theta) and mu(theta), the certified
- * tilt (rad) and the Omega_0 level. Paper: P = k1 c^2 - 1, mu = k1 c, tilt arccos(1/sqrt(k1)).
+ * tilt (rad, where |P| reaches the singularity guard) and the Omega_0 level. Paper:
+ * P = k1 c^2 - 1, mu = k1 c, tilt arccos(sqrt((1 + guard)/k1)).
  */
 export function lawShape(p, k1, plant = 'paper') {
   if (plant === 'reaction') {
@@ -108,14 +117,14 @@ export function lawShape(p, k1, plant = 'paper') {
     a,
     P: (th) => k1 * Math.cos(th) * Math.cos(th) - 1,
     mu: (th) => k1 * Math.cos(th),
-    tilt: thetaTilde(k1),
+    tilt: paperCertifiedTilt(k1),
     level0: omega0Level(k1, a),
   };
 }
 
 /** The certified tilt (rad) of the LFB law of the plant. */
 export function certifiedTilt(p, k1, plant = 'paper') {
-  return plant === 'reaction' ? reaction.certifiedTilt(k1, p) : thetaTilde(k1);
+  return plant === 'reaction' ? reaction.certifiedTilt(k1, p) : paperCertifiedTilt(k1);
 }
 
 /** Level K of Omega_1 of the LFB law of the plant. */

@@ -59,24 +59,29 @@ export function V1(qp, theta, thp, gains, p, qpRef = 0) {
 }
 
 /**
- * Smallest |theta| (rad) where P = 0 and the law is singular; pi when P > 0 everywhere.
- * (1+a) P is the quadratic A c^2 + B c + C in c = cos theta; theta_tilde is the arccos of its
- * larger root.
+ * Smallest |theta| (rad) where P = level (>= 0); pi when P > level everywhere. (1+a)(P - level)
+ * is the quadratic A c^2 + B c + C in c = cos theta; the tilt is the arccos of its larger root.
  */
-export function thetaTilde(k1, p) {
+function tiltWhereP(level, k1, p) {
   const { a, e, rho } = groups(p);
   const qa = k1 * (1 + a);
   const qb = 2 * rho * (k1 * (1 + a) * e - 1);
-  const qc = k1 * (1 + a) * rho * rho * e * e - (1 + a) - rho * rho * e;
+  const qc = k1 * (1 + a) * rho * rho * e * e - (1 + a) - rho * rho * e - (1 + a) * level;
   const disc = qb * qb - 4 * qa * qc;
   if (disc < 0) return Math.PI;
   const root = (-qb + Math.sqrt(disc)) / (2 * qa);
   return root <= -1 ? Math.PI : Math.acos(Math.min(root, 1));
 }
 
-/** min(theta_tilde, 90 degrees), rad: the tilt bound of the certified region. */
-export function certifiedTilt(k1, p) {
-  return Math.min(thetaTilde(k1, p), FALL_TILT);
+/** Smallest |theta| (rad) where P = 0 and the law is singular; pi when P > 0 everywhere. */
+export function thetaTilde(k1, p) {
+  return tiltWhereP(0, k1, p);
+}
+
+/** The tilt bound of the certified region, rad: where P reaches the singularity guard (the
+ * guarded law gives no torque beyond it), at most 90 degrees (lfb_reaction.certified_tilt). */
+export function certifiedTilt(k1, p, guard = DEFAULTS.singular_guard) {
+  return Math.min(tiltWhereP(guard, k1, p), FALL_TILT);
 }
 
 /** k1_min = (1 + a + 2 rho + rho^2 e)/((1+a)(1 + rho e)^2): P(0) = (k1 - k1_min)(1 + rho e)^2,

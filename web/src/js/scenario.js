@@ -120,8 +120,8 @@ export function buildScenario(v) {
       kind: onReaction ? 'lfb_reaction' : 'lfb',
       gains,
       designed,
-      // the certified tilt (drawn as +-theta_tilde) and the angle where the law is singular:
-      // equal on the paper plant, min(singularity, 90 deg) on the reaction plant
+      // the certified tilt (drawn as +-theta_tilde: where |P| reaches the singularity guard,
+      // at most 90 deg) and the angle where the law is singular
       thetaTilde: shape ? shape.tilt : 0,
       singularity,
       omega0Level: shape ? shape.level0 : 0,

@@ -95,7 +95,12 @@ test('a push changes the momenta as the impulse says: Mq dv = (J, J h cos theta)
 // omega1RateInterval) against the Python library's V0 and V1 on (theta, thetadot) grids.
 for (const grid of vectors.region_grids) {
   const p = grid.params;
-  const tt = model.thetaTilde(grid.gains.k1);
+  // the certified tilt, where the guard stops the law (inside theta_tilde)
+  const tt = grid.certified_tilt_rad;
+  test(`${grid.robot}: the page's certified tilt is the library's`, () => {
+    close(model.certifiedTilt(p, grid.gains.k1), tt, SAME_FORMULA, 'certified tilt');
+    assert.ok(tt < model.thetaTilde(grid.gains.k1), 'inside the singularity');
+  });
   // A point this close to a level (relative) may round to either side of it in two languages.
   const onEdge = (v, level) => Math.abs(v - level) <= SAME_FORMULA * Math.max(1, level);
 

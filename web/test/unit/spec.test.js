@@ -80,7 +80,9 @@ test('a scenario without a stabilising LQR is refused with a reason', () => {
 test('k1 overrides theta_tilde; kd and kw override the design', () => {
   const { scenario } = buildScenario({ ...defaults(), k1: 4, kd: 3, kw: 0.5 });
   assert.equal(scenario.lfb.gains.k1, 4);
-  assert.ok(Math.abs((scenario.lfb.thetaTilde * 180) / Math.PI - 60) < 1e-12);
+  assert.ok(Math.abs((scenario.lfb.singularity * 180) / Math.PI - 60) < 1e-12);
+  // the certified tilt is where |1 - k1 cos^2| reaches the guard, arccos(sqrt(1.001 / 4))
+  assert.ok(Math.abs(scenario.lfb.thetaTilde - Math.acos(Math.sqrt(1.001 / 4))) < 1e-12);
   assert.equal(scenario.lfb.gains.kd, 3);
   assert.equal(scenario.lfb.gains.kw, 0.5);
 });
