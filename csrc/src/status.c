@@ -32,6 +32,7 @@ const char *twr_sim_status_message(int status) {
     case TWR_SIM_FELL: return "fell: |theta| reached the fall angle";
     case TWR_SIM_SINGULAR: return "singular: the control law reached its singularity guard";
     case TWR_SIM_NONFINITE: return "non-finite: state or torque became NaN or infinite";
+    case TWR_SIM_NUMERICAL: return "numerical: the integration was unstable at this step (not a fall)";
     default: return "unknown rollout status";
     }
 }

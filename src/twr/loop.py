@@ -44,6 +44,7 @@ class SimStatus(IntEnum):
     FELL = 1
     SINGULAR = 2
     NONFINITE = 3
+    NUMERICAL = 4
 
 
 STATUS_MESSAGES = {
@@ -51,6 +52,7 @@ STATUS_MESSAGES = {
     SimStatus.FELL: "fell: |theta| reached the fall angle",
     SimStatus.SINGULAR: "singular: the control law reached its singularity guard",
     SimStatus.NONFINITE: "non-finite: state or torque became NaN or infinite",
+    SimStatus.NUMERICAL: "numerical: the integration was unstable at this step (not a fall)",
 }
 
 # Index: ControlStatus code; value: the SimStatus of a member whose law reports it.

@@ -84,7 +84,7 @@ def settling_score(
     (:data:`QUANTITIES`) if it settled within the horizon, else the horizon plus the final
     distance (pitch over its start, speed error in m/s); inf if the start is not certified
     or the run fell."""
-    from .simulate import SimStatus, simulate
+    from .simulate import SimStatus, simulate_substepped
 
     if quantity not in QUANTITIES:
         raise ValueError(f"quantity must be one of {QUANTITIES}; got {quantity!r}")
@@ -96,7 +96,8 @@ def settling_score(
     if not info["certified"]:
         return math.inf, info
     t_final = settings.t_final_pitch_s if quantity == "pitch" else settings.t_final_loop_s
-    tr = simulate(
+    # a candidate RK4 cannot integrate at dt runs at a finer step, not as a fall
+    tr = simulate_substepped(
         params=params,
         controller=ctrl,
         initial_state=x0,
@@ -106,6 +107,7 @@ def settling_score(
         speed_ref=ref,
         engine="c",
     )
+    info["substeps"] = tr.meta["substeps"]
     if tr.status != SimStatus.COMPLETED:
         return math.inf, {**info, "status": int(tr.status)}
     info["pitch_s"] = loop_settling_time(tr, "pitch")

@@ -26,17 +26,21 @@ from .controllers.base import Controller
 from .engines import libtwr, numpy_rk4, scipy_reference
 from .estimators import Estimator
 from .instruments import Instruments
-from .loop import STATUS_MESSAGES, LoopSpec, SimStatus
+from .loop import STATUS_MESSAGES, EngineResult, LoopSpec, SimStatus
 from .model import STATE_SIZE, THETA
 from .motor import MotorModel
+from .numerics import rk4_unstable_modes
 from .params import RobotParams
 from .sensing import SensorModel
+from .stepmetrics import FIELDS as STEP_FIELDS
 from .trajectory import Trajectory, load_npz
 
 __all__ = [
     "SimStatus",
     "Trajectory",
     "simulate",
+    "simulate_substepped",
+    "MAX_SUBSTEPS",
     "STATUS_MESSAGES",
     "load_npz",
     "METHODS",
@@ -165,16 +169,79 @@ def simulate(
             f"initial_state must have shape (4,) or (N, 4); got {np.shape(initial_state)}"
         )
     _check_memory(x0.shape[0], spec)
+    check = None
     if method == "rk4":
         engine = resolve_engine(engine, spec)
-        result = (libtwr.run if engine == "c" else numpy_rk4.run)(x0, spec)
+        # a member whose linearised loop RK4 cannot integrate at dt is not run: it would
+        # diverge numerically and end as a fall the robot does not make
+        check = rk4_unstable_modes(spec, x0.shape[0])
+        unstable = check.unstable
+        result = None
+        if not unstable.all():
+            result = (libtwr.run if engine == "c" else numpy_rk4.run)(x0, spec)
+        if unstable.any():
+            result = _refuse_unstable(x0, spec, unstable, result)
     elif motor is not None or estimator is not None:
         raise ValueError("motor and estimator run with method='rk4' only (engine numpy or c)")
     else:
         engine = "scipy"
         result = scipy_reference.run(x0, spec)
-    traj = _trajectory(result, spec, method, engine)
+    traj = _trajectory(result, spec, method, engine, check)
     return traj[0] if single else traj
+
+
+def _refuse_unstable(x0: np.ndarray, spec: LoopSpec, unstable: np.ndarray, result=None):
+    """The :class:`EngineResult` with the ``unstable`` members (N,) bool not integrated: status
+    NUMERICAL at t = 0, their initial state as their one sample, no metrics (NaN). ``result``
+    is the engine's run of all members (None when none was integrated)."""
+    n = x0.shape[0]
+    if result is None:
+        k = spec.n_records
+        states = np.full((n, k, STATE_SIZE), np.nan)
+        metrics = {key: np.full(n, np.nan) for key in STEP_FIELDS}
+        result = EngineResult(
+            spec.record_times,
+            states,
+            np.full((n, k), np.nan),
+            np.zeros((n, k), dtype=bool),
+            np.zeros(n, dtype=np.int8),
+            np.zeros(n),
+            metrics,
+        )
+    t, states, torques, saturated, status, end_time, metrics = result
+    states, torques = states.copy(), torques.copy()
+    states[unstable] = np.nan
+    states[unstable, 0] = x0[unstable]
+    torques[unstable] = np.nan
+    saturated = np.where(unstable[:, None], False, saturated)
+    status = np.where(unstable, np.int8(SimStatus.NUMERICAL), status).astype(np.int8)
+    end_time = np.where(unstable, 0.0, end_time)
+    if metrics is not None:
+        metrics = {key: np.where(unstable, np.nan, v) for key, v in metrics.items()}
+    return EngineResult(t, states, torques, saturated, status, end_time, metrics)
+
+
+#: Most RK4 steps per step of the caller's grid that :func:`simulate_substepped` tries.
+MAX_SUBSTEPS = 1024
+
+
+def simulate_substepped(**kwargs) -> Trajectory:
+    """:func:`simulate` with the keywords given, and, while a member ends NUMERICAL (RK4
+    cannot integrate its loop at the step), again with each step cut in 2, 4, 8, ... up to
+    :data:`MAX_SUBSTEPS` RK4 steps; the record keeps the caller's grid (``record_every``
+    times the substeps). For searches over gains, whose stiff members would otherwise count
+    as falls. ``traj.meta["substeps"]`` is the number used (1: none); a member still
+    NUMERICAL at the cap stays so."""
+    dt = kwargs.get("dt", 1e-3)
+    every = kwargs.get("record_every", 1)
+    n = 1
+    while True:
+        traj = simulate(**{**kwargs, "dt": dt / n, "record_every": every * n})
+        numerical = np.any(np.asarray(traj.status) == SimStatus.NUMERICAL)
+        if not numerical or n >= MAX_SUBSTEPS or kwargs.get("method", "rk4") != "rk4":
+            traj.meta["substeps"] = n
+            return traj
+        n *= 2
 
 
 def memory_estimate(n_members: int, spec: LoopSpec) -> int:
@@ -237,7 +304,7 @@ def _c_loop(spec: LoopSpec) -> tuple:
     return spec.controller, spec.plant, spec.sensor, spec.motor, spec.estimator
 
 
-def _trajectory(result, spec: LoopSpec, method: str, engine: str) -> Trajectory:
+def _trajectory(result, spec: LoopSpec, method: str, engine: str, check=None) -> Trajectory:
     t, states, torques, saturated, status, end_time, step_metrics = result
     with np.errstate(invalid="ignore", over="ignore"):
         lyap = np.asarray(spec.controller.lyapunov(states, spec.speed_ref), dtype=float)
@@ -246,6 +313,9 @@ def _trajectory(result, spec: LoopSpec, method: str, engine: str) -> Trajectory:
         f"{STATUS_MESSAGES[SimStatus(s)]} (t = {e:.4g} s)"
         for s, e in zip(status, end_time, strict=True)
     ]
+    if check is not None:  # say why a member was not integrated
+        for i in np.flatnonzero(check.unstable):
+            messages[i] = check.message(i)
     meta = dict(
         controller=getattr(spec.controller, "name", type(spec.controller).__name__),
         method=method,

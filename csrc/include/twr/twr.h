@@ -65,7 +65,9 @@ typedef enum twr_sim_status {
     TWR_SIM_COMPLETED = 0, /**< reached the horizon */
     TWR_SIM_FELL = 1,      /**< |theta| reached the fall angle */
     TWR_SIM_SINGULAR = 2,  /**< the control law reported its singularity */
-    TWR_SIM_NONFINITE = 3  /**< state or torque became NaN or infinite */
+    TWR_SIM_NONFINITE = 3, /**< state or torque became NaN or infinite */
+    TWR_SIM_NUMERICAL = 4  /**< the integration was unstable at this step (set by the caller's
+                                check of the linearised loop against RK4's region; not a fall) */
 } twr_sim_status;
 
 /** Error codes of the init and rollout functions (0 is success, errors are negative). */

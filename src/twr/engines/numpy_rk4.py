@@ -18,6 +18,7 @@ from ..estimators import start_feedback
 from ..loop import EngineResult, LoopSpec, SimStatus, sim_status, terminal_status
 from ..model import STATE_SIZE, dynamics
 from ..motor import MotorDrive
+from ..numerics import StiffnessMonitor
 from ..sensing import DelayLine
 from ..stepmetrics import StepAccumulator
 
@@ -40,6 +41,9 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     alive = np.ones(n, dtype=bool)
     x = x0.copy()
     acc = StepAccumulator(n, speed_ref)
+    # a run that leaves RK4's stability region on its way (not at the upright, which the
+    # caller checks) ends numerically, not as a fall
+    stiffness = StiffnessMonitor(n, dt)
 
     # With motors the held command is the driver's voltage, and the torque follows from it
     # and the state (back-EMF, current limit) at every stage.
@@ -144,9 +148,11 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
                 k4 = f(x + dt * k3, torque)
             if drive is not None:
                 drive.advance(held[0], x, dt)
+            stiffness.step(x, k1, k2, k3)
             x_new = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             x = np.where(alive[:, None], x_new, x)
             after = terminal_status(x, fall_angle)
+            after[(after != 0) & stiffness.numerical()] = SimStatus.NUMERICAL
             ended = alive & (after != 0)
             if np.any(ended):
                 status[ended] = after[ended]

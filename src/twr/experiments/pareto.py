@@ -10,7 +10,7 @@ import numpy as np
 from ..pareto import FRONT_COSTS, front, lqr_grid, place_on_front, run_metrics
 from ..plotting import subplots
 from ..settling_search import SearchSettings, search_fastest_settling
-from ..simulate import simulate
+from ..simulate import SimStatus, simulate_substepped
 from . import ExperimentResult, register
 from .common import lfb_controller, rest_state, robot
 
@@ -53,8 +53,11 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     x0 = rest_state(rn["pitch0_deg"])
     sim = dict(params=params, initial_state=x0, t_final=rn["t_final_s"], dt=rn["dt_s"])
     lqrs = lqr_grid(params, gr["q_speed"], gr["q_rate"], gr["r"])
-    rows = [run_metrics(simulate(controller=c, engine="c", **sim)) for c in lqrs]
+    # a weight whose loop RK4 cannot integrate at dt runs at a finer step (it would "fall")
+    trajs = [simulate_substepped(controller=c, engine="c", **sim) for c in lqrs]
+    rows = [run_metrics(tr) for tr in trajs]
     arrays = {f"lqr_{k}": np.array([r[k] for r in rows]) for k in rows[0]}
+    arrays["lqr_substeps"] = np.array([tr.meta["substeps"] for tr in trajs])
     arrays["lqr_weights"] = np.array(
         [[c.weights[k] for k in ("q_speed", "q_rate", "r")] for c in lqrs]
     )
@@ -71,7 +74,8 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     ctrls.append((f"LFB fastest found, θ̃ = {tt:g}°", LFBController(params, gains)))
     points = []
     for label, c in ctrls:
-        p = {"label": label, **run_metrics(simulate(controller=c, engine="c", **sim))}
+        tr = simulate_substepped(controller=c, engine="c", **sim)
+        p = {"label": label, **run_metrics(tr), "substeps": tr.meta["substeps"]}
         p["gains"] = {k: getattr(c.gains, k) for k in ("k1", "kd", "kv", "kw")}
         p["placement"] = {
             k: place_on_front(
@@ -85,6 +89,9 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
         "pitch0_deg": rn["pitch0_deg"],
         "n_lqr": len(lqrs),
         "n_lqr_settled": int(np.isfinite(s).sum()),
+        # weights integrated at a finer step than dt_s, and any still unstable at the finest
+        "n_lqr_substepped": int((arrays["lqr_substeps"] > 1).sum()),
+        "n_lqr_numerical": int(sum(tr.status == SimStatus.NUMERICAL for tr in trajs)),
         "grid": {k: list(v) for k, v in gr.items()},
         "lfb_points": points,
         "depends_on": "the weight grid (q_pitch = 1e4), the start (rest at "
