@@ -29,7 +29,7 @@ from .design import LQR_BASE_WEIGHTS, lfb_physical_polynomial, lqr_family
 from .metrics import SETTLING_BAND, settling_time_pitch, settling_time_speed
 from .model import THETA, dynamics
 from .params import RobotParams
-from .simulate import SimStatus, Trajectory
+from .simulate import SimStatus, Trajectory, simulate_substepped
 
 __all__ = [
     "MatchResult",
@@ -167,7 +167,7 @@ def match_settling_time(
     tried_v, tried_f, trajs = [], [], []
     target = math.nan
     traj_lfb = None
-    evaluations = 0
+    evaluations = substepped = 0
     lo, hi = math.log(bounds[0]), math.log(bounds[1])
     for rnd in range(rounds):
         K = _family_gains(params, parameter, grid, base)
@@ -175,6 +175,13 @@ def match_settling_time(
         if rnd == 0:
             groups.insert(0, Group(lfb, x0))
         runs = [tr[0] for tr in simulate_groups(params, groups, **sim)]
+        # a candidate RK4 cannot integrate at dt runs at a finer step, not as "not settled"
+        for i, tr in enumerate(runs):
+            if tr.status == SimStatus.NUMERICAL:
+                runs[i] = simulate_substepped(
+                    params=params, controller=groups[i].controller, initial_state=x0, **sim
+                )
+                substepped += 1
         evaluations += len(grid)
         offset = 0
         if rnd == 0:
@@ -222,6 +229,7 @@ def match_settling_time(
             "bracket_high": math.exp(hi),
             "candidates": np.array(tried_v),
             "differences": np.array(tried_f),
+            "substepped": substepped,
         },
     )
 
