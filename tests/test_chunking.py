@@ -14,7 +14,7 @@ import twr.chunking as chunking
 from tolerances import CHUNKED_STEP_METRICS
 from twr import cengine
 from twr.design import design_lfb
-from twr.stepmetrics import FIELDS
+from twr.stepmetrics import C_FIELDS as FIELDS
 
 P = twr.preset("paper")
 LFB = twr.LFBController(P, design_lfb(P, math.radians(70)))

@@ -122,3 +122,18 @@ def test_library_errors_name_the_options_as_typed(capsys):
     assert code == 2 and out == ""
     assert err.startswith("twr simulate: error: --control-period must be")
     assert "--dt = 0.001 s" in err and "control_period" not in err
+
+
+@pytest.mark.parametrize("plant", ["paper", "reaction"])
+def test_simulate_prints_the_contact_and_lyapunov_metrics_on_both_plants(capsys, plant):
+    base = ["simulate", "--controller", "lfb", "--plant", plant, "--pitch0", "30",
+            "--t-final", "1"]  # fmt: skip
+    code, out, _ = run_cli(capsys, *base, "--json")
+    report = json.loads(out)
+    assert code == 0
+    assert report["peak_friction_demand"] > 0.2 and report["min_normal_force_N"] > 0.0
+    assert report["lifted_off"] is False and report["liftoff_time_s"] is None
+    # the certified law's V never rises above its start
+    assert report["lyapunov_max_ratio"] == pytest.approx(1.0)
+    code, out, _ = run_cli(capsys, *base)
+    assert "peak friction |F_t|/F_n" in out and "wheels lifted off            no" in out

@@ -130,9 +130,10 @@ def test_m_the_papers_certificate_breaks_on_the_reaction_plant(results):
     m = results[1]["M"].metrics
     for start in ("85", "86", "28"):
         own, other = m[start]["lfb_paper@paper"], m[start]["lfb_paper@reaction"]
-        assert own["certified_at_start"] and own["max_V1_rise_rel"] <= 1e-9
-        assert other["max_V1_rise_rel"] > 1e-3
-        assert m[start]["lfb_reaction@reaction"]["max_V1_rise_rel"] <= 1e-9
+        assert own["certified_at_start"] and own["max_V1_step_rise_rel"] <= 1e-9
+        assert own["max_V1_over_start"] == 1.0
+        assert other["max_V1_step_rise_rel"] > 1e-3 and other["max_V1_over_start"] > 1.0
+        assert m[start]["lfb_reaction@reaction"]["max_V1_step_rise_rel"] <= 1e-9
 
 
 def test_m_no_run_needs_less_friction_than_the_bound(results):

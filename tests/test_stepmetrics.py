@@ -101,6 +101,12 @@ def test_c_engine_accumulates_as_numpy_does():
     lfb = LFBController(P, design_lfb(P, math.radians(60)))
     for kw in ({}, dict(control_period=0.01), dict(pitch=85.0, torque_limit=200.0)):
         n, c = (_run("rk4", e, 7, controller=lfb, **kw).step_metrics for e in ("numpy", "c"))
+        # a rise of V is a difference of two values of V: it carries their rounding
+        rise_n, rise_c = n.pop("lyapunov_max_rise"), c.pop("lyapunov_max_rise")
+        v_max = n["lyapunov_max_ratio"] * lfb.lyapunov(
+            [0, 0, math.radians(kw.get("pitch", 10)), 0], 0.3
+        )
+        assert abs(rise_n - rise_c) < C_VS_PYTHON * v_max
         _same(n, c, C_VS_PYTHON)
 
 
@@ -119,3 +125,29 @@ def test_the_series_equals_the_accumulator_and_the_band_follows_the_peak():
     assert set(got) == set(FIELDS)
     _same(series, got, STEP_METRICS_VS_SAMPLES)
     assert got["settling_time_speed_s"] == settling_time(t, states[:, 1], 0.5) > 5.0
+
+
+def test_lyapunov_and_contact_extrema_are_those_of_every_step():
+    """Issue 21: the paper's law on the reaction plant from 85 degrees. Its V1 rises to 107
+    times its start value; the largest rise between 50 ms samples said 23. The accumulated
+    extrema of a run recorded every 50 ms are those of the run recorded at every step."""
+    from twr.contact import contact_summary
+
+    lfb = LFBController(P, design_lfb(P, math.radians(87)))
+    args = dict(params=P, controller=lfb, initial_state=[0, 0, math.radians(85), 0],
+                t_final=4.0, dt=2e-3, plant="reaction")  # fmt: skip
+    coarse = simulate(record_every=25, **args)
+    fine = simulate(record_every=1, **args)
+    sm = coarse.step_metrics
+    v = fine.lyapunov
+    assert sm["lyapunov_max_ratio"] == pytest.approx(np.max(v) / v[0], rel=C_VS_PYTHON)
+    assert sm["lyapunov_max_rise"] == pytest.approx(np.max(np.diff(v)), rel=1e-9)
+    assert 100.0 < sm["lyapunov_max_ratio"] < 115.0
+    # the old figure, the largest rise between 50 ms samples over V1(0), is another number
+    assert np.max(np.diff(coarse.lyapunov)) / v[0] < 0.5 * sm["lyapunov_max_ratio"]
+    contact = contact_summary(P, fine.t[:-1], fine.state[:-1], fine.torque[:-1], "reaction")
+    assert sm["peak_friction_demand"] == pytest.approx(
+        contact["peak_friction_demand"], rel=C_VS_PYTHON
+    )
+    assert sm["min_normal_force_N"] == pytest.approx(contact["min_normal_force_N"], rel=C_VS_PYTHON)
+    assert math.isnan(sm["liftoff_time_s"]) and not contact["lifted_off"]

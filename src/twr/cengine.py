@@ -20,7 +20,7 @@ from .controllers.lfb_reaction import LFBReactionController
 from .controllers.lqr import LQRController
 from .params import RobotParams
 from .plants import PLANT_CODES
-from .stepmetrics import FIELDS
+from .stepmetrics import C_FIELDS as FIELDS
 
 try:  # the extension is built by ``pip install``; a source tree without it still imports
     from ._libtwr import ffi, lib

@@ -147,7 +147,22 @@ SUMMARY_LABELS = {
     "speed_rms_error_m_s": "speed RMS error (m/s)",
     "final_pitch_error_deg": "final pitch (deg)",
     "final_speed_error_m_s": "final speed error (m/s)",
+    "lyapunov_max_ratio": "max V / V(0)",
+    "lyapunov_max_rise": "largest rise of V in a step",
+    "peak_friction_demand": "peak friction |F_t|/F_n",
+    "min_normal_force_N": "min normal force (N)",
+    "lifted_off": "wheels lifted off",
+    "liftoff_time_s": "lift-off time (s)",
 }
+
+#: Metrics of :func:`summary` that only the engine's step accumulation gives (NaN without it).
+STEP_ONLY = (
+    "lyapunov_max_ratio",
+    "lyapunov_max_rise",
+    "peak_friction_demand",
+    "min_normal_force_N",
+    "liftoff_time_s",
+)
 
 
 def summary(traj: Trajectory) -> dict[str, float | str]:
@@ -173,7 +188,9 @@ def summary(traj: Trajectory) -> dict[str, float | str]:
         "end_time_s": float(traj.end_time),
     }
     sm = traj.step_metrics
+    out.update({k: math.nan for k in STEP_ONLY})
     if sm is not None and not traj.batched:
+        out.update({k: float(sm[k]) for k in STEP_ONLY if k in sm})
         start = abs(float(traj.theta[0]))
         span = float(sm["span_s"])
         out.update(
@@ -187,4 +204,9 @@ def summary(traj: Trajectory) -> dict[str, float | str]:
             if span > 0
             else math.nan,
         )
+    # NaN: no contact record (a run without step metrics), not "stayed down"
+    lift = out["liftoff_time_s"]
+    out["lifted_off"] = math.isfinite(lift) or (
+        None if math.isnan(out["min_normal_force_N"]) else False
+    )
     return out

@@ -157,8 +157,17 @@ def confusion_matrix(certified, outcome) -> dict[str, int]:
 
 
 def max_lyapunov_increase(traj: Trajectory, mask=None) -> float:
-    """Largest rise of the recorded Lyapunov function between consecutive samples, over the
-    members selected by ``mask`` (all by default); V1 must never rise along the LFB loop."""
+    """Largest rise of the Lyapunov function from one integration step to the next, over the
+    members selected by ``mask`` (all by default); V1 must never rise along the LFB loop.
+    From the engine's step metrics (``lyapunov_max_rise``); a trajectory without them (read
+    from a file) falls back to its recorded samples, which can miss a rise between them."""
+    sm = traj.step_metrics
+    if sm is not None and "lyapunov_max_rise" in sm:
+        rise = np.atleast_1d(np.asarray(sm["lyapunov_max_rise"], dtype=float))
+        if mask is not None:
+            rise = rise[np.asarray(mask, dtype=bool).ravel()]
+        rise = rise[np.isfinite(rise)]
+        return float(rise.max()) if rise.size else 0.0
     lyap = traj.lyapunov if traj.batched else traj.lyapunov[None]
     if mask is not None:
         lyap = lyap[np.asarray(mask, dtype=bool)]

@@ -17,7 +17,13 @@ Definitions (per member, over the step grid t_k = k dt up to its end):
 - 2 % settling times of the pitch (to 0) and the speed (to the reference), with the rule of
   :func:`twr.metrics.settling_time`: the band is 2 % of the initial error, or of the largest
   error when the signal starts on its target; the time of the first step after the last one
-  outside the band, NaN when the last state is outside.
+  outside the band, NaN when the last state is outside;
+- with a ``lyapunov`` function (the controller's V, dimensionless): its largest value over its
+  start value and its largest rise from one step to the next (negative when it never rises);
+- with a ``contact`` function (the wheel-ground forces F_t, F_n in N of a state under the
+  applied torque, :func:`twr.contact.contact_forces`): the peak friction demand |F_t|/F_n
+  (inf once F_n <= 0), the smallest normal force (N) and the time of the first lift-off
+  (F_n <= 0, s; NaN when the wheels stay down).
 
 :func:`series_metrics` computes the same quantities from a sampled series (the reference
 engine evaluates its dense output on the step grid), and :data:`FIELDS` lists the keys.
@@ -31,13 +37,21 @@ import numpy as np
 
 from .model import THETA, XDOT
 
-__all__ = ["FIELDS", "BAND", "StepAccumulator", "series_metrics"]
+__all__ = [
+    "FIELDS",
+    "C_FIELDS",
+    "EXTRA_FIELDS",
+    "BAND",
+    "StepAccumulator",
+    "series_metrics",
+    "record_extras",
+]
 
 #: Half-width of the settling band as a fraction of the transient (= metrics.SETTLING_BAND).
 BAND = 0.02
 
-#: Keys of the accumulated metrics, each an array over the members.
-FIELDS = (
+#: Metrics libtwr accumulates too (its ``twr_step_metrics``, in this order).
+C_FIELDS = (
     "ise_pitch_rad2s",
     "ise_speed_error_m2s",
     "torque_energy_N2m2s",
@@ -50,6 +64,16 @@ FIELDS = (
     "settling_time_speed_s",
     "span_s",
 )
+#: The metrics of the Lyapunov and contact functions (:func:`record_extras`).
+EXTRA_FIELDS = (
+    "lyapunov_max_ratio",
+    "lyapunov_max_rise",
+    "peak_friction_demand",
+    "min_normal_force_N",
+    "liftoff_time_s",
+)
+#: Keys of the accumulated metrics, each an array over the members.
+FIELDS = C_FIELDS + EXTRA_FIELDS
 
 
 class _Integral:
@@ -90,8 +114,24 @@ class _Settling:
 class StepAccumulator:
     """The metrics of N members, updated one step at a time (vectorised over members)."""
 
-    def __init__(self, n: int, speed_ref: float, band: float = BAND):
+    def __init__(
+        self,
+        n: int,
+        speed_ref: float,
+        band: float = BAND,
+        *,
+        lyapunov=None,
+        contact=None,
+    ):
         self.n, self.speed_ref = n, float(speed_ref)
+        self.lyapunov, self.contact = lyapunov, contact
+        self.v_start = np.full(n, np.nan)
+        self.v_prev = np.full(n, np.nan)
+        self.v_max = np.full(n, np.nan)
+        self.v_rise = np.full(n, -np.inf)
+        self.demand = np.full(n, np.nan)
+        self.normal_min = np.full(n, np.nan)
+        self.liftoff = np.full(n, np.nan)
         self.ise_pitch, self.ise_speed, self.energy = _Integral(n), _Integral(n), _Integral(n)
         self.peaks = {k: np.zeros(n) for k in ("pitch", "speed", "speed_error", "torque")}
         self.past = np.zeros(n)
@@ -129,11 +169,34 @@ class StepAccumulator:
         self.speed_settling.add(t, mask, err)
         self.span = np.where(mask, t, self.span)
         self.any_state |= mask
+        if self.lyapunov is not None:
+            self._add_lyapunov(mask, x)
         if torque is not None:
             torque = np.asarray(torque, dtype=float)
             tmask = mask & np.isfinite(torque)
             self.energy.add(t, tmask, torque**2)
             self._peak("torque", tmask, np.abs(torque))
+            if self.contact is not None:
+                self._add_contact(t, tmask, x, torque)
+
+    def _add_lyapunov(self, mask, x) -> None:
+        v = np.asarray(self.lyapunov(x), dtype=float).reshape(self.n)
+        mask = mask & np.isfinite(v)
+        first = mask & np.isnan(self.v_start)
+        self.v_start = np.where(first, v, self.v_start)
+        rise = np.where(np.isnan(self.v_prev), -np.inf, v - self.v_prev)
+        self.v_rise = np.where(mask & ~first, np.maximum(self.v_rise, rise), self.v_rise)
+        self.v_max = np.where(mask, np.fmax(self.v_max, v), self.v_max)
+        self.v_prev = np.where(mask, v, self.v_prev)
+
+    def _add_contact(self, t, mask, x, torque) -> None:
+        f_t, f_n = (np.asarray(f, dtype=float).reshape(self.n) for f in self.contact(x, torque))
+        down = f_n > 0.0
+        demand = np.where(down, np.abs(f_t) / np.where(down, f_n, 1.0), np.inf)
+        self.demand = np.where(mask, np.fmax(self.demand, demand), self.demand)
+        self.normal_min = np.where(mask, np.fmin(self.normal_min, f_n), self.normal_min)
+        lifted = mask & ~down & np.isnan(self.liftoff)
+        self.liftoff = np.where(lifted, np.broadcast_to(t, (self.n,)), self.liftoff)
 
     def result(self) -> dict[str, np.ndarray]:
         """The metrics (:data:`FIELDS`) of every member; NaN for a member never counted."""
@@ -151,13 +214,23 @@ class StepAccumulator:
             "settling_time_speed_s": self.speed_settling.settled,
             "span_s": self.span,
         }
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(self.v_start > 0.0, self.v_max / self.v_start, np.nan)
+        out["lyapunov_max_ratio"] = ratio
+        out["lyapunov_max_rise"] = np.where(np.isfinite(self.v_rise), self.v_rise, np.nan)
+        out["peak_friction_demand"] = self.demand
+        out["min_normal_force_N"] = self.normal_min
+        out["liftoff_time_s"] = self.liftoff
         return {k: np.where(none, np.nan, v).astype(float) for k, v in out.items()}
 
 
-def series_metrics(t, states, torques, speed_ref: float, band: float = BAND) -> dict:
+def series_metrics(
+    t, states, torques, speed_ref: float, band: float = BAND, *, lyapunov=None, contact=None
+) -> dict:
     """The :data:`FIELDS` of one member from its series: times ``t`` (K,), states (K, 4) and
     the torques (K,) applied from each time on (NaN where none was, as at the final state).
-    The same numbers as feeding the points one by one to :class:`StepAccumulator`."""
+    The same numbers as feeding the points one by one to :class:`StepAccumulator` with the
+    same ``lyapunov`` and ``contact`` functions."""
     t = np.asarray(t, dtype=float)
     states = np.asarray(states, dtype=float).reshape(-1, 4)
     torques = np.asarray(torques, dtype=float)
@@ -193,4 +266,52 @@ def series_metrics(t, states, torques, speed_ref: float, band: float = BAND) -> 
         "settling_time_pitch_s": settling(np.abs(theta)),
         "settling_time_speed_s": settling(err),
         "span_s": float(t[-1]),
+        **{
+            k: float(v[0])
+            for k, v in record_extras(
+                t, states[None], torques[None], lyapunov=lyapunov, contact=contact
+            ).items()
+        },
     }
+
+
+def record_extras(t, states, torques, *, lyapunov=None, contact=None) -> dict:
+    """:data:`EXTRA_FIELDS` of N members from a record at every integration step: times
+    ``t`` (K,), states (N, K, 4) and the torques (N, K) applied from each step on (NaN where
+    none was); the same numbers as :class:`StepAccumulator` fed those steps."""
+    t = np.asarray(t, dtype=float)
+    states = np.asarray(states, dtype=float)
+    torques = np.asarray(torques, dtype=float)
+    n = states.shape[0]
+    out = {k: np.full(n, np.nan) for k in EXTRA_FIELDS}
+    ok = np.all(np.isfinite(states), axis=-1)
+    with np.errstate(all="ignore"):
+        if lyapunov is not None:
+            v = np.asarray(lyapunov(states), dtype=float).reshape(ok.shape)
+            good = ok & np.isfinite(v)
+            first = np.argmax(good, axis=1)
+            v0 = v[np.arange(n), first]
+            vmax = np.max(np.where(good, v, -np.inf), axis=1)
+            live = good.any(axis=1) & (v0 > 0.0)
+            out["lyapunov_max_ratio"] = np.where(live, vmax / np.where(live, v0, 1.0), np.nan)
+            # rises between consecutive counted steps (a member's steps are contiguous)
+            rise = np.where(good[:, 1:] & good[:, :-1], np.diff(v, axis=1), -np.inf)
+            best = np.max(rise, axis=1) if rise.shape[1] else np.full(n, -np.inf)
+            out["lyapunov_max_rise"] = np.where(np.isfinite(best), best, np.nan)
+        if contact is not None:
+            has = ok & np.isfinite(torques)
+            f_t, f_n = (np.asarray(f, dtype=float) for f in contact(states, torques))
+            down = f_n > 0.0
+            demand = np.where(down, np.abs(f_t) / np.where(down, f_n, 1.0), np.inf)
+            seen = has.any(axis=1)
+            out["peak_friction_demand"] = np.where(
+                seen, np.max(np.where(has, demand, -np.inf), axis=1), np.nan
+            )
+            out["min_normal_force_N"] = np.where(
+                seen, np.min(np.where(has, f_n, np.inf), axis=1), np.nan
+            )
+            lifted = has & ~down
+            out["liftoff_time_s"] = np.where(
+                lifted.any(axis=1), t[np.argmax(lifted, axis=1)], np.nan
+            )
+    return out

@@ -111,7 +111,12 @@ def run(args) -> int:
         print(f"  {key:<28} {display(value)}")
     for key, label in SUMMARY_LABELS.items():
         value = metrics[key]
-        text = "not settled" if isinstance(value, float) and math.isnan(value) else f"{value:.4g}"
+        if isinstance(value, bool) or value is None:
+            text = {True: "yes", False: "no", None: "unknown"}[value]
+        elif isinstance(value, float) and math.isnan(value):
+            text = "not settled" if key.startswith("settling") else "none"
+        else:
+            text = f"{value:.4g}"
         print(f"  {label:<28} {text}")
     if out is not None:
         print(f"wrote {out}/trajectory.csv, trajectory.npz, metrics.json, figure.png")

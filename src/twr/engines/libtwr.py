@@ -11,17 +11,25 @@ through the complementary or Kalman filter, and the DC motors.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .. import cengine
 from ..loop import EngineResult, LoopSpec
 from ..plants import PLANT_CODES
+from ..stepmetrics import EXTRA_FIELDS, record_extras
 from .libtwr_sensed import ESTIMATORS, needs_sensed, run_sensed
+from .observers import step_observers
 
-__all__ = ["run", "unsupported", "usable", "PLANTS"]
+__all__ = ["run", "unsupported", "usable", "PLANTS", "EXTRAS_MAX_SAMPLES"]
 
 #: Plant models that libtwr implements.
 PLANTS = tuple(PLANT_CODES)
+#: libtwr accumulates the integrals, peaks and settling times itself; the Lyapunov and contact
+#: metrics (:data:`twr.stepmetrics.EXTRA_FIELDS`) come from a second run recorded at every
+#: step, in groups of members of at most this many member-steps (about 50 MB of record each).
+EXTRAS_MAX_SAMPLES = 10**6
 
 
 def unsupported(controller, plant="paper", sensor=None, motor=None, estimator=None) -> str:
@@ -58,6 +66,26 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     reason = unsupported(spec.controller, spec.plant, spec.sensor, spec.motor, spec.estimator)
     if reason:
         raise ValueError(reason)
+    result = _run(x0, spec)
+    extras = _every_step_extras(x0, spec)
+    return result._replace(metrics={**result.metrics, **extras})
+
+
+def _every_step_extras(x0: np.ndarray, spec: LoopSpec) -> dict:
+    """:data:`EXTRA_FIELDS` of every member from the same loop recorded at every step (the
+    run is deterministic: the same steps), a group of members at a time."""
+    fine = replace(spec, record_every=1)
+    per_group = max(1, EXTRAS_MAX_SAMPLES // (spec.n_steps + 1))
+    if needs_sensed(spec):  # member i draws its noise by its index: keep the batch whole
+        per_group = x0.shape[0]
+    parts = []
+    for lo in range(0, x0.shape[0], per_group):
+        r = _run(x0[lo : lo + per_group], fine)
+        parts.append(record_extras(r.t, r.states, r.torques, **step_observers(spec)))
+    return {k: np.concatenate([p[k] for p in parts]) for k in EXTRA_FIELDS}
+
+
+def _run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     if needs_sensed(spec):  # noise and delay, instruments and estimator, motors
         return EngineResult(*run_sensed(x0, spec))
     return EngineResult(

@@ -26,7 +26,7 @@ from ..cengine import (
     ffi,
 )
 from ..estimators import ComplementaryFilter, KalmanFilter, kalman_design
-from ..stepmetrics import FIELDS
+from ..stepmetrics import C_FIELDS as FIELDS
 
 __all__ = [
     "ESTIMATORS",

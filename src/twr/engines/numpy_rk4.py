@@ -21,6 +21,7 @@ from ..motor import MotorDrive
 from ..numerics import StiffnessMonitor
 from ..sensing import DelayLine
 from ..stepmetrics import StepAccumulator
+from .observers import step_observers
 
 __all__ = ["run"]
 
@@ -40,7 +41,7 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     end_step = np.full(n, n_steps)
     alive = np.ones(n, dtype=bool)
     x = x0.copy()
-    acc = StepAccumulator(n, speed_ref)
+    acc = StepAccumulator(n, speed_ref, **step_observers(spec))
     # a run that leaves RK4's stability region on its way (not at the upright, which the
     # caller checks) ends numerically, not as a fall
     stiffness = StiffnessMonitor(n, dt)

@@ -16,6 +16,7 @@ from ..loop import EngineResult, LoopSpec, SimStatus, sim_status, terminal_statu
 from ..model import STATE_SIZE, THETA, dynamics
 from ..sensing import DelayLine
 from ..stepmetrics import FIELDS, series_metrics
+from .observers import step_observers
 
 __all__ = ["run"]
 
@@ -154,7 +155,11 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
             t0 = t1
         status[i] = code
         if fine:
-            m = series_metrics(*(np.concatenate(c) for c in zip(*fine, strict=True)), speed_ref)
+            m = series_metrics(
+                *(np.concatenate(c) for c in zip(*fine, strict=True)),
+                speed_ref,
+                **step_observers(spec),
+            )
             for k in FIELDS:
                 step_metrics[k][i] = m[k]
         if ts:

@@ -9,12 +9,11 @@ import math
 
 import numpy as np
 
-from ..contact import contact_summary, mu_lower_bound
+from ..contact import mu_lower_bound
 from ..controllers import LFBController, LQRController
 from ..controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from ..design import LQR_BASE_WEIGHTS, design_lfb
 from ..plotting import subplots
-from ..region import max_lyapunov_increase
 from ..simulate import simulate
 from . import ExperimentResult, register
 from .common import rest_state, robot, traj_metrics
@@ -51,10 +50,9 @@ def _one(params, ctrl, plant, pitch0, run_) -> tuple[dict, object]:
         params=params, controller=ctrl, initial_state=x0, t_final=run_["t_final_s"],
         dt=run_["dt_s"], record_every=run_["record_every"], plant=plant,
     )  # fmt: skip
+    # the contact metrics (peak_friction_demand, min_normal_force_N, lifted_off,
+    # liftoff_time_s) and V's extrema come from every integration step (twr.stepmetrics)
     m = traj_metrics(traj)
-    ok = np.all(np.isfinite(traj.state), axis=-1)
-    contact = contact_summary(params, traj.t[ok], traj.state[ok], traj.torque[ok], plant)
-    m.update({k: v for k, v in contact.items() if k not in ("traction_N", "normal_N")})
     m["recovered"] = bool(
         traj.status == 0 and abs(m["final_pitch_error_deg"]) < RECOVERED_PITCH_DEG
     )
@@ -62,7 +60,8 @@ def _one(params, ctrl, plant, pitch0, run_) -> tuple[dict, object]:
         v_start = float(ctrl.lyapunov(x0))
         m["certified_at_start"] = bool(ctrl.in_region(x0))
         m["V1_start"] = v_start
-        m["max_V1_rise_rel"] = max_lyapunov_increase(traj) / v_start
+        m["max_V1_over_start"] = m["lyapunov_max_ratio"]
+        m["max_V1_step_rise_rel"] = m["lyapunov_max_rise"] / v_start
     return m, traj
 
 
@@ -126,8 +125,8 @@ def caption(m: dict) -> str:
         parts.append(
             f"from {pitch0:g}°: {len(good)} of {len(RUNS)} runs recover "
             f"({', '.join(good) or 'none'}); the paper's law on the reaction plant "
-            f"{'recovers' if cert['recovered'] else 'fails'} with its V1 rising by up to "
-            f"{cert['max_V1_rise_rel']:.2g} of its start value (a certificate forbids any "
+            f"{'recovers' if cert['recovered'] else 'fails'} with its V1 rising to "
+            f"{cert['max_V1_over_start']:.3g} times its start value (a certificate forbids any "
             f"rise); any recovery needs mu >= {row['mu_lower_bound']['reaction']:.2f} on the "
             f"reaction plant, {row['mu_lower_bound']['paper']:.2f} on the paper's"
         )
