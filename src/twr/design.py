@@ -84,7 +84,8 @@ def lfb_poles(params: RobotParams, gains: LFBGains) -> np.ndarray:
 
 
 def slowest_rate_bound(params: RobotParams, k1: float) -> float:
-    """Largest decay rate any LFB gains can give every linear mode, 1/s:
+    """Largest decay rate any LFB gains can give the slowest linear mode, 1/s (no gains make
+    all three modes decay faster than this):
     sqrt(g/l) / sqrt(3 (1+a)(k1-1))."""
     return 1.0 / math.sqrt(3.0 * (1.0 + params.a) * (k1 - 1.0)) / params.time_scale
 

@@ -242,7 +242,7 @@ def characteristic_polynomial(params: RobotParams, gains: LFBGains) -> np.ndarra
 
 
 def slowest_rate_bound(params: RobotParams, k1: float) -> float:
-    """Largest decay rate (1/s) that any gains give every linear mode: 1/sqrt(3 p0) in
+    """Largest decay rate (1/s) that any gains give the slowest linear mode: 1/sqrt(3 p0) in
     normalised time, times sqrt(g/l)."""
     p0 = (1.0 + params.a) * float(kinetic_coefficient(0.0, k1, params))
     return 1.0 / math.sqrt(3.0 * p0) / params.time_scale
