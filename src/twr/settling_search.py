@@ -1,8 +1,9 @@
 """A numerical search for the fastest-settling certified LFB gains (a search, not a proof).
 
 The slowest-rate bound of :mod:`twr.design` bounds the decay rate of the slowest *linear mode*
-for a given theta_tilde (the other modes decay faster); it does not bound the settling time of one signal from a large tilt (a slow
-mode may hardly show in the pitch, and the transient from 85 degrees is nonlinear). So the
+for a given theta_tilde (the other modes decay faster); it does not bound the settling time of
+one signal from a large tilt (a slow mode may hardly show in the pitch, and the transient from
+85 degrees is nonlinear). So the
 question "can certified gains settle within 10 s?" is answered here by searching: for a fixed
 k1 (theta_tilde), :func:`scipy.optimize.differential_evolution` over (log10 kd, log10 kw)
 minimises the 2 % settling time of the pitch, or of the whole loop (the later of pitch and
