@@ -98,11 +98,13 @@ def _e1_settles(m):
     measured = (
         f"search ({ss['runs_total']} runs of differential evolution over kd, kw for θ̃ in "
         f"{min(ss['theta_tilde_deg']):g}–{max(ss['theta_tilde_deg']):g}°; a search, not a "
-        f"proof): fastest loop settling {found(bl, 'loop_settling_s', 'pitch')}; fastest pitch "
+        f"proof; {bl.get('evidence', 'no evidence recorded') if bl else 'no loop settled'}): "
+        "fastest loop settling "
+        f"{found(bl, 'loop_settling_s', 'pitch')}; fastest pitch "
         f"settling {found(bp, 'pitch_settling_s', 'loop')}. E1's designed gains: loop "
-        f"{_settling(d['loop_settling_time_s'])}. For θ̃ = {d['theta_tilde_deg']:g}° every linear "
-        f"mode decays at most at {e['rate_bound_per_s']:.3f} /s (a bound on modes, not on the "
-        "settling of a signal)"
+        f"{_settling(d['loop_settling_time_s'])}. For θ̃ = {d['theta_tilde_deg']:g}° the slowest "
+        f"linear mode decays at most at {e['rate_bound_per_s']:.3f} /s (a bound on that mode, "
+        "not on the settling of a signal)"
     )
     if bl and bl["loop_settling_s"] <= CLAIM_SETTLING_S:
         return measured, HOLDS

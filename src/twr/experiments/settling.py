@@ -10,13 +10,15 @@ import numpy as np
 from ..claims import CLAIM_SETTLING_S
 from ..design import settling_lower_bound, slowest_rate_bound
 from ..plotting import subplots
-from ..settling_search import QUANTITIES, SearchSettings, search_fastest_settling
+from ..settling_search import QUANTITIES, SearchSettings, search_fastest_settling, settling_text
 from . import ExperimentResult, register
 from .common import robot
 
 
 def _best(rows: list[dict], key: str) -> dict | None:
-    ok = [r for r in rows if math.isfinite(r[key])]
+    """The fastest of the results whose settling time was measured (not cut by the horizon)."""
+    cut = key.replace("_s", "_cut")
+    ok = [r for r in rows if math.isfinite(r[key]) and not r.get(cut, False)]
     return min(ok, key=lambda r: r[key]) if ok else None
 
 
@@ -59,12 +61,20 @@ def _plot(result: ExperimentResult):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
     bp, bl = m["fastest"]["pitch"], m["fastest"]["loop"]
+    cut = [
+        f"{r['theta_tilde_deg']:g}° {q}: {settling_text(r, q)}"
+        for q in QUANTITIES
+        for r in m["best"][q]
+        if r[f"{q}_settling_cut"]
+    ]
     caption = (
         f"Differential evolution over kd, kw (kv = 1) per θ̃, {m['runs_total']} runs in all: a "
         "search, not a proof. Fastest pitch settling found "
-        + (f"{bp['pitch_settling_s']:.1f} s (θ̃ = {bp['theta_tilde_deg']:g}°)" if bp else "none")
+        + (f"{settling_text(bp, 'pitch')} (θ̃ = {bp['theta_tilde_deg']:g}°)" if bp else "none")
         + ", fastest whole-loop settling "
-        + (f"{bl['loop_settling_s']:.1f} s (θ̃ = {bl['theta_tilde_deg']:g}°)" if bl else "none")
+        + (f"{settling_text(bl, 'loop')} (θ̃ = {bl['theta_tilde_deg']:g}°)" if bl else "none")
+        + (f"; {bl['evidence']}" if bl else "")
+        + ("; cut by the horizon: " + ", ".join(cut) if cut else "")
         + "."
     )
     return [("ss_settling_search.png", fig, caption)]
