@@ -79,3 +79,22 @@ def test_the_reaction_plant_figures_of_the_readme(m_laws):
     assert r28 == f"{wrong[28.0].step_metrics['lyapunov_max_ratio']:.0f}"
     off = _quoted("README.md", r"still ([\d.]+) m/s off at 80 s from 85°")
     assert off == f"{abs(wrong[85.0].xdot[-1]):.2f}"
+
+
+def test_the_speed_band_figures_of_the_readme():
+    """E1's and C1's loop settling of the designed LFB (θ̃ = 86°) from rest at 85°, with the
+    relative band and with the absolute 0.02 m/s band."""
+    from twr.stepmetrics import SPEED_BAND_M_S
+
+    ctrl = LFBController(PAPER, design_lfb(PAPER, math.radians(86.0)))
+    x0 = [0.0, 0.0, math.radians(85.0), 0.0]
+    runs = {
+        ref: simulate(params=PAPER, controller=ctrl, initial_state=x0, speed_ref=ref, **M_RUN)
+        for ref in (0.5, 0.0)
+    }
+    e1 = _quoted("README.md", r"E1's designed gains take (\d+) s \(the speed's band")
+    e1_abs = _quoted("README.md", r"0.5 m/s reference; ([\d.]+) s with a 0.02 m/s band\)")
+    c1_abs = _quoted("README.md", r"the designed LFB takes ([\d.]+) s\) the Bryson")
+    assert e1 == f"{loop_settling_time(runs[0.5]):.0f}"
+    assert e1_abs == f"{loop_settling_time(runs[0.5], speed_band_m_s=SPEED_BAND_M_S):.1f}"
+    assert c1_abs == f"{loop_settling_time(runs[0.0], speed_band_m_s=SPEED_BAND_M_S):.1f}"

@@ -151,3 +151,21 @@ def test_lyapunov_and_contact_extrema_are_those_of_every_step():
     )
     assert sm["min_normal_force_N"] == pytest.approx(contact["min_normal_force_N"], rel=C_VS_PYTHON)
     assert math.isnan(sm["liftoff_time_s"]) and not contact["lifted_off"]
+
+
+def test_the_absolute_speed_band_is_the_time_to_stay_within_it():
+    """Beside the 2 % of the transient (0.88 m/s after C1's 44 m/s excursion from rest), the
+    speed's settling in a 0.02 m/s band, accumulated at every step on both engines."""
+    from twr.matching import loop_settling_time
+    from twr.metrics import settling_time_speed
+    from twr.stepmetrics import SPEED_BAND_M_S
+
+    lfb = LFBController(P, design_lfb(P, math.radians(60)))
+    args = dict(controller=lfb, pitch=40.0, speed_ref=0.0, t_final=30.0)
+    coarse, fine = (_run("rk4", "c", r, **args) for r in (50, 1))
+    stepped = float(coarse.step_metrics["settling_time_speed_abs_s"])
+    fine.step_metrics = None  # from the samples of the run recorded at every step
+    assert stepped == pytest.approx(settling_time_speed(fine, absolute_m_s=SPEED_BAND_M_S))
+    relative = settling_time_speed(coarse)
+    assert math.isfinite(stepped) and math.isfinite(relative) and stepped > relative
+    assert loop_settling_time(coarse, speed_band_m_s=SPEED_BAND_M_S) >= stepped

@@ -110,9 +110,15 @@ class MatchResult:
         return d
 
 
-def loop_settling_time(traj: Trajectory, quantity: str = "loop", band: float = SETTLING_BAND):
+def loop_settling_time(
+    traj: Trajectory,
+    quantity: str = "loop",
+    band: float = SETTLING_BAND,
+    speed_band_m_s: float | None = None,
+):
     """Settling time (s) of one member: see :data:`SETTLING_QUANTITIES`; NaN if it did not
-    complete or did not settle within the horizon."""
+    complete or did not settle within the horizon. The speed's band is ``band`` of its
+    transient (relative, the default) or, with ``speed_band_m_s``, that many m/s."""
     if quantity not in SETTLING_QUANTITIES:
         raise ValueError(f"quantity must be one of {SETTLING_QUANTITIES}; got {quantity!r}")
     if traj.status != SimStatus.COMPLETED:
@@ -120,7 +126,7 @@ def loop_settling_time(traj: Trajectory, quantity: str = "loop", band: float = S
     pitch = settling_time_pitch(traj, band)
     if quantity == "pitch":
         return pitch
-    speed = settling_time_speed(traj, band)
+    speed = settling_time_speed(traj, band, speed_band_m_s)
     return max(pitch, speed) if math.isfinite(pitch) and math.isfinite(speed) else math.nan
 
 

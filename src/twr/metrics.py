@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from .simulate import SimStatus, Trajectory
-from .stepmetrics import BAND
+from .stepmetrics import BAND, SPEED_BAND_M_S
 
 __all__ = [
     "SUMMARY_LABELS",
@@ -86,10 +86,23 @@ def settling_time_pitch(traj: Trajectory, band: float = SETTLING_BAND) -> float:
     return settling_time(traj.t, traj.theta, 0.0, band=band) if stepped is None else stepped
 
 
-def settling_time_speed(traj: Trajectory, band: float = SETTLING_BAND) -> float:
-    """2 % settling time of the wheel speed towards the speed reference, s."""
+def settling_time_speed(
+    traj: Trajectory, band: float = SETTLING_BAND, absolute_m_s: float | None = None
+) -> float:
+    """2 % settling time of the wheel speed towards the speed reference, s; with
+    ``absolute_m_s`` the time to stay within that many m/s of it instead (accumulated at
+    every step for :data:`twr.stepmetrics.SPEED_BAND_M_S`)."""
     if traj.status != SimStatus.COMPLETED:
         return math.nan
+    if absolute_m_s is not None:
+        sm = traj.step_metrics
+        if absolute_m_s == SPEED_BAND_M_S and sm is not None and not traj.batched:
+            return float(sm["settling_time_speed_abs_s"])
+        t, y = _valid(traj.t, traj.xdot)
+        out = np.nonzero(np.abs(y - traj.meta["speed_ref"]) > absolute_m_s)[0]
+        if y.size == 0 or (out.size and out[-1] == y.size - 1):
+            return math.nan
+        return float(t[out[-1] + 1]) if out.size else float(t[0])
     stepped = _stepped(traj, "settling_time_speed_s", band)
     if stepped is not None:
         return stepped

@@ -42,6 +42,7 @@ __all__ = [
     "C_FIELDS",
     "EXTRA_FIELDS",
     "BAND",
+    "SPEED_BAND_M_S",
     "StepAccumulator",
     "series_metrics",
     "record_extras",
@@ -49,6 +50,9 @@ __all__ = [
 
 #: Half-width of the settling band as a fraction of the transient (= metrics.SETTLING_BAND).
 BAND = 0.02
+#: Absolute half-width of the speed's other settling band, m/s: it does not grow with the
+#: excursion (2 % of a 40 m/s excursion is a 0.8 m/s band).
+SPEED_BAND_M_S = 0.02
 
 #: Metrics libtwr accumulates too (its ``twr_step_metrics``, in this order).
 C_FIELDS = (
@@ -71,6 +75,7 @@ EXTRA_FIELDS = (
     "peak_friction_demand",
     "min_normal_force_N",
     "liftoff_time_s",
+    "settling_time_speed_abs_s",
 )
 #: Keys of the accumulated metrics, each an array over the members.
 FIELDS = C_FIELDS + EXTRA_FIELDS
@@ -94,10 +99,11 @@ class _Integral:
 
 
 class _Settling:
-    """Online 2 % settling time of one signal per member (see the module docstring)."""
+    """Online 2 % settling time of one signal per member (see the module docstring), or with
+    an ``absolute`` band half-width (the unit of the signal) instead."""
 
-    def __init__(self, n: int, band: float):
-        self.band = band
+    def __init__(self, n: int, band: float, absolute: float | None = None):
+        self.band, self.absolute = band, absolute
         self.first = np.full(n, np.nan)  # error at the first point
         self.peak = np.zeros(n)  # largest error so far
         self.settled = np.full(n, np.nan)  # time of the first point after the last outside
@@ -106,7 +112,8 @@ class _Settling:
         self.first = np.where(mask & np.isnan(self.first), err, self.first)
         self.peak = np.where(mask, np.maximum(self.peak, err), self.peak)
         size = np.where(self.first > 0, self.first, self.peak)
-        outside = mask & (err > self.band * size)
+        limit = self.band * size if self.absolute is None else self.absolute
+        outside = mask & (err > limit)
         entered = mask & ~outside & np.isnan(self.settled)
         self.settled = np.where(outside, np.nan, np.where(entered, t, self.settled))
 
@@ -137,6 +144,7 @@ class StepAccumulator:
         self.past = np.zeros(n)
         self.start_sign = np.full(n, np.nan)
         self.pitch_settling, self.speed_settling = _Settling(n, band), _Settling(n, band)
+        self.speed_settling_abs = _Settling(n, band, SPEED_BAND_M_S)
         self.span = np.zeros(n)
         self.any_state = np.zeros(n, dtype=bool)
 
@@ -167,6 +175,7 @@ class StepAccumulator:
         self.past = np.where(mask, np.maximum(self.past, -self.start_sign * theta), self.past)
         self.pitch_settling.add(t, mask, np.abs(theta))
         self.speed_settling.add(t, mask, err)
+        self.speed_settling_abs.add(t, mask, err)
         self.span = np.where(mask, t, self.span)
         self.any_state |= mask
         if self.lyapunov is not None:
@@ -221,6 +230,7 @@ class StepAccumulator:
         out["peak_friction_demand"] = self.demand
         out["min_normal_force_N"] = self.normal_min
         out["liftoff_time_s"] = self.liftoff
+        out["settling_time_speed_abs_s"] = self.speed_settling_abs.settled
         return {k: np.where(none, np.nan, v).astype(float) for k, v in out.items()}
 
 
@@ -269,13 +279,13 @@ def series_metrics(
         **{
             k: float(v[0])
             for k, v in record_extras(
-                t, states[None], torques[None], lyapunov=lyapunov, contact=contact
+                t, states[None], torques[None], speed_ref, lyapunov=lyapunov, contact=contact
             ).items()
         },
     }
 
 
-def record_extras(t, states, torques, *, lyapunov=None, contact=None) -> dict:
+def record_extras(t, states, torques, speed_ref: float, *, lyapunov=None, contact=None) -> dict:
     """:data:`EXTRA_FIELDS` of N members from a record at every integration step: times
     ``t`` (K,), states (N, K, 4) and the torques (N, K) applied from each step on (NaN where
     none was); the same numbers as :class:`StepAccumulator` fed those steps."""
@@ -286,6 +296,14 @@ def record_extras(t, states, torques, *, lyapunov=None, contact=None) -> dict:
     out = {k: np.full(n, np.nan) for k in EXTRA_FIELDS}
     ok = np.all(np.isfinite(states), axis=-1)
     with np.errstate(all="ignore"):
+        # the speed's settling in the absolute band: after the last counted step outside it
+        outside = ok & (np.abs(states[..., XDOT] - speed_ref) > SPEED_BAND_M_S)
+        k = states.shape[1]
+        last_ok = k - 1 - np.argmax(ok[:, ::-1], axis=1)
+        last_out = np.where(outside.any(axis=1), k - 1 - np.argmax(outside[:, ::-1], axis=1), -1)
+        enter = np.where(last_out < 0, np.argmax(ok, axis=1), last_out + 1)
+        settled = ok.any(axis=1) & (last_out < last_ok)
+        out["settling_time_speed_abs_s"] = np.where(settled, t[np.minimum(enter, k - 1)], np.nan)
         if lyapunov is not None:
             v = np.asarray(lyapunov(states), dtype=float).reshape(ok.shape)
             good = ok & np.isfinite(v)

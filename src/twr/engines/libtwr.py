@@ -81,7 +81,9 @@ def _every_step_extras(x0: np.ndarray, spec: LoopSpec) -> dict:
     parts = []
     for lo in range(0, x0.shape[0], per_group):
         r = _run(x0[lo : lo + per_group], fine)
-        parts.append(record_extras(r.t, r.states, r.torques, **step_observers(spec)))
+        parts.append(
+            record_extras(r.t, r.states, r.torques, spec.speed_ref, **step_observers(spec))
+        )
     return {k: np.concatenate([p[k] for p in parts]) for k in EXTRA_FIELDS}
 
 

@@ -14,6 +14,7 @@ from ..metrics import summary
 from ..params import RobotParams, preset
 from ..plants import plant_of_table
 from ..simulate import Trajectory
+from ..stepmetrics import SPEED_BAND_M_S
 
 __all__ = [
     "robot",
@@ -134,6 +135,10 @@ def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
             "torque_oscillations": oscillations(torque, 0.02 * peak_t) if torque.size else 0,
             "pitch_oscillations": oscillations(np.degrees(traj.theta), 0.5),
             "loop_settling_time_s": loop_settling_time(traj),
+            # the same with the speed's band 0.02 m/s wide instead of 2 % of its transient
+            "loop_settling_time_abs_band_s": loop_settling_time(
+                traj, speed_band_m_s=SPEED_BAND_M_S
+            ),
             "final_pitch_rate_deg_s": float(
                 np.degrees(traj.thetadot[np.isfinite(traj.thetadot)][-1])
             )
