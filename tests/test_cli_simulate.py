@@ -40,7 +40,10 @@ def test_options_of_the_other_controller_are_an_error(capsys, args, message):
 def test_a_start_outside_the_certified_tilt_says_so(capsys):
     base = ["simulate", "--controller", "lfb", "--theta-tilde", "60", "--t-final", "0.2"]
     code, out, _ = run_cli(capsys, *base, "--pitch0", "65")
-    assert code == 0 and "outside the certified region (theta_tilde = 60 deg)" in out
+    assert (
+        code == 0
+        and "outside the certified region (theta_tilde = 60 deg, certified tilt 59.98 deg)" in out
+    )
     code, out, _ = run_cli(capsys, *base, "--pitch0", "65", "--json")
     assert json.loads(out)["start_certified"] is False
     code, out, _ = run_cli(capsys, *base, "--pitch0", "10", "--json")
@@ -119,3 +122,18 @@ def test_library_errors_name_the_options_as_typed(capsys):
     assert code == 2 and out == ""
     assert err.startswith("twr simulate: error: --control-period must be")
     assert "--dt = 0.001 s" in err and "control_period" not in err
+
+
+@pytest.mark.parametrize("plant", ["paper", "reaction"])
+def test_simulate_prints_the_contact_and_lyapunov_metrics_on_both_plants(capsys, plant):
+    base = ["simulate", "--controller", "lfb", "--plant", plant, "--pitch0", "30",
+            "--t-final", "1"]  # fmt: skip
+    code, out, _ = run_cli(capsys, *base, "--json")
+    report = json.loads(out)
+    assert code == 0
+    assert report["peak_friction_demand"] > 0.2 and report["min_normal_force_N"] > 0.0
+    assert report["lifted_off"] is False and report["liftoff_time_s"] is None
+    # the certified law's V never rises above its start
+    assert report["lyapunov_max_ratio"] == pytest.approx(1.0)
+    code, out, _ = run_cli(capsys, *base)
+    assert "peak friction |F_t|/F_n" in out and "wheels lifted off            no" in out

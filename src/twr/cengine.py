@@ -20,7 +20,7 @@ from .controllers.lfb_reaction import LFBReactionController
 from .controllers.lqr import LQRController
 from .params import RobotParams
 from .plants import get_plant
-from .stepmetrics import FIELDS
+from .stepmetrics import C_FIELDS as FIELDS
 
 try:  # the extension is built by ``pip install``; a source tree without it still imports
     from ._libtwr import ffi, lib
@@ -382,7 +382,9 @@ def control(controller, states, speed_ref: float = 0.0):
 
 
 def _lfb_each(controller, rows, reference, fn, cast):
-    lfb = ffi.addressof(c_controller(controller).lfb)
+    # keep the owner alive: ffi.addressof does not, and the struct was freed under the loop
+    owner = c_controller(controller)
+    lfb = ffi.addressof(owner.lfb)
     reference = c_scalar(reference, "reference")
     return np.array(
         [cast(fn(lfb, ffi.new("twr_real[4]", r.tolist()), reference)) for r in _rows(rows)]

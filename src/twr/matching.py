@@ -29,7 +29,7 @@ from .design import LQR_BASE_WEIGHTS, lfb_physical_polynomial, lqr_family
 from .metrics import SETTLING_BAND, settling_time_pitch, settling_time_speed
 from .model import THETA, dynamics
 from .params import RobotParams
-from .simulate import SimStatus, Trajectory
+from .simulate import SimStatus, Trajectory, simulate_substepped
 
 __all__ = [
     "MatchResult",
@@ -110,9 +110,15 @@ class MatchResult:
         return d
 
 
-def loop_settling_time(traj: Trajectory, quantity: str = "loop", band: float = SETTLING_BAND):
+def loop_settling_time(
+    traj: Trajectory,
+    quantity: str = "loop",
+    band: float = SETTLING_BAND,
+    speed_band_m_s: float | None = None,
+):
     """Settling time (s) of one member: see :data:`SETTLING_QUANTITIES`; NaN if it did not
-    complete or did not settle within the horizon."""
+    complete or did not settle within the horizon. The speed's band is ``band`` of its
+    transient (relative, the default) or, with ``speed_band_m_s``, that many m/s."""
     if quantity not in SETTLING_QUANTITIES:
         raise ValueError(f"quantity must be one of {SETTLING_QUANTITIES}; got {quantity!r}")
     if traj.status != SimStatus.COMPLETED:
@@ -120,7 +126,7 @@ def loop_settling_time(traj: Trajectory, quantity: str = "loop", band: float = S
     pitch = settling_time_pitch(traj, band)
     if quantity == "pitch":
         return pitch
-    speed = settling_time_speed(traj, band)
+    speed = settling_time_speed(traj, band, speed_band_m_s)
     return max(pitch, speed) if math.isfinite(pitch) and math.isfinite(speed) else math.nan
 
 
@@ -167,7 +173,7 @@ def match_settling_time(
     tried_v, tried_f, trajs = [], [], []
     target = math.nan
     traj_lfb = None
-    evaluations = 0
+    evaluations = substepped = 0
     lo, hi = math.log(bounds[0]), math.log(bounds[1])
     for rnd in range(rounds):
         K = _family_gains(params, parameter, grid, base)
@@ -175,6 +181,13 @@ def match_settling_time(
         if rnd == 0:
             groups.insert(0, Group(lfb, x0))
         runs = [tr[0] for tr in simulate_groups(params, groups, **sim)]
+        # a candidate RK4 cannot integrate at dt runs at a finer step, not as "not settled"
+        for i, tr in enumerate(runs):
+            if tr.status == SimStatus.NUMERICAL:
+                runs[i] = simulate_substepped(
+                    params=params, controller=groups[i].controller, initial_state=x0, **sim
+                )
+                substepped += 1
         evaluations += len(grid)
         offset = 0
         if rnd == 0:
@@ -222,6 +235,7 @@ def match_settling_time(
             "bracket_high": math.exp(hi),
             "candidates": np.array(tried_v),
             "differences": np.array(tried_f),
+            "substepped": substepped,
         },
     )
 

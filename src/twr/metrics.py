@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from .simulate import SimStatus, Trajectory
-from .stepmetrics import BAND
+from .stepmetrics import BAND, SPEED_BAND_M_S
 
 __all__ = [
     "SUMMARY_LABELS",
@@ -86,10 +86,23 @@ def settling_time_pitch(traj: Trajectory, band: float = SETTLING_BAND) -> float:
     return settling_time(traj.t, traj.theta, 0.0, band=band) if stepped is None else stepped
 
 
-def settling_time_speed(traj: Trajectory, band: float = SETTLING_BAND) -> float:
-    """2 % settling time of the wheel speed towards the speed reference, s."""
+def settling_time_speed(
+    traj: Trajectory, band: float = SETTLING_BAND, absolute_m_s: float | None = None
+) -> float:
+    """2 % settling time of the wheel speed towards the speed reference, s; with
+    ``absolute_m_s`` the time to stay within that many m/s of it instead (accumulated at
+    every step for :data:`twr.stepmetrics.SPEED_BAND_M_S`)."""
     if traj.status != SimStatus.COMPLETED:
         return math.nan
+    if absolute_m_s is not None:
+        sm = traj.step_metrics
+        if absolute_m_s == SPEED_BAND_M_S and sm is not None and not traj.batched:
+            return float(sm["settling_time_speed_abs_s"])
+        t, y = _valid(traj.t, traj.xdot)
+        out = np.nonzero(np.abs(y - traj.meta["speed_ref"]) > absolute_m_s)[0]
+        if y.size == 0 or (out.size and out[-1] == y.size - 1):
+            return math.nan
+        return float(t[out[-1] + 1]) if out.size else float(t[0])
     stepped = _stepped(traj, "settling_time_speed_s", band)
     if stepped is not None:
         return stepped
@@ -147,7 +160,22 @@ SUMMARY_LABELS = {
     "speed_rms_error_m_s": "speed RMS error (m/s)",
     "final_pitch_error_deg": "final pitch (deg)",
     "final_speed_error_m_s": "final speed error (m/s)",
+    "lyapunov_max_ratio": "max V / V(0)",
+    "lyapunov_max_rise": "largest rise of V in a step",
+    "peak_friction_demand": "peak friction |F_t|/F_n",
+    "min_normal_force_N": "min normal force (N)",
+    "lifted_off": "wheels lifted off",
+    "liftoff_time_s": "lift-off time (s)",
 }
+
+#: Metrics of :func:`summary` that only the engine's step accumulation gives (NaN without it).
+STEP_ONLY = (
+    "lyapunov_max_ratio",
+    "lyapunov_max_rise",
+    "peak_friction_demand",
+    "min_normal_force_N",
+    "liftoff_time_s",
+)
 
 
 def summary(traj: Trajectory) -> dict[str, float | str]:
@@ -173,7 +201,9 @@ def summary(traj: Trajectory) -> dict[str, float | str]:
         "end_time_s": float(traj.end_time),
     }
     sm = traj.step_metrics
+    out.update({k: math.nan for k in STEP_ONLY})
     if sm is not None and not traj.batched:
+        out.update({k: float(sm[k]) for k in STEP_ONLY if k in sm})
         start = abs(float(traj.theta[0]))
         span = float(sm["span_s"])
         out.update(
@@ -187,4 +217,9 @@ def summary(traj: Trajectory) -> dict[str, float | str]:
             if span > 0
             else math.nan,
         )
+    # NaN: no contact record (a run without step metrics), not "stayed down"
+    lift = out["liftoff_time_s"]
+    out["lifted_off"] = math.isfinite(lift) or (
+        None if math.isnan(out["min_normal_force_N"]) else False
+    )
     return out

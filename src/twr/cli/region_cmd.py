@@ -79,6 +79,10 @@ def run(args) -> int:
     print(f"k1 = {g.k1:.6g}, kd = {g.kd:.6g}, kv = {g.kv:.6g}, kw = {g.kw:.6g}")
     tt = out["theta_tilde_deg"]
     print(f"{plant} plant: theta_tilde = {tt:.4f} deg ({law.tilt_limit})")
+    print(
+        f"certified tilt {out['certified_tilt_deg']:.4f} deg (where the singularity guard "
+        "stops the law)"
+    )
     for k in ("0", "1"):
         level, printed = out[f"omega{k}_level"], out.get(f"omega{k}_level_printed")
         extra = f"   (printed constant: {printed:.6g})" if printed is not None else ""

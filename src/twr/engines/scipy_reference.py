@@ -16,6 +16,7 @@ from ..loop import EngineResult, LoopSpec, SimStatus, sim_status, terminal_statu
 from ..model import STATE_SIZE, THETA, dynamics
 from ..sensing import DelayLine
 from ..stepmetrics import FIELDS, series_metrics
+from .observers import step_observers
 
 __all__ = ["run"]
 
@@ -42,7 +43,7 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
         states[i, 0] = x0[i]  # the first sample is the start, as in RK4, however the run ends
         if member.fine:
             fine = (np.concatenate(c) for c in zip(*member.fine, strict=True))
-            m = series_metrics(*fine, spec.speed_ref)
+            m = series_metrics(*fine, spec.speed_ref, **step_observers(spec))
             for k in FIELDS:
                 step_metrics[k][i] = m[k]
         if member.ts:
