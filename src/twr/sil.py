@@ -15,7 +15,6 @@ The plant is a parameter (a key of :data:`twr.plants.PLANTS`): a new plant needs
 
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 import re
@@ -44,6 +43,7 @@ from .sil_filters import (
     folder_filter,
     python_twin,
 )
+from .sil_process import HOST_MAIN, FirmwareFault, FirmwareProcess, TimeLimits
 from .simulate import simulate
 from .trajectory import Trajectory
 
@@ -56,7 +56,12 @@ __all__ = [
     "sil_simulate",
     "BOARD_SIL",
     "CompilerMissing",
+    "FirmwareFault",
+    "TimeLimits",
 ]
+
+#: The longest a folder may take to compile for the host, s.
+COMPILE_LIMIT = 300.0
 
 #: The board functions of example.c for the simulation, and the entry points it calls.
 BOARD_SIL = (
@@ -166,9 +171,11 @@ _PARAM_NAMES = {"M": "M", "m": "M_WHEELS", "I": "I", "Ip": "IP", "l": "L", "r": 
 
 
 class Firmware:
-    """The export folder ``folder`` built as a host shared library in float: its
-    ``src/*.c``, ``example.c`` and :data:`BOARD_SIL`. ``cc`` is the compiler (default: the
-    ``CC`` environment variable, else ``cc``).
+    """The export folder ``folder`` built in float as a host program (its ``src/*.c``,
+    ``example.c``, :data:`BOARD_SIL` and :data:`twr.sil_process.HOST_MAIN`) and started as a
+    child process (:class:`twr.sil_process.FirmwareProcess`, waited for at most ``limits``).
+    ``cc`` is the compiler (default: the ``CC`` environment variable, else ``cc``). Call
+    :meth:`close` (or use it in a ``with`` block) to stop the child.
 
     Raises
     ------
@@ -176,10 +183,13 @@ class Firmware:
         When the compiler is not found.
     RuntimeError
         When the folder does not compile, or its ``twr_example_init()`` fails.
+    FirmwareFault
+        When ``twr_example_init()`` crashes, ends the program or does not return.
     """
 
-    def __init__(self, folder, cc: str | None = None) -> None:
+    def __init__(self, folder, cc: str | None = None, limits: TimeLimits | None = None) -> None:
         folder = Path(folder)
+        self.folder = folder
         cc = cc or os.environ.get("CC") or "cc"
         if shutil.which(cc) is None:
             raise CompilerMissing(
@@ -188,43 +198,77 @@ class Firmware:
             )
         sources = sorted(str(p) for p in (folder / "src").glob("*.c"))
         with tempfile.TemporaryDirectory(prefix="twr-sil-") as tmp:
-            board = Path(tmp) / "board_sil.c"
+            board, host = Path(tmp) / "board_sil.c", Path(tmp) / "sil_host.c"
             board.write_text(BOARD_SIL)
-            lib = Path(tmp) / "firmware.so"
-            command = [cc, "-std=c99", "-O2", "-fPIC", "-shared", "-DTWR_USE_FLOAT"]
+            host.write_text(HOST_MAIN)
+            program = Path(tmp) / "firmware"
+            command = [cc, "-std=c99", "-O2", "-DTWR_USE_FLOAT"]
             self.filter = folder_filter(folder)  # the folder's own estimator, if any
             command += [f"-DTWR_SIL_{self.filter.upper()}"] if self.filter else []
             command += ["-I", str(folder), *sources, str(folder / "example.c"), str(board)]
-            command += ["-o", str(lib), "-lm"]
-            done = subprocess.run(command, capture_output=True, text=True)
+            command += [str(host), "-o", str(program), "-lm"]
+            try:
+                done = subprocess.run(
+                    command, capture_output=True, text=True, timeout=COMPILE_LIMIT
+                )
+            except subprocess.TimeoutExpired:
+                raise RuntimeError(f"{folder} did not compile within {COMPILE_LIMIT:g} s") from None
             if done.returncode != 0:
                 first = (done.stderr.strip().splitlines() or ["no message"])[0]
                 raise RuntimeError(f"{folder} does not compile for the host: {first}")
-            self._lib = ctypes.CDLL(str(lib))  # loaded: the file may go
-        self._lib.twr_sil_step.argtypes = [
-            ctypes.POINTER(ctypes.c_double),
-            ctypes.c_double,
-            ctypes.POINTER(ctypes.c_double),
-        ]
-        self.real_size = self._lib.twr_sil_real_size()
-        err = self._lib.twr_sil_init()
+            self.process = FirmwareProcess(program, folder, limits)  # started: the file may go
+        try:
+            err, self.real_size = self.process.init()
+        except BaseException:
+            self.close()
+            raise
         if err != 0:
+            self.close()
             raise RuntimeError(f"twr_example_init() of {folder} failed with error {err}")
-        self._state = (ctypes.c_double * 4)()
-        self._torque = ctypes.c_double()
+
+    def close(self) -> None:
+        """Stop the firmware's process."""
+        self.process.close()
+
+    def __enter__(self) -> Firmware:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def start_filters(self, n: int) -> FirmwareFilters:
         """``n`` members' C filters of the folder (its ``twr_complementary.h`` or
         ``twr_kalman.h``)."""
-        return FirmwareFilters(self._lib, n)
+        return FirmwareFilters(self.process, n)
+
+    def step_all(self, states, speed_ref: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """One call of ``twr_example_step()`` per row of ``states`` (n, 4) (m, m/s, rad,
+        rad/s): (the torques set, N m; the fault statuses, 0 for none).
+
+        Raises
+        ------
+        FirmwareFault
+            When the step crashes, ends the program, does not return in time, or sets a
+            non-finite torque without a fault.
+        """
+        states = np.asarray(states, dtype=float).reshape(-1, 4)
+        torque, fault = self.process.step(states, speed_ref)
+        bad = (fault == 0) & ~np.isfinite(torque)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            self.close()
+            raise FirmwareFault(
+                f"{self.folder}: twr_example_step() set a non-finite torque ({torque[i]}) "
+                f"without a fault for the reading {states[i].tolist()}",
+                "nonfinite",
+            )
+        return torque, fault
 
     def step(self, state, speed_ref: float = 0.0) -> tuple[float, int]:
         """One call of ``twr_example_step()`` with the board reading ``state`` (m, m/s, rad,
         rad/s): (the torque set, N m; the fault status, 0 for none)."""
-        for i in range(4):
-            self._state[i] = state[i]
-        fault = self._lib.twr_sil_step(self._state, speed_ref, ctypes.byref(self._torque))
-        return self._torque.value, fault
+        torque, fault = self.step_all(state, speed_ref)
+        return float(torque[0]), int(fault[0])
 
 
 class FirmwareController:
@@ -237,12 +281,9 @@ class FirmwareController:
 
     def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
         state = np.asarray(state, dtype=float)
-        rows = state.reshape(-1, 4)
-        torque = np.empty(len(rows))
-        status = np.empty(len(rows), dtype=np.int8)
-        for i, row in enumerate(rows):
-            torque[i], status[i] = self.firmware.step(row, speed_ref)
+        torque, fault = self.firmware.step_all(state, speed_ref)
         shape = state.shape[:-1]
+        status = fault.astype(np.int8)  # the codes of ControlStatus
         return ControlOutput(torque=torque.reshape(shape), status=status.reshape(shape))
 
     def lyapunov(self, state, speed_ref: float = 0.0):
@@ -270,6 +311,7 @@ def sil_simulate(
     speed_ref: float = 0.0,
     cc: str | None = None,
     firmware_estimator: bool = False,
+    limits: TimeLimits | None = None,
     **feedback,
 ) -> SilResult:
     """Run the export folder ``folder`` in the loop from ``initial_state`` (4,), and the
@@ -281,7 +323,15 @@ def sil_simulate(
     With ``firmware_estimator`` the firmware's readings go through the folder's C filter
     (``twr export-c --estimator complementary|kalman``), the Python loop's through the
     Python filter it mirrors (:func:`twr.sil_filters.python_twin`, which checks that the
-    folder's filter was exported for this loop)."""
+    folder's filter was exported for this loop). The firmware runs in a child process waited
+    for at most ``limits`` (:class:`twr.sil_process.TimeLimits`).
+
+    Raises
+    ------
+    FirmwareFault
+        When the firmware crashes, ends the program, hangs or sets a non-finite torque: one
+        line naming the folder and what happened.
+    """
     config = read_config(folder)
     period = control_period if control_period is not None else config.control_period
     if period is None:
@@ -302,28 +352,28 @@ def sil_simulate(
         engine="numpy",
         **feedback,
     )
-    built = Firmware(folder, cc)
-    firmware = FirmwareController(built, config.controller)
-    on_board = {}
-    if firmware_estimator:
-        if not built.filter or feedback.get("instruments") is None:
-            raise ValueError(
-                "firmware_estimator (twr sil --estimator firmware) needs instruments (--sensors) "
-                f"and a folder exported with --estimator {'|'.join(FILTER_FILES)}"
+    with Firmware(folder, cc, limits) as built:
+        firmware = FirmwareController(built, config.controller)
+        on_board = {}
+        if firmware_estimator:
+            if not built.filter or feedback.get("instruments") is None:
+                raise ValueError(
+                    "firmware_estimator (twr sil --estimator firmware) needs instruments "
+                    f"(--sensors) and a folder exported with --estimator {'|'.join(FILTER_FILES)}"
+                )
+            if feedback.get("estimator") is not None:
+                raise ValueError("give estimator or firmware_estimator, not both")
+            common["estimator"] = python_twin(
+                Path(folder),
+                built.filter,
+                config.params,
+                period,
+                feedback["instruments"],
+                feedback["motor"],
+                common["plant"],
             )
-        if feedback.get("estimator") is not None:
-            raise ValueError("give estimator or firmware_estimator, not both")
-        common["estimator"] = python_twin(
-            Path(folder),
-            built.filter,
-            config.params,
-            period,
-            feedback["instruments"],
-            feedback["motor"],
-            common["plant"],
-        )
-        on_board["estimator"] = FirmwareEstimator(str(folder)).bind(built)
-    fw = simulate(controller=firmware, **{**common, **on_board})
+            on_board["estimator"] = FirmwareEstimator(str(folder)).bind(built)
+        fw = simulate(controller=firmware, **{**common, **on_board})
     py = simulate(controller=config.controller, **common)
     with np.errstate(invalid="ignore"):
         diff = np.abs(fw.state[:, THETA] - py.state[:, THETA])

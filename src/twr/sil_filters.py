@@ -7,7 +7,6 @@ for the Kalman filter its whole design: the loop's own design must give the same
 
 from __future__ import annotations
 
-import ctypes
 import math
 import re
 from dataclasses import dataclass
@@ -79,36 +78,20 @@ def folder_filter(folder) -> str | None:
 
 
 class FirmwareFilters:
-    """The runtime of :class:`FirmwareEstimator`: one C filter per member."""
+    """The runtime of :class:`FirmwareEstimator`: one C filter per member, in the
+    firmware's process (:class:`twr.sil_process.FirmwareProcess`)."""
 
-    def __init__(self, lib, n: int) -> None:
-        self._lib, self.n = lib, n
-        self._size = lib.twr_sil_cf_size()
-        self._memory = ctypes.create_string_buffer(self._size * n)
-        for i in range(n):
-            lib.twr_sil_cf_init(ctypes.byref(self._memory, i * self._size))
-        self._in, self._out = (ctypes.c_double * 4)(), (ctypes.c_double * 4)()
-        lib.twr_sil_cf_update.argtypes = [
-            ctypes.c_void_p,
-            ctypes.POINTER(ctypes.c_double),
-            ctypes.c_double,
-            ctypes.POINTER(ctypes.c_double),
-        ]
+    def __init__(self, process, n: int) -> None:
+        self._process, self.n = process, n
+        process.start_filters(n)
 
     def update(self, readings, command) -> np.ndarray:
         """The (n, 4) estimates of the C filters from the readings and the command of the
         period that ends (the torque N m, or with motors the voltage V)."""
         columns = (readings.gyro, readings.accel_forward, readings.accel_up, readings.wheel_angle)
+        rows = np.column_stack([np.broadcast_to(c, (self.n,)) for c in columns])
         command = np.broadcast_to(np.asarray(command, dtype=float), (self.n,))
-        out = np.empty((self.n, 4))
-        for i in range(self.n):
-            for j, column in enumerate(columns):
-                self._in[j] = column[i]
-            self._lib.twr_sil_cf_update(
-                ctypes.addressof(self._memory) + i * self._size, self._in, command[i], self._out
-            )
-            out[i] = self._out[:]
-        return out
+        return self._process.update_filters(rows, command)
 
 
 @dataclass(frozen=True)

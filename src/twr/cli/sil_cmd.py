@@ -9,7 +9,7 @@ from dataclasses import replace
 from ..instruments import INSTRUMENT_PRESETS
 from ..loop import SimStatus
 from ..plants import PLANTS
-from ..sil import CompilerMissing, sil_simulate
+from ..sil import CompilerMissing, FirmwareFault, TimeLimits, sil_simulate
 from .common import CliError, number, print_json
 from .hardware_options import ESTIMATORS
 from .run_options import add_control_period
@@ -53,6 +53,22 @@ def register(sub) -> None:
     p.add_argument(
         "--seed", type=number(0, 2**63, low_open=False, integer=True), default=0, metavar="N"
     )
+    limits = TimeLimits()
+    p.add_argument(
+        "--step-limit",
+        type=number(0, 86400, unit="s", high_open=False),
+        default=limits.step,
+        metavar="S",
+        help=f"longest wait for one control step of the firmware, s (default {limits.step:g})",
+    )
+    p.add_argument(
+        "--run-limit",
+        type=number(0, 86400, unit="s", high_open=False),
+        default=limits.run,
+        metavar="S",
+        help="longest time inside the firmware over the run, s (default "
+        f"{limits.run:g}); a crash, an exit or a hang of the firmware is reported, exit code 2",
+    )
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
     p.set_defaults(run=run)
 
@@ -79,8 +95,14 @@ def run(args) -> int:
             dt=args.dt,
             control_period=args.control_period,
             plant=args.plant,
+            limits=replace(TimeLimits(), step=args.step_limit, run=args.run_limit),
             **feedback,
         )
+    except FirmwareFault as exc:  # the firmware's failure, not twr's: a status for scripts
+        if args.json:
+            print_json({"status": f"firmware_{exc.kind}", "message": str(exc)})
+            return 2
+        raise CliError(str(exc)) from None
     except (CompilerMissing, RuntimeError) as exc:
         raise CliError(str(exc)) from None
     report = {
