@@ -11,8 +11,9 @@ from tolerances import (
     POLE_PLACEMENT_REL,
     RICCATI_RESIDUAL,
 )
+from tools import run_cli
 from twr import ControlStatus, LFBController, LFBGains, LQRController, preset
-from twr.controllers.lqr import reduced_linearisation
+from twr.controllers.lqr import MARGINAL, NoLqrGain, reduced_linearisation
 from twr.design import design_lfb, lfb_physical_polynomial
 
 PARAMS = preset("paper")
@@ -116,3 +117,45 @@ def test_lqr_torque_is_minus_K_times_the_feedback_state():
     state = np.array([3.0, 0.4, 0.1, -0.2])
     expected = -(ctrl.K @ np.array([0.4 - 0.25, 0.1, -0.2]))
     assert ctrl(state, 0.25).torque == pytest.approx(expected, rel=EQUIVALENT_FORMULATIONS)
+
+
+@pytest.mark.parametrize("robot", ["paper", "hobby"])
+@pytest.mark.parametrize("plant", ["paper", "reaction"])
+def test_every_lqr_design_is_stable_or_refused(robot, plant):
+    """Extreme weights once gave K = [0, -47, 0] (unstable) or K ~ 1e18 of the wrong sign:
+    every gain returned has a stable closed loop, the others are refused naming the weights."""
+    params = preset(robot)
+    A, B = reduced_linearisation(params, plant=plant)
+    refused = 0
+    for q, r in [
+        ((1e308, 1.0, 1.0), 1e-2),
+        ((1.0, 1.0, 1e308), 1e-2),
+        ((1.0, 100.0, 1.0), 1e-30),
+        ((1.0, 100.0, 1.0), 1e300),
+        ((1.0, 100.0, 1.0), 1e-2),
+        ((1.0, 1e12, 1.0), 1e-2),
+        ((0.0, 0.0, 0.0), 1.0),
+    ]:
+        try:
+            ctrl = LQRController.lqr(params, q=q, r=r, plant=plant)
+        except NoLqrGain as exc:
+            refused += 1
+            assert str(q[0])[:3] in str(exc) or "r = " in str(exc)
+            continue
+        eig = np.linalg.eigvals(A - B @ ctrl.K.reshape(1, -1))
+        assert np.all(np.isfinite(eig))
+        assert eig.real.max() <= MARGINAL * max(1.0, np.abs(eig).max())
+        assert ctrl.K[1] < 0  # pitch forward: torque forward (T = -K z)
+    assert refused >= 4
+
+
+def test_the_command_refuses_an_unstable_lqr_in_one_line(capsys):
+    code, out, err = run_cli(capsys, "simulate", "--controller", "lqr", "--q", "1e308,1,1",
+                             "--r", "0.01", "--pitch0", "5", "--t-final", "0.1")  # fmt: skip
+    assert code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and "eigenvalue at +5.23" in err
+
+
+def test_pole_placement_refuses_a_gain_that_does_not_place():
+    with pytest.raises(ValueError, match="does not stabilise"):
+        LQRController.from_polynomial(PARAMS, np.poly([-1e9, -2e9, -3e9]))

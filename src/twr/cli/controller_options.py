@@ -157,7 +157,7 @@ def lqr_from_args(params: RobotParams, args) -> LQRController:
         return LQRController.lqr(params, q=q, r=r, plant=plant_from_args(args))
     except NoLqrGain as exc:
         q_text = ",".join(f"{v:g}" for v in exc.q)
-        raise CliError(f"--q {q_text} and --r {exc.r:g} {exc.REASON}") from None
+        raise CliError(f"--q {q_text} and --r {exc.r:g} {exc.REASON}{exc.why}") from None
 
 
 def _typed(names) -> str:

@@ -42,7 +42,7 @@ def _weights(q, r, n):
     Q = np.diag(q) if q.ndim == 1 else q
     if Q.shape != (n, n):
         raise ValueError(f"Q must have {n} diagonal entries or be {n}x{n}; got shape {q.shape}")
-    if not np.all(np.isfinite(Q)) or np.any(np.linalg.eigvalsh((Q + Q.T) / 2) < 0):
+    if not np.all(np.isfinite(Q)) or np.any(np.linalg.eigvalsh(Q / 2 + Q.T / 2) < 0):
         raise ValueError("Q must be finite, symmetric and positive semidefinite")
     R = float(r)
     if not (math.isfinite(R) and R > 0):
@@ -66,9 +66,52 @@ def lqr_gain(params: RobotParams, q, r, include_position: bool = False, plant: s
             K, P, E = control.lqr(A, B, Q, R)
         if not (np.all(np.isfinite(K)) and np.all(np.isfinite(P))):
             raise ArithmeticError("non-finite gain")
+        K, P = np.asarray(K), np.asarray(P)
+        E = closed_loop_check(A, B, K, P, Q, R)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
-        raise NoLqrGain([float(v) for v in np.diag(Q)], float(R[0, 0])) from exc
-    return np.asarray(K), np.asarray(P), np.asarray(E)
+        why = str(exc) if type(exc) is ArithmeticError else ""  # ours, not a library's words
+        raise NoLqrGain([float(v) for v in np.diag(Q)], float(R[0, 0]), why) from exc
+    return K, P, E
+
+
+#: Largest relative Riccati residual ||A'P + PA - PBR^-1B'P + Q|| / (sum of the terms' norms)
+#: of a gain accepted as the LQR solution: the residual of a solved equation grows with the
+#: spread of the weights (measured 1e-15 at q/r = 1e4, up to 2e-2 at 1e14 on the robot
+#: presets), a P that overflowed or solves another equation leaves order 1.
+RICCATI_RESIDUAL = 0.1
+#: Largest closed-loop real part accepted, relative to the fastest eigenvalue (at least
+#: 1 1/s): an eigenvalue at 0 within rounding is a mode the weights leave unregulated
+#: (q = 0), not an unstable one.
+MARGINAL = 1e-9
+
+
+def closed_loop_check(A, B, K, P, Q, R) -> np.ndarray:
+    """The eigenvalues of A - B K (1/s) after checking that K is a stabilising solution of
+    the Riccati equation of Q and R (P its solution): every eigenvalue finite with a real
+    part <= 0 (within :data:`MARGINAL`), and the relative residual below
+    :data:`RICCATI_RESIDUAL`.
+
+    Raises
+    ------
+    ArithmeticError
+        When the closed loop is unstable or not finite, or P does not solve the equation.
+    """
+    with np.errstate(all="ignore"):
+        E = np.linalg.eigvals(A - B @ K)
+        if not np.all(np.isfinite(E)):
+            raise ArithmeticError("the closed loop's eigenvalues are not finite")
+        worst = float(np.max(E.real))
+        if worst > MARGINAL * max(1.0, float(np.max(np.abs(E)))):
+            raise ArithmeticError(f"the closed loop has an eigenvalue at {worst:+.3g} 1/s")
+        gain_term = P @ B @ np.linalg.solve(R, B.T) @ P
+        terms = (A.T @ P, P @ A, gain_term, Q)
+        residual = np.linalg.norm(A.T @ P + P @ A - gain_term + Q)
+        scale = sum(np.linalg.norm(t) for t in terms)
+        if not (
+            np.isfinite(residual) and np.isfinite(scale) and residual <= RICCATI_RESIDUAL * scale
+        ):
+            raise ArithmeticError("the Riccati solution does not solve the equation")
+    return E
 
 
 class NoLqrGain(ValueError):
@@ -79,9 +122,10 @@ class NoLqrGain(ValueError):
         "about 1e-16 or 1e16) leave the Riccati equation unsolvable in double precision"
     )
 
-    def __init__(self, q: list[float], r: float) -> None:
+    def __init__(self, q: list[float], r: float, why: str = "") -> None:
         self.q, self.r = q, r
-        super().__init__(f"the LQR weights q = {q} and r = {r:g} {self.REASON}")
+        self.why = f" ({why})" if why else ""
+        super().__init__(f"the LQR weights q = {q} and r = {r:g} {self.REASON}{self.why}")
 
 
 def gain_for_polynomial(params: RobotParams, coefficients, include_position: bool = False):
@@ -94,10 +138,23 @@ def gain_for_polynomial(params: RobotParams, coefficients, include_position: boo
     coefficients = np.asarray(coefficients, dtype=float)
     if coefficients.shape != (A.shape[0] + 1,) or coefficients[0] == 0:
         raise ValueError(f"need {A.shape[0] + 1} polynomial coefficients with a nonzero lead")
-    poles = np.roots(coefficients / coefficients[0])
+    with np.errstate(all="ignore"):
+        poles = np.roots(coefficients / coefficients[0])
+    if not np.all(np.isfinite(poles)):
+        raise ValueError(f"the polynomial {coefficients.tolist()} has no finite roots")
     import control
 
-    return np.asarray(control.acker(A, B, poles)).reshape(1, -1)
+    with np.errstate(all="ignore"):
+        K = np.asarray(control.acker(A, B, poles)).reshape(1, -1)
+        E = np.linalg.eigvals(A - B @ K) if np.all(np.isfinite(K)) else np.array([np.nan])
+    if np.all(poles.real < 0) and not (np.all(np.isfinite(E)) and np.all(E.real < 0)):
+        raise ValueError(
+            f"the polynomial {coefficients.tolist()} has stable roots but the placed gain "
+            f"{K.ravel().tolist()} does not stabilise the linearisation (closed-loop "
+            f"eigenvalues {np.round(E, 6).tolist()} 1/s): the poles are beyond what double "
+            "precision places"
+        )
+    return K
 
 
 class LQRController:
