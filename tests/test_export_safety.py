@@ -1,12 +1,17 @@
 """twr export-c keeps what the user edited (refuses without --force), and no text of the
-command line can end a generated C comment."""
+command line can end a generated C comment, and values a float cannot hold are refused."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 
+import numpy as np
+import pytest
+
 from tools import require_tool, run_cli
-from twr.codegen import c_comment
+from twr.codegen import c_comment, real_literal
+from twr.codegen_config import FLOAT_MAX, FLOAT_MIN
 
 LFB = ["export-c", "--controller", "lfb"]
 
@@ -64,3 +69,33 @@ def test_a_path_that_would_end_the_comment_compiles_as_a_comment(tmp_path, capsy
          str(out / "twr_config.h")], capture_output=True, text=True,
     )  # fmt: skip
     assert plain.returncode == 0, plain.stderr
+
+
+@pytest.mark.parametrize(
+    "options, named",
+    [
+        (["--controller", "lqr", "--K", "1e308,-100,-20"], "K[0]"),
+        (["--controller", "lqr", "--K", "-1e-320,-100,-20"], "K[0]"),
+        (["--controller", "lqr", "--K", "-10,-1e39,-20"], "K[1]"),
+        (["--controller", "lfb", "--torque-limit", "1e-320"], "--torque-limit"),
+        (["--controller", "lfb", "--control-period", "1e-320"], "--control-period"),
+        (["--controller", "lfb", "--control-period", "1e-39"], "--control-period"),
+    ],
+)
+def test_values_the_float_firmware_cannot_hold_are_refused(tmp_path, capsys, options, named):
+    """1e308 becomes inf on the board and 1e-320 becomes 0: refused before a file is written."""
+    out = tmp_path / "export"
+    code, _, err = run_cli(capsys, "export-c", *options, "--out", str(out))
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert named in err and "does not fit the float firmware" in err
+    assert not (out / "twr_config.h").exists()
+
+
+def test_the_float_range_is_the_normal_floats():
+    assert real_literal(0.0, "x") == "0.0"
+    assert float(real_literal(FLOAT_MAX, "x")) == FLOAT_MAX
+    assert float(real_literal(-FLOAT_MIN, "x")) == -FLOAT_MIN
+    assert FLOAT_MAX == float(np.float32(3.4028235e38)) and FLOAT_MIN == 2.0**-126
+    for bad in (np.nextafter(FLOAT_MAX, math.inf), FLOAT_MIN / 2, math.nan, -math.inf):
+        with pytest.raises(ValueError, match="x = .* does not fit the float firmware"):
+            real_literal(bad, "x")

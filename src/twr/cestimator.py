@@ -6,7 +6,7 @@ digits), so the double build gives the Python estimates to libm's rounding."""
 
 from __future__ import annotations
 
-from .codegen import c_comment, c_literal
+from .codegen import c_comment, real_literal
 from .estimators import ComplementaryFilter
 
 __all__ = ["complementary_header"]
@@ -98,7 +98,10 @@ def complementary_header(
         "#include <math.h>",
         '#include "twr/twr.h"',
         "",
-        *[f"#define TWR_CF_{k} ((twr_real){c_literal(v)})" for k, v in defines.items()],
+        *[
+            f"#define TWR_CF_{k} ((twr_real){real_literal(v, f'complementary filter {k.lower()}')})"
+            for k, v in defines.items()
+        ],
         f"#define TWR_CF_COMPENSATE {int(spec.compensate)}",
     ]
     return "\n".join(lines) + "\n" + FILTER + "\n#endif /* TWR_COMPLEMENTARY_H */\n"

@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 
-from .codegen import c_comment, c_literal
+from .codegen import c_comment, c_literal, real_literal
 from .csources import csrc_dir
 from .estimators import KalmanFilter, kalman_design
 
@@ -76,7 +76,7 @@ def kalman_header(design: dict, radius: float, command: str, settings: str) -> s
         "/** This robot's filter: the discrete model, the gain and the wheel radius. */",
         "static inline const twr_kalman_config *twr_kalman_design(void) {",
         "    static const twr_kalman_config design = {",
-        init + f",\n        (twr_real){c_literal(radius)} /* radius, m */",
+        init + f",\n        (twr_real){real_literal(radius, 'wheel radius')} /* radius, m */",
         "    };",
         "    return &design;",
         "}",

@@ -16,6 +16,7 @@ from .codegen_config import (
     config_header,
     export_sources,
     hardware_record,
+    real_literal,
 )
 from .csources import csrc_dir
 from .serialise import write_atomic
@@ -24,6 +25,7 @@ __all__ = [
     "export_c",
     "config_header",
     "c_literal",
+    "real_literal",
     "c_comment",
     "hardware_record",
     "DEFAULT_TORQUE_LIMIT",

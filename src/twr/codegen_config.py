@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .controllers import LFBController
 from .controllers.lfb_reaction import LFBReactionController
@@ -16,6 +18,7 @@ from .plants import PLANT_CODES
 
 __all__ = [
     "c_literal",
+    "real_literal",
     "c_comment",
     "hardware_record",
     "config_header",
@@ -31,6 +34,31 @@ def c_literal(x: float) -> str:
     """A C literal that round-trips the double (17 significant digits)."""
     text = f"{float(x):.17g}"
     return text if any(c in text for c in ".en") else text + ".0"
+
+
+#: The range of a normal float (the board's twr_real): beyond FLOAT_MAX a value becomes inf,
+#: below FLOAT_MIN it loses precision and flushes to 0 on an FPU that flushes subnormals.
+FLOAT_MAX = float(np.finfo(np.float32).max)
+FLOAT_MIN = float(np.finfo(np.float32).tiny)
+
+
+def real_literal(x: float, name: str) -> str:
+    """:func:`c_literal` of a value the firmware holds as ``twr_real``, after checking that
+    a float holds it.
+
+    Raises
+    ------
+    ValueError
+        When ``x`` (named ``name``) is not finite, beyond :data:`FLOAT_MAX` or a non-zero
+        below :data:`FLOAT_MIN`.
+    """
+    x = float(x)
+    if not (math.isfinite(x) and (x == 0 or FLOAT_MIN <= abs(x) <= FLOAT_MAX)):
+        raise ValueError(
+            f"{name} = {x:g} does not fit the float firmware: a value exported as twr_real "
+            f"must be 0 or of magnitude in [{FLOAT_MIN:.3g}, {FLOAT_MAX:.3g}]"
+        )
+    return c_literal(x)
 
 
 def c_comment(text: str) -> str:
@@ -56,18 +84,20 @@ def hardware_record(control_period=None, torque_limit=None, motor=None) -> list[
     if control_period is not None:
         lines += [
             "/* Control period, s: call twr_example_step() at this period. */",
-            f"#define TWR_CFG_CONTROL_PERIOD ((twr_real){c_literal(control_period)})",
+            "#define TWR_CFG_CONTROL_PERIOD "
+            f"((twr_real){real_literal(control_period, 'control_period')})",
         ]
     limit = DEFAULT_TORQUE_LIMIT if torque_limit is None else torque_limit
     lines += [
         "/* Symmetric limit of the total wheel torque that example.c applies, N m. */",
-        f"#define TWR_CFG_TORQUE_LIMIT ((twr_real){c_literal(limit)})",
+        f"#define TWR_CFG_TORQUE_LIMIT ((twr_real){real_literal(limit, 'torque_limit')})",
     ]
     if motor is not None:
         lines.append("/* Each wheel's DC motor and driver (SI units; twr's [motor] table). */")
         for name, value in motor.to_dict().items():
             if value is not None:
-                lines.append(f"#define TWR_CFG_MOTOR_{name.upper()} ((twr_real){c_literal(value)})")
+                literal = real_literal(value, f"motor {name}")
+                lines.append(f"#define TWR_CFG_MOTOR_{name.upper()} ((twr_real){literal})")
     return lines + [""]
 
 
@@ -96,11 +126,12 @@ def _functions(ctype: str, init: list[str], control: str) -> list[str]:
 
 def _gain_lines(g, singular_guard: float) -> list[str]:
     return [
-        f"#define TWR_CFG_K1 ((twr_real){c_literal(g.k1)})",
-        f"#define TWR_CFG_KD ((twr_real){c_literal(g.kd)})",
-        f"#define TWR_CFG_KV ((twr_real){c_literal(g.kv)})",
-        f"#define TWR_CFG_KW ((twr_real){c_literal(g.kw)})",
-        f"#define TWR_CFG_SINGULAR_GUARD ((twr_real){c_literal(singular_guard)})",
+        f"#define TWR_CFG_K1 ((twr_real){real_literal(g.k1, 'k1')})",
+        f"#define TWR_CFG_KD ((twr_real){real_literal(g.kd, 'kd')})",
+        f"#define TWR_CFG_KV ((twr_real){real_literal(g.kv, 'kv')})",
+        f"#define TWR_CFG_KW ((twr_real){real_literal(g.kw, 'kw')})",
+        "#define TWR_CFG_SINGULAR_GUARD "
+        f"((twr_real){real_literal(singular_guard, 'singular_guard')})",
     ]
 
 
@@ -154,7 +185,10 @@ def _law_lines(controller) -> list[str]:
     return [
         f"/* Linear law T = -K z, z = {z}; K in N m per unit of z. */",
         "#define TWR_CFG_CONTROLLER_LQR 1",
-        *[f"#define TWR_CFG_K{i} ((twr_real){c_literal(k)})" for i, k in enumerate(K)],
+        *[
+            f"#define TWR_CFG_K{i} ((twr_real){real_literal(k, f'K[{i}]')})"
+            for i, k in enumerate(K)
+        ],
         f"#define TWR_CFG_INCLUDE_POSITION {int(controller.include_position)}",
         *_functions(
             "twr_lqr",
@@ -200,7 +234,7 @@ def config_header(
     for name in ("M", "m", "I", "Ip", "l", "r", "g"):
         lines.append(
             f"#define TWR_CFG_{name.upper() if name != 'm' else 'M_WHEELS'} "
-            f"((twr_real){c_literal(getattr(p, name))})"
+            f"((twr_real){real_literal(getattr(p, name), name)})"
         )
     lines += [
         "",
