@@ -156,3 +156,51 @@ def test_twr_slip_model_agrees_with_mujoco_past_the_bound(mu):
     )
     pitch = np.interp(theirs.t, ours.t, ours.state[:, model.THETA])
     assert np.max(np.abs(pitch - theirs.state[:, model.THETA])) < MUJOCO_PITCH
+
+
+def test_the_command_starts_from_speed0(monkeypatch, capsys):
+    """--speed0 was ignored: the run must start at that axle speed (and the model at it)."""
+    from twr.cli import main
+
+    seen = {}
+    real = S.run
+
+    def spy(params, **kwargs):
+        seen.update(kwargs)
+        return real(params, **kwargs)
+
+    monkeypatch.setattr(S, "run", spy)
+    args = ["mujoco", "--mu", "1.0", "--pitch0", "0", "--speed0", "0.5", "--t-final", "0.01"]
+    assert main([*args, "--json"]) == 0
+    assert seen["initial_state"][1] == 0.5
+    robot = S.MujocoRobot(PARAMS, "reaction", 1.0)
+    robot.reset(seen["initial_state"])
+    assert robot.state()[model.XDOT] == 0.5 and robot.wheel_speed() == pytest.approx(0.5)
+
+
+def test_a_diverged_run_is_reported_as_such_not_recovered(tmp_path, monkeypatch):
+    """MuJoCo resets its data when the simulation blows up and goes on from rest: the run
+    ends there as "diverged", with MuJoCo's message, and nothing is written to the cwd."""
+    monkeypatch.chdir(tmp_path)
+    result = S.run(PARAMS, plant="reaction", mu=1.0, initial_state=[0, 0, 0.1, 0],
+                   t_final=1.0, torque_fn=lambda t: 1e12)  # fmt: skip
+    assert result.status == result.summary["status"] == "diverged"
+    assert result.summary["recovered"] is False
+    assert "unstable" in result.summary["message"]
+    assert len(result.t) == 1  # the samples end before the reset
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT
+    healthy = S.run(PARAMS, plant="reaction", mu=1.0, initial_state=[0, 0, 0.1, 0],
+                    t_final=0.2, torque_fn=lambda t: 0.0)  # fmt: skip
+    assert healthy.status != "diverged" and "message" not in healthy.summary
+
+
+@pytest.mark.parametrize(
+    "options",
+    [["--controller", "lqr", "--theta-tilde", "60"], ["--controller", "lfb", "--q", "1,2,3"]],
+)
+def test_options_of_the_other_controller_are_refused(capsys, options):
+    from twr.cli import main
+
+    assert main(["mujoco", "--mu", "1", "--pitch0", "5", *options]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "is for --controller" in err

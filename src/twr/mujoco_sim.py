@@ -178,6 +178,14 @@ class MujocoRobot:
             d.qfrc_applied[self._dof["pitch"]] = torque  # cancel the stator's reaction
         self._mj.mj_step(self.model, d, n)
 
+    def numerical_warnings(self) -> int:
+        """How many times MuJoCo found its state or control unusable (NaN, inf or huge
+        accelerations, positions, velocities or controls) since the last reset: MuJoCo then
+        resets the data and goes on, so a run with any is not a run of this model."""
+        w = self._mj.mjtWarning
+        kinds = (w.mjWARN_BADQACC, w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADCTRL)
+        return sum(int(self.data.warning[k].number) for k in kinds)
+
 
 @dataclass
 class MujocoRun:
@@ -221,7 +229,9 @@ def run(
     speed (they differ only while slipping). ``control_every`` > 1 evaluates the controller
     every that many steps and holds its torque in between (a sampled loop). Status:
     "completed", "fell" (|theta| reached ``fall_angle``), "lifted_off" (no wheel on the
-    floor) or "nonfinite".
+    floor), "nonfinite" or "diverged" (MuJoCo found its accelerations, state or control
+    unusable and reset the data: the run ends there, its last sample the one before, and the
+    summary's "message" is MuJoCo's warning).
     """
     if (controller is None) == (torque_fn is None):
         raise ValueError("give exactly one of controller and torque_fn")
@@ -235,6 +245,19 @@ def run(
             f"record_every ({record_every}) must be a multiple of control_every ({chunk})"
         )
     robot = MujocoRobot(params, plant, mu, timestep=timestep)
+    said: list[str] = []  # MuJoCo's warnings, instead of its stdout and MUJOCO_LOG.TXT
+    previous = robot._mj.get_mju_user_warning()
+    robot._mj.set_mju_user_warning(said.append)
+    try:
+        return _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref,
+                    speed_from, timestep, record_every, fall_angle, chunk, said)  # fmt: skip
+    finally:
+        robot._mj.set_mju_user_warning(previous)
+
+
+def _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref, speed_from,
+         timestep, record_every, fall_angle, chunk, said) -> MujocoRun:  # fmt: skip
+    """The loop of :func:`run`; ``said`` collects MuJoCo's warnings."""
     robot.reset(initial_state)
     n = int(round(t_final / timestep))
     rows, status = [], "completed"
@@ -268,6 +291,9 @@ def run(
             break
         if k < n:
             robot.step(torque, min(chunk, n - k))
+            if robot.numerical_warnings():  # MuJoCo reset the state: what follows is not a run
+                status = "diverged"
+                break
     arr = np.array(rows)
     final = arr[-1, 1:5]
     recovered = status == "completed" and abs(math.degrees(final[THETA])) < RECOVERED_PITCH_DEG
@@ -279,6 +305,8 @@ def run(
         "min_normal_force_N": min_fn,
         "final_pitch_deg": math.degrees(final[THETA]),
     }
+    if status == "diverged":
+        summary["message"] = " ".join((said[0] if said else "MuJoCo reset the state").split())
     return MujocoRun(
         t=arr[:, 0],
         state=arr[:, 1:5],

@@ -8,7 +8,7 @@ from ..controllers import LFBController, LQRController, lfb_reaction
 from ..design import DEFAULT_THETA_TILDE_DEG, design_lfb
 from ..plants import PLANT_NAMES
 from .common import CliError, add_robot_options, number, print_json, robot_from_args
-from .controller_options import add_lqr_options, lqr_weights_from_args
+from .controller_options import add_lqr_options, check_controller_options, lqr_weights_from_args
 from .run_options import add_start_options
 
 #: Default certified tilt of the reaction plant's LFB gains, degrees (k1 = 1.21 certifies 90).
@@ -84,9 +84,10 @@ def run(args) -> int:
         from .. import mujoco_sim
     except ImportError:
         raise CliError("twr mujoco needs the mujoco package (pip install mujoco)") from None
+    check_controller_options(args)  # --theta-tilde with lqr, --q/--r with lfb
     params = robot_from_args(args)
     ctrl = _controller(params, args)
-    state0 = [0.0, 0.0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
+    state0 = [0.0, args.speed0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
     result = mujoco_sim.run(
         params,
         plant=args.plant,
@@ -106,5 +107,6 @@ def run(args) -> int:
         f"{args.pitch0:g} deg: {out['status']}, recovered: {out['recovered']}, "
         f"final pitch {out['final_pitch_deg']:.3g} deg, max slip {out['max_slip_m']:.3g} m, "
         f"peak friction demand {out['peak_friction_demand']:.3g}"
+        + (f" ({out['message']})" if "message" in out else "")
     )
     return 0
