@@ -133,7 +133,13 @@ def test_episodes_are_truncated_by_the_time_limit():
 @pytest.mark.parametrize(
     "options, message",
     [
-        ({"plant": "reaction"}, "plant must be one of"),
+        ({"plant": "wheelie"}, "plant must be one of"),
+        ({"control_rate": 1e-9}, "at most 100000 RK4 steps per control period"),
+        ({"control_rate": 1e300}, "control_rate must be a finite number in"),
+        ({"control_rate": True}, "control_rate must be a finite number"),
+        ({"dt": 1e-300}, "at most 100000 RK4 steps"),
+        ({"dt": "0.002"}, "dt must be a finite number"),
+        ({"delay": True}, "delay must be an integer in [0, 1000]"),
         ({"observation": "pixels"}, "observation must be one of"),
         ({"control_rate": 300.0}, "control_rate must make"),
         ({"noise": (0, 0, -1, 0)}, "noise must be 4 finite numbers >= 0"),
@@ -176,3 +182,53 @@ def test_a_bad_start_state_is_a_one_line_error():
         BalanceEnv().reset(options={"state": [0.0, 1.0]})
     with pytest.raises(ValueError, match=r"the start must be 3 x 4 finite numbers"):
         BalanceVectorEnv(3).reset(options={"states": np.zeros((2, 4))})
+
+
+def test_the_robot_file_s_plant_is_the_plant_simulated(tmp_path):
+    """A robot file with plant = "reaction" was run on the paper's plant: the environment
+    takes the file's plant (an explicit plant still wins) and follows twr.simulate on it."""
+    path = tmp_path / "robot.toml"
+    twr.save_params(PAPER, path)
+    path.write_text('plant = "reaction"\n' + path.read_text())
+    env = gymnasium.make(ENV_ID, robot=str(path), start=None)
+    assert env.unwrapped.config.plant == "reaction"
+    assert BalanceEnv(robot=str(path), plant="paper").config.plant == "paper"
+    law = twr.LQRController.lqr(PAPER, plant="reaction")
+    x0 = [0.0, 0.0, math.radians(10.0), 0.0]
+    obs, _ = env.reset(seed=0, options={"state": x0})
+    states = [env.unwrapped.state]
+    for _ in range(100):
+        obs, _, terminated, _, _ = env.step(np.array([law(obs).torque]))
+        states.append(env.unwrapped.state)
+        assert not terminated
+    traj = twr.simulate(params=PAPER, controller=law, initial_state=x0, t_final=1.0, dt=0.002,
+                        plant="reaction", control_period=0.01, record_every=5,
+                        torque_limit=env.unwrapped.config.torque_limit)  # fmt: skip
+    np.testing.assert_allclose(states, traj.state, rtol=0, atol=ENV_VS_SIMULATE)
+    paper = twr.simulate(params=PAPER, controller=law, initial_state=x0, t_final=1.0, dt=0.002,
+                         control_period=0.01, record_every=5,
+                         torque_limit=env.unwrapped.config.torque_limit)  # fmt: skip
+    assert np.abs(np.array(states) - paper.state).max() > 100 * ENV_VS_SIMULATE
+
+
+@pytest.mark.parametrize("action", [np.array([np.nan]), np.array([np.inf]), np.zeros(2),
+                                    np.zeros((2, 1)), "1.0", None])  # fmt: skip
+def test_a_bad_action_is_refused_not_guessed(action):
+    env = BalanceEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be 1 finite torque \(N m\)"):
+        env.step(action)
+    vec = BalanceVectorEnv(3)
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action must be 3 finite torques"):
+        vec.step(np.full((3, 1), np.nan) if action is not None else np.zeros(2))
+
+
+def test_unknown_reset_options_and_huge_batches_are_refused():
+    with pytest.raises(ValueError, match=r"reset options: unknown keys \['states'\]"):
+        BalanceEnv().reset(options={"states": [[0.0] * 4]})
+    with pytest.raises(ValueError, match=r"reset options: unknown keys \['state'\]"):
+        BalanceVectorEnv(2).reset(options={"state": [0.0] * 4})
+    for n in (10**9, 0, True, 2.0):
+        with pytest.raises(ValueError, match=r"num_envs must be an integer in \[1, 100000\]"):
+            BalanceVectorEnv(n)

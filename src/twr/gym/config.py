@@ -15,18 +15,28 @@ import numpy as np
 
 from ..model import STATE_SIZE, STATE_UNITS, holding_torque
 from ..params import RobotParams, load_params, preset
+from ..plants import robot_file_plant
 
 __all__ = [
     "PLANTS",
     "OBSERVATIONS",
     "DEFAULT_START",
     "TORQUE_LIMIT_TILT",
+    "MAX_CONTROL_RATE",
+    "MAX_HOLD_STEPS",
+    "MAX_DT",
     "BalanceConfig",
     "make_config",
 ]
 
-#: Plants the environment can simulate ("paper": the planar model of eqs. 1-2).
-PLANTS = ("paper",)
+#: Plants the environment can simulate ("paper": the planar model of eqs. 1-2; "reaction":
+#: the motors push back on the body, docs/reaction-plant.md).
+PLANTS = ("paper", "reaction")
+#: Largest control rate, Hz, RK4 step, s, and RK4 steps in one control period: one ``step``
+#: of the environment is bounded work (a control rate of 1e-9 Hz was 5e11 RK4 steps).
+MAX_CONTROL_RATE = 1e6
+MAX_DT = 1.0
+MAX_HOLD_STEPS = 100_000
 #: Observation kinds: the true state, or what a robot's sensors read (see ``observe``).
 OBSERVATIONS = ("state", "sensor")
 #: Uniform start distribution: half-widths of each state component around the upright (m,
@@ -37,13 +47,13 @@ DEFAULT_START = (0.0, 0.0, math.radians(10.0), 0.1)
 TORQUE_LIMIT_TILT = math.radians(60.0)
 
 
-def _positive(name: str, value, unit: str) -> float:
-    try:
+def _positive(name: str, value, unit: str, high: float = math.inf) -> float:
+    number = math.nan
+    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
         number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
-    if not (math.isfinite(number) and number > 0):
-        raise ValueError(f"{name} must be a finite number > 0 {unit}; got {value!r}")
+    if not (math.isfinite(number) and 0 < number <= high):
+        allowed = f"> 0 {unit}" if high == math.inf else f"in (0, {high:g}] {unit}"
+        raise ValueError(f"{name} must be a finite number {allowed}; got {value!r}")
     return number
 
 
@@ -108,7 +118,7 @@ class BalanceConfig:
 
 def make_config(
     *,
-    plant: str = "paper",
+    plant: str | None = None,
     robot: str | Path | RobotParams | None = None,
     observation: str = "state",
     start: dict | None = None,
@@ -124,8 +134,9 @@ def make_config(
 
     Parameters
     ----------
-    plant : {"paper"}
-        The plant model.
+    plant : {"paper", "reaction"}, optional
+        The plant model; default the robot file's ``plant`` key (``twr.plants``), else
+        "paper".
     robot : path, RobotParams or None
         A robot TOML file (keys of :class:`~twr.params.RobotParams`), parameters, or None for
         the paper's Table I.
@@ -140,22 +151,25 @@ def make_config(
     delay : int
         Transport delay of the action, control periods.
     control_rate : float
-        Actions per second, Hz (control period 1/control_rate, a multiple of ``dt``).
+        Actions per second, Hz, in (0, :data:`MAX_CONTROL_RATE`] (control period
+        1/control_rate, a multiple of ``dt`` of at most :data:`MAX_HOLD_STEPS` steps).
     dt : float
-        Plant RK4 step, s.
+        Plant RK4 step, s, in (0, :data:`MAX_DT`].
     torque_limit : float, optional
         N m; default the holding torque at :data:`TORQUE_LIMIT_TILT`.
     fall_angle : float
         rad, in (0, pi/2].
     """
-    if plant not in PLANTS:
-        raise ValueError(f"plant must be one of {PLANTS}; got {plant!r}")
     if robot is None:
         params = preset("paper")
     elif isinstance(robot, RobotParams):
         params = robot
     else:
         params = load_params(robot)
+        plant = robot_file_plant(robot) if plant is None else plant
+    plant = "paper" if plant is None else plant
+    if plant not in PLANTS:
+        raise ValueError(f"plant must be one of {PLANTS}; got {plant!r}")
     if observation not in OBSERVATIONS:
         raise ValueError(f"observation must be one of {OBSERVATIONS}; got {observation!r}")
     start = dict(start or {})
@@ -167,11 +181,17 @@ def make_config(
     if not math.isfinite(float(speed_ref)):
         raise ValueError(f"speed_ref must be a finite number (m/s); got {speed_ref!r}")
     noise_std = _four("noise", noise if noise is not None else (0.0,) * 4)
-    if not (isinstance(delay, int | np.integer) and 0 <= delay <= 1000):
+    integer = isinstance(delay, int | np.integer) and not isinstance(delay, bool)
+    if not (integer and 0 <= delay <= 1000):
         raise ValueError(f"delay must be an integer in [0, 1000] control periods; got {delay!r}")
-    rate = _positive("control_rate", control_rate, "Hz")
-    dt = _positive("dt", dt, "s")
+    rate = _positive("control_rate", control_rate, "Hz", MAX_CONTROL_RATE)
+    dt = _positive("dt", dt, "s", MAX_DT)
     period = 1.0 / rate
+    if not period / dt <= MAX_HOLD_STEPS:
+        raise ValueError(
+            f"control_rate and dt must give at most {MAX_HOLD_STEPS} RK4 steps per control "
+            f"period; got 1/{control_rate} Hz / {dt} s = {period / dt:.3g}"
+        )
     steps = int(round(period / dt))
     if steps < 1 or not math.isclose(steps * dt, period, rel_tol=1e-9):
         raise ValueError(

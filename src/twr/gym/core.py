@@ -20,11 +20,14 @@ import math
 import numpy as np
 
 from .. import cengine
+from ..creaction import reaction_rk4_step
 from ..model import STATE_SIZE, THETA, THETADOT, XDOT, X
 from .config import BalanceConfig
 
 __all__ = [
     "start_states",
+    "actions_of",
+    "reset_options",
     "SPEED_WEIGHT",
     "TORQUE_WEIGHT",
     "SENSOR_NAMES",
@@ -73,11 +76,38 @@ def sample_start(config: BalanceConfig, rng: np.random.Generator, n: int) -> np.
 
 def advance(config: BalanceConfig, states: np.ndarray, torques: np.ndarray) -> np.ndarray:
     """The states one control period later under torques held over it (N m), by
-    ``hold_steps`` RK4 steps of libtwr (``twr.cengine.rk4_step``)."""
+    ``hold_steps`` RK4 steps of libtwr's step of the plant (``twr.cengine.rk4_step``, or
+    ``twr.creaction.reaction_rk4_step``)."""
+    step = reaction_rk4_step if config.plant == "reaction" else cengine.rk4_step
     x = np.asarray(states, dtype=float)
     for _ in range(config.hold_steps):
-        x = cengine.rk4_step(config.params, x, torques, config.dt)
+        x = step(config.params, x, torques, config.dt)
     return x
+
+
+def actions_of(action, n: int, limit: float) -> np.ndarray:
+    """The (n,) torques of an ``action`` of n numbers (shape (n,), (n, 1), or a number when
+    n is 1), clipped to the limit (N m); a wrong shape or a non-finite torque is a one-line
+    error, not a guess."""
+    value = np.asarray(action)
+    shapes = ((n,), (n, 1)) + (((), (1, 1)) if n == 1 else ())
+    ok = value.shape in shapes and value.dtype.kind in "iuf"
+    torques = value.astype(float).reshape(n) if ok else None
+    if torques is None or not np.all(np.isfinite(torques)):
+        raise ValueError(
+            f"action must be {n} finite torque{'s' if n > 1 else ''} (N m), shape ({n},) or "
+            f"({n}, 1); got {action!r}"
+        )
+    return np.clip(torques, -limit, limit)
+
+
+def reset_options(options, allowed: str) -> dict:
+    """The ``reset`` options, after refusing keys other than ``allowed``."""
+    options = dict(options or {})
+    unknown = sorted(set(options) - {allowed})
+    if unknown:
+        raise ValueError(f"reset options: unknown keys {unknown}; allowed [{allowed!r}]")
+    return options
 
 
 def observation_bounds(config: BalanceConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -27,10 +27,12 @@ from gymnasium import spaces
 from ..drawing import render_rgb
 from .config import BalanceConfig, make_config
 from .core import (
+    actions_of,
     advance,
     fallen,
     observation_bounds,
     observe,
+    reset_options,
     reward,
     sample_start,
     start_states,
@@ -87,7 +89,8 @@ class BalanceEnv(gymnasium.Env):
         """Start a new episode: ``options={"state": 4 numbers}`` starts from that state,
         otherwise from the start distribution. Returns (observation, info)."""
         super().reset(seed=seed)
-        if options and "state" in options:
+        options = reset_options(options, "state")
+        if "state" in options:
             start = start_states(options["state"], 1)
         else:
             start = sample_start(self.config, self.np_random, 1)
@@ -100,7 +103,7 @@ class BalanceEnv(gymnasium.Env):
         """Apply the torque ``action`` (N m; clipped to the limit) for one control period."""
         cfg = self.config
         limit = cfg.torque_limit
-        torque = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -limit, limit))
+        torque = float(actions_of(action, 1, limit)[0])
         self._pending.append(torque)
         self._torque = self._pending.popleft()
         self._state = advance(cfg, self._state, np.array([self._torque]))

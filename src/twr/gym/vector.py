@@ -16,13 +16,25 @@ from gymnasium.vector.utils import batch_space
 
 from ..drawing import render_rgb
 from .config import make_config
-from .core import advance, fallen, observe, reward, sample_start, start_states
+from .core import (
+    actions_of,
+    advance,
+    fallen,
+    observe,
+    reset_options,
+    reward,
+    sample_start,
+    start_states,
+)
 from .env import spaces_of
 
-__all__ = ["BalanceVectorEnv", "MAX_EPISODE_STEPS"]
+__all__ = ["BalanceVectorEnv", "MAX_EPISODE_STEPS", "MAX_NUM_ENVS"]
 
 #: Episode length of the registration, control periods (10 s at the default 100 Hz).
 MAX_EPISODE_STEPS = 1000
+#: Most robots in one vector environment (each holds its state and ``delay`` pending
+#: torques: 1e5 robots with the largest delay of 1000 periods take 0.8 GB).
+MAX_NUM_ENVS = 100_000
 
 
 class BalanceVectorEnv(VectorEnv):
@@ -31,7 +43,7 @@ class BalanceVectorEnv(VectorEnv):
     Parameters
     ----------
     num_envs : int
-        Robots in the batch (>= 1).
+        Robots in the batch, in [1, :data:`MAX_NUM_ENVS`].
     max_episode_steps : int
         Control periods after which an episode is truncated.
     render_mode : {None, "rgb_array"}
@@ -54,9 +66,20 @@ class BalanceVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **options,
     ) -> None:
-        if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
-            raise ValueError(f"num_envs must be an integer >= 1; got {num_envs!r}")
-        if not (isinstance(max_episode_steps, int | np.integer) and max_episode_steps >= 1):
+        integer = (int, np.integer)
+        if not (
+            isinstance(num_envs, integer)
+            and not isinstance(num_envs, bool)
+            and 1 <= num_envs <= MAX_NUM_ENVS
+        ):
+            raise ValueError(
+                f"num_envs must be an integer in [1, {MAX_NUM_ENVS}]; got {num_envs!r}"
+            )
+        if not (
+            isinstance(max_episode_steps, integer)
+            and not isinstance(max_episode_steps, bool)
+            and max_episode_steps >= 1
+        ):
             raise ValueError(
                 f"max_episode_steps must be an integer >= 1; got {max_episode_steps!r}"
             )
@@ -99,8 +122,9 @@ class BalanceVectorEnv(VectorEnv):
         """Reset every robot; ``options={"states": (N, 4)}`` gives the start states.
         Returns (observations (N, obs), info)."""
         super().reset(seed=seed)
+        options = reset_options(options, "states")
         starts = None
-        if options and "states" in options:
+        if "states" in options:
             starts = start_states(options["states"], self.num_envs)
         self._restart(np.ones(self.num_envs, dtype=bool), starts)
         self._autoreset[:] = False
@@ -110,7 +134,7 @@ class BalanceVectorEnv(VectorEnv):
         """One control period for every robot; actions are torques (N m), shape (N, 1)."""
         cfg = self.config
         limit = cfg.torque_limit
-        actions = np.clip(np.asarray(actions, dtype=float).reshape(self.num_envs), -limit, limit)
+        actions = actions_of(actions, self.num_envs, limit)
         if cfg.delay:
             applied = self._pending[:, 0].copy()
             self._pending = np.concatenate([self._pending[:, 1:], actions[:, None]], axis=1)
