@@ -188,6 +188,18 @@ STANDARD_GRAVITY = 9.81
 def read_toml(path: str | Path, what: str) -> dict:
     """The table of a TOML file, read with a size limit; every way the file can be unreadable
     (missing, a folder, too large, not UTF-8, not TOML) is a ``ValueError`` naming it."""
+    text = read_text(path, what)
+    try:
+        return tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
+        reason = str(exc) if isinstance(exc, tomllib.TOMLDecodeError) else "nested too deeply"
+        raise ValueError(f"{what} {path} is not valid TOML: {reason}") from None
+
+
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of a regular file of at most :data:`MAX_FILE_BYTES`; a missing file, a
+    folder, a FIFO or device, a larger file or one that is not UTF-8 is a ``ValueError``
+    naming it (``what`` says what the file is)."""
     path = Path(path)
     try:
         if not path.is_file():
@@ -200,14 +212,9 @@ def read_toml(path: str | Path, what: str) -> dict:
     if len(raw) > MAX_FILE_BYTES:
         raise ValueError(f"{what} {path} is larger than {MAX_FILE_BYTES} bytes")
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ValueError(f"{what} {path} is not UTF-8 text (byte {exc.start})") from None
-    try:
-        return tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, RecursionError) as exc:
-        reason = str(exc) if isinstance(exc, tomllib.TOMLDecodeError) else "nested too deeply"
-        raise ValueError(f"{what} {path} is not valid TOML: {reason}") from None
 
 
 def table_values(

@@ -22,7 +22,8 @@ import numpy as np
 
 from .. import cengine
 from ..controllers import LFBController, LQRController
-from ..design import design_lfb, paper_scaling_gains
+from ..controllers.lfb_reaction import LFBReactionController
+from ..design import design_lfb, lfb_gains, paper_scaling_gains
 from ..model import STATE_NAMES, THETA, THETADOT, XDOT
 from ..params import RobotParams
 from ..region import classify
@@ -63,8 +64,10 @@ def _build_controller(spec: SweepSpec, design: tuple[float, ...]):
     plant = RobotParams(**{k: values[k] for k in _ROBOT_FIELDS})
     model = spec.base if spec.design == "nominal" else plant
     if spec.controller == "lqr":
-        return plant, LQRController.lqr(model, q=spec.lqr_q, r=spec.lqr_r)
+        return plant, LQRController.lqr(model, q=spec.lqr_q, r=spec.lqr_r, plant=spec.plant)
     tt = math.radians(values["theta_tilde_deg"])
+    if spec.plant == "reaction":  # the law re-derived for it (spec: designed gains only)
+        return plant, LFBReactionController(model, lfb_gains(model, "designed", tt, "reaction"))
     gains = design_lfb(model, tt) if spec.gains == "designed" else paper_scaling_gains(model, tt)
     return plant, LFBController(model, gains)
 
@@ -99,6 +102,7 @@ def run_rows(spec: SweepSpec, rows: np.ndarray, threads: int = 1) -> dict[str, n
             speed_ref=ref,
             torque_limit=limit,
             threads=threads,
+            plant=spec.plant,
         )
         status[members], end_time[members], final[members] = s, e, f
         # the final state as a one-sample trajectory: region.classify's convergence ball
@@ -114,7 +118,7 @@ def run_rows(spec: SweepSpec, rows: np.ndarray, threads: int = 1) -> dict[str, n
             meta={"speed_ref": ref},
         )
         outcome[members] = classify(last)
-        if isinstance(ctrl, LFBController):
+        if isinstance(ctrl, LFBController | LFBReactionController):
             certified[members] = ctrl.in_region(x0[members], ref)
     out = {"row": rows, **values, "status": status, "end_time_s": end_time}
     for i, name in enumerate(STATE_NAMES):

@@ -7,6 +7,7 @@ Example (every value in SI or the unit its name carries)::
     controller = "lfb"        # "lfb" or "lqr"
     gains = "designed"        # LFB gain preset: "designed" or "paper"
     design = "nominal"        # design on the base robot ("nominal") or on each swept one ("plant")
+    plant = "paper"           # "paper" or "reaction" (default: the robot file's plant key)
     t_final_s = 10.0
     dt_s = 0.002
     chunk_size = 256          # rows per chunk; each chunk is C-engine batches
@@ -35,7 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params import RobotParams, load_params, preset
+from ..params import RobotParams, load_params, preset, read_text
+from ..plants import PLANT_NAMES, robot_file_plant
 
 __all__ = [
     "DESIGN_AXES",
@@ -44,7 +46,14 @@ __all__ = [
     "SweepSpec",
     "load_spec",
     "parse_spec",
+    "MAX_ROWS",
+    "MAX_CHUNKS",
 ]
+
+#: Most rows of one sweep, and most chunks: checked before anything is allocated (a grid of
+#: 5^13 rows died allocating its chunk set; 32^12 x 16 rows overflowed int64 to "0 rows").
+MAX_ROWS = 10**10
+MAX_CHUNKS = 10**6
 
 _ROBOT_FIELDS = ("M", "m", "I", "Ip", "l", "r", "g")
 #: Axes that change the plant or the controller (outer loops), with their units.
@@ -73,6 +82,7 @@ _SWEEP_KEYS = {
     "controller": ("lfb", "lqr"),
     "gains": ("designed", "paper"),
     "design": ("nominal", "plant"),
+    "plant": PLANT_NAMES,
 }
 
 
@@ -88,6 +98,10 @@ class SweepSpec:
         The swept axes in row order (outermost first), each with its values.
     controller, gains, design : str
         See the module example.
+    plant : str
+        The plant simulated and designed for (``[sweep] plant``, default the robot file's
+        ``plant`` key, else "paper"); on the reaction plant the LFB law is the re-derived
+        one (gains "designed" only).
     lqr_q, lqr_r : tuple and float
         LQR weights on (xdot - ref, theta, thetadot) and the torque (``controller="lqr"``).
     t_final, dt : float
@@ -103,6 +117,7 @@ class SweepSpec:
     controller: str = "lfb"
     gains: str = "designed"
     design: str = "nominal"
+    plant: str = "paper"
     lqr_q: tuple[float, float, float] = (1.0, 1.0e4, 1.0)
     lqr_r: float = 1.0e-2
     t_final: float = 10.0
@@ -118,7 +133,7 @@ class SweepSpec:
     @property
     def n_rows(self) -> int:
         """Rows of the whole sweep."""
-        return int(np.prod(self.shape)) if self.axes else 1
+        return math.prod(self.shape)  # Python integers: no overflow
 
     @property
     def n_chunks(self) -> int:
@@ -157,14 +172,16 @@ class SweepSpec:
             "dt": self.dt,
             "chunk_size": self.chunk_size,
         }
+        if self.plant != "paper":  # the digests of the paper plant's sweeps stay as they were
+            data["plant"] = self.plant
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def _number(where: str, value, low: float = -math.inf, high: float = math.inf) -> float:
-    try:
+    # a TOML number only: true is not 1 and "43" is not 43
+    number = math.nan
+    if isinstance(value, int | float) and not isinstance(value, bool):
         number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
     if not (math.isfinite(number) and low <= number <= high):
         raise ValueError(f"{where} must be a finite number in [{low:g}, {high:g}]; got {value!r}")
     return number
@@ -194,6 +211,9 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
     unknown = sorted(set(data) - {"sweep", "robot", "grid"})
     if unknown:
         raise ValueError(f"sweep spec: unknown tables {unknown}; allowed [sweep], [robot], [grid]")
+    for table in ("sweep", "robot", "grid"):
+        if not isinstance(data.get(table, {}), dict):
+            raise ValueError(f"sweep spec: {table} must be a table [{table}]; got {data[table]!r}")
     sweep = dict(data.get("sweep", {}))
     allowed = {*_SWEEP_KEYS, "t_final_s", "dt_s", "chunk_size", "q", "r"}
     unknown = sorted(set(sweep) - allowed)
@@ -202,12 +222,12 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
     choices = {}
     for key, options in _SWEEP_KEYS.items():
         choices[key] = sweep.get(key, options[0])
-        if choices[key] not in options:
+        if not isinstance(choices[key], str) or choices[key] not in options:
             raise ValueError(f"[sweep] {key} must be one of {list(options)}; got {choices[key]!r}")
     t_final = _number("[sweep] t_final_s", sweep.get("t_final_s", 10.0), 1e-6, 1e5)
     dt = _number("[sweep] dt_s", sweep.get("dt_s", 0.002), 1e-7, t_final)
     chunk = sweep.get("chunk_size", 256)
-    if not (isinstance(chunk, int) and 1 <= chunk <= 10**7):
+    if not (isinstance(chunk, int) and not isinstance(chunk, bool) and 1 <= chunk <= 10**7):
         raise ValueError(f"[sweep] chunk_size must be an integer in [1, 1e7]; got {chunk!r}")
     q = sweep.get("q", [1.0, 1.0e4, 1.0])
     if not (isinstance(q, list) and len(q) == 3):
@@ -218,11 +238,18 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
     robot = dict(data.get("robot", {}))
     if "file" in robot and "preset" in robot:
         raise ValueError("[robot]: give preset or file, not both")
+    plant = "paper"
     if "file" in robot:
-        path = Path(robot.pop("file"))
-        base = load_params(path if path.is_absolute() or base_dir is None else base_dir / path)
+        name = robot.pop("file")
+        if not isinstance(name, str):
+            raise ValueError(f"[robot] file must be a path (a string); got {name!r}")
+        path = Path(name)
+        path = path if path.is_absolute() or base_dir is None else base_dir / path
+        base, plant = load_params(path), robot_file_plant(path)
     else:
         base = preset(robot.pop("preset", "paper"))
+    if "plant" in sweep:  # given beside the grid, it wins over the robot file's
+        plant = choices["plant"]
     unknown = sorted(set(robot) - set(_ROBOT_FIELDS))
     if unknown:
         raise ValueError(f"[robot]: unknown keys {unknown}; allowed preset, file, {_ROBOT_FIELDS}")
@@ -234,6 +261,8 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
         raise ValueError(
             f"[grid]: unknown axes {unknown}; allowed {list(DESIGN_AXES + START_AXES)}"
         )
+    if plant == "reaction" and choices["controller"] == "lfb" and choices["gains"] != "designed":
+        raise ValueError("[sweep] gains must be 'designed' on the reaction plant (its LFB law)")
     if choices["controller"] == "lqr" and "theta_tilde_deg" in grid:
         raise ValueError("[grid] theta_tilde_deg applies to controller = 'lfb' only")
     axes = {}
@@ -243,6 +272,8 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
         values = grid[name]
         if not (isinstance(values, list) and values):
             raise ValueError(f"[grid] {name} must be a non-empty list; got {values!r}")
+        if len(values) > MAX_ROWS:
+            raise ValueError(f"[grid] {name} has {len(values)} values; at most {MAX_ROWS}")
         low, high = _axis_range(name)
         axes[name] = tuple(
             _number(f"[grid] {name} ({AXIS_UNITS[name]})", v, low, high) for v in values
@@ -251,12 +282,20 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
             raise ValueError(f"[grid] {name} must be > {low:g} {AXIS_UNITS[name]}")
         if name == "theta_tilde_deg" and not all(0 < v < 90 for v in axes[name]):
             raise ValueError("[grid] theta_tilde_deg must be in (0, 90) deg")
+    rows = math.prod(len(v) for v in axes.values())
+    if rows > MAX_ROWS or -(-rows // chunk) > MAX_CHUNKS:
+        raise ValueError(
+            f"[grid] gives {rows:.4g} rows in {-(-rows // chunk):.4g} chunks of {chunk}; a sweep "
+            f"has at most {MAX_ROWS:.0e} rows and {MAX_CHUNKS:.0e} chunks (raise [sweep] "
+            "chunk_size or split the grid)"
+        )
     return SweepSpec(
         base=base,
         axes=axes,
         controller=choices["controller"],
         gains=choices["gains"],
         design=choices["design"],
+        plant=plant,
         lqr_q=q,
         lqr_r=r,
         t_final=t_final,
@@ -269,8 +308,4 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a sweep TOML file."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ValueError(f"sweep spec {path} does not exist") from None
-    return parse_spec(text, base_dir=path.parent)
+    return parse_spec(read_text(path, "sweep spec"), base_dir=path.parent)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,9 @@ from .compute import COLUMNS
 from .spec import SweepSpec
 
 __all__ = ["SweepStore", "read_rows"]
+
+#: The name of a chunk file (anything else in chunks/ is not a chunk: it is left alone).
+_CHUNK_NAME = re.compile(r"chunk-(\d{6,})\.parquet")
 
 
 class SweepStore:
@@ -56,8 +60,8 @@ class SweepStore:
             "columns": list(COLUMNS),
         }
         path = self.root / "manifest.json"
-        if path.exists():
-            old = json.loads(path.read_text())
+        if path.exists() or path.is_symlink():
+            old = _manifest(path)
             for key in ("spec_digest", "code_version"):
                 if old.get(key) != manifest[key]:
                     raise ValueError(
@@ -75,8 +79,8 @@ class SweepStore:
     def done(self) -> set[int]:
         """Chunks whose file is present and holds the chunk's rows."""
         finished = set()
-        for path in self.chunks.glob("chunk-*.parquet"):
-            k = int(path.stem.split("-")[1])
+        for path in _chunk_files(self.chunks):
+            k = int(_CHUNK_NAME.fullmatch(path.name).group(1))
             if k < self.spec.n_chunks and _rows_in(path) == len(self.spec.chunk_rows(k)):
                 finished.add(k)
         return finished
@@ -102,12 +106,46 @@ class SweepStore:
 def read_rows(out: str | Path) -> dict[str, np.ndarray]:
     """Every finished row of the sweep in ``out``, sorted by row index, as named arrays
     (``pandas.read_parquet(out / "chunks")`` reads the same files)."""
-    files = sorted((Path(out) / "chunks").glob("chunk-*.parquet"))
+    files = _chunk_files(Path(out) / "chunks")
     if not files:
         return {name: np.array([]) for name in COLUMNS}
-    table = pa.concat_tables([pq.read_table(f) for f in files])
+    tables = []
+    for f in files:
+        try:
+            tables.append(pq.read_table(f).select(list(COLUMNS)))
+        except (OSError, KeyError, pa.ArrowException) as exc:
+            raise ValueError(f"{f} is not a chunk of a twr sweep ({exc})") from None
+    table = pa.concat_tables(tables)
     order = np.argsort(table.column("row").to_numpy())
     return {name: table.column(name).to_numpy()[order] for name in COLUMNS}
+
+
+def _chunk_files(folder: Path) -> list[Path]:
+    """The regular files of ``folder`` named like chunks, sorted (a folder, a symlink or a
+    file of another name there is not a chunk)."""
+    if not folder.is_dir():
+        return []
+    return sorted(
+        p
+        for p in folder.iterdir()
+        if _CHUNK_NAME.fullmatch(p.name) and p.is_file() and not p.is_symlink()
+    )
+
+
+def _manifest(path: Path) -> dict:
+    """The manifest a previous run wrote at ``path``; a ValueError naming it otherwise."""
+    try:
+        if path.is_symlink() or not path.is_file():
+            raise ValueError("not a regular file")
+        with path.open("rb") as f:
+            data = json.loads(f.read(1 << 20).decode("utf-8"))
+        if not isinstance(data, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as exc:
+        raise ValueError(
+            f"{path} is not the manifest of a twr sweep ({exc}); use a new --out directory"
+        ) from None
+    return data
 
 
 def _rows_in(path: Path) -> int:
