@@ -57,6 +57,8 @@ CLI_CASES = [
     (["animate", "no-such-run", "--out", "run.gif"], "RUN_DIR"),
     (["animate", "no-such-run", "--out", "run.avi"], "--out"),
     (["experiment", "E1", "--scenario", "no-such.toml"], "scenario file no-such.toml"),
+    (["experiment", "E1", "--scenario", "."], "scenario file . is a folder"),
+    (["experiment", "E1", "--scenario", "/dev/zero"], "scenario file /dev/zero does not exist or"),
 ]
 
 # (robot file text, words): each through `twr params --file` and `twr simulate --file`
@@ -153,13 +155,17 @@ SCENARIOS = [
     ("[run]\ndt_s = 0.07\n", "run.t_final_s must be a whole multiple of run.dt_s = 0.07 s"),
     ("[nonsense]\nx = 1\n", "unknown tables ['nonsense']"),
     ("run = 5\n", "run must be a table"),
+    ("[quick.run]\nnope = 1\n", "unknown entry quick.run.nope"),
+    ('[quick.run]\ndt_s = "x"\n', "quick.run.dt_s must be a number"),
+    ("quick = 3\n", "quick must be a table"),
+    (b"\xff\xfe[run]\n", "is not UTF-8"),
 ]
 
 
 @pytest.mark.parametrize(("text", "words"), SCENARIOS, ids=[w for _, w in SCENARIOS])
 def test_a_bad_scenario_file_is_one_line_naming_the_entry(capsys, tmp_path, text, words):
     scenario = tmp_path / "s.toml"
-    scenario.write_text(text)
+    scenario.write_bytes(text if isinstance(text, bytes) else text.encode())
     code, err = _run(["experiment", "E1", "--quick", "--scenario", str(scenario)], capsys)
     assert code == 2, err
     _check_line(err, words)

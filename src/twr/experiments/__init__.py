@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import read_toml
 from ..serialise import atomic_path, dumps, read_json, write_atomic
 
 __all__ = [
@@ -149,19 +150,20 @@ def load_scenario(
     text = resources.files(__package__).joinpath("scenarios", f"{name.upper()}.toml").read_text()
     data = tomllib.loads(text)
     if path is not None:
-        try:
-            user = tomllib.loads(Path(path).read_text())
-        except FileNotFoundError:
-            raise ValueError(f"scenario file {path} does not exist") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+        user = read_toml(path, "scenario file")  # regular, UTF-8, at most 1 MiB
         unknown = sorted(set(user) - set(data))
         if unknown:
             raise ValueError(
                 f"scenario file {path}: unknown tables {unknown} for {name.upper()}; "
                 f"allowed {sorted(data)}"
             )
-        _check_entries(path, user, data)
+        _check_entries(path, {k: v for k, v in user.items() if k != "quick"}, data)
+        if "quick" in user:  # its [quick] overrides any entry of the quick run it makes
+            if not isinstance(user["quick"], dict):
+                raise ValueError(f"scenario file {path}: quick must be a table")
+            quick_base = _merge({k: v for k, v in data.items() if k != "quick"},
+                                data.get("quick", {}))  # fmt: skip
+            _check_entries(path, user["quick"], quick_base, "quick.")
     else:
         user = {}
     # the package's scenario, its [quick] (if asked), then the user's entries and their [quick]
@@ -181,8 +183,6 @@ def _check_entries(path, user: dict, base: dict, where: str = "") -> None:
     for key, value in user.items():
         name = f"{where}{key}"
         if key not in base:
-            if where.startswith("quick."):
-                continue  # [quick] may override any entry; checked against the table below
             raise ValueError(f"scenario file {path}: unknown entry {name}; allowed {sorted(base)}")
         known = base[key]
         if isinstance(known, dict):
