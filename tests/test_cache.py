@@ -143,3 +143,31 @@ def test_a_cache_entry_is_written_through_temporary_names(tmp_path, monkeypatch)
     with pytest.raises(OSError, match="disk full"):
         run_experiment("T", quick=True, out=tmp_path)
     assert list((tmp_path / "cache").iterdir()) == []
+
+
+@pytest.mark.parametrize("edit", ["metric", "array", "checksums gone"])
+def test_an_edited_cache_entry_is_recomputed_not_served(tmp_path, edit):
+    """A metric changed by hand came back with "cached": true; the checksums saved with the
+    entry catch it, and the recomputed result is the fresh one."""
+    fresh = run_experiment("T", quick=True, out=tmp_path)
+    json_file, npz_file = _entry(tmp_path, "T")
+    if edit == "metric":
+        payload = json.loads(json_file.read_text())
+        name = sorted(payload["metrics"])[0]
+        payload["metrics"][name] = 12345.0
+        json_file.write_text(json.dumps(payload, indent=1))
+    elif edit == "array":
+        import numpy as np
+
+        with np.load(npz_file) as data:
+            arrays = {k: data[k] for k in data.files}
+        key = sorted(arrays)[0]
+        arrays[key] = arrays[key] + 1.0
+        np.savez_compressed(npz_file, **arrays)
+    else:
+        json_file.with_suffix(".sha256").unlink()
+    again = run_experiment("T", quick=True, out=tmp_path)
+    assert not again.meta["cached"]
+    assert "checksums" in again.meta["cache_note"] and "recomputed" in again.meta["cache_note"]
+    assert jsonable(again.metrics, exact=True) == jsonable(fresh.metrics, exact=True)
+    assert run_experiment("T", quick=True, out=tmp_path).meta["cached"]

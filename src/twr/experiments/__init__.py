@@ -76,20 +76,45 @@ class ExperimentResult:
     meta: dict = field(default_factory=dict)
 
     def save(self, stem: Path) -> None:
-        """Write ``stem.json`` and ``stem.npz``, each atomically (the JSON last: its presence
-        marks done), so a killed run leaves no part-written entry."""
+        """Write ``stem.json``, ``stem.npz`` and their checksums ``stem.sha256``, each
+        atomically (the checksums last: an entry without them is not served), so a killed
+        run leaves no part-written entry and an edited one is recomputed."""
         with atomic_path(stem.with_suffix(".npz")) as tmp:
             np.savez_compressed(tmp, **self.arrays)
         payload = {"name": self.name, "metrics": self.metrics, "meta": self.meta}
         write_atomic(stem.with_suffix(".json"), dumps(payload, indent=1, exact=True))  # bit for bit
+        write_atomic(stem.with_suffix(".sha256"), _checksums(stem))
+
+
+def _checksums(stem: Path) -> str:
+    """The SHA-256 of an entry's ``.json`` and ``.npz`` files, one line each."""
+    lines = []
+    for suffix in (".json", ".npz"):
+        digest = hashlib.sha256(stem.with_suffix(suffix).read_bytes()).hexdigest()
+        lines.append(f"{digest}  {stem.name}{suffix}\n")
+    return "".join(lines)
 
 
 def load_result(stem: Path) -> ExperimentResult:
-    """Read a result written by :meth:`ExperimentResult.save` (``null`` numbers as NaN)."""
+    """Read a result written by :meth:`ExperimentResult.save` (``null`` numbers as NaN).
+
+    Raises
+    ------
+    ValueError
+        When the entry's files do not match the checksums saved with them (edited by hand,
+        or damaged), or the checksums are missing.
+    """
     payload = read_json(stem.with_suffix(".json"))
     with open(stem.with_suffix(".npz"), "rb") as f, np.load(f) as data:  # closed if bad
         arrays = {k: data[k] for k in data.files}
-    return ExperimentResult(payload["name"], payload["metrics"], arrays, payload["meta"])
+    result = ExperimentResult(payload["name"], payload["metrics"], arrays, payload["meta"])
+    try:
+        saved = stem.with_suffix(".sha256").read_text()
+    except FileNotFoundError:
+        raise ValueError("no checksums saved with it") from None
+    if saved != _checksums(stem):
+        raise ValueError("its files do not match the checksums saved with them")
+    return result
 
 
 @dataclass(frozen=True)
