@@ -41,6 +41,31 @@ def test_the_estimate_covers_what_a_run_takes(engine, n, t_final):
     assert peak <= estimate <= 3 * peak, (peak, estimate)
 
 
+@pytest.mark.parametrize("engine", ["c", "numpy"])
+def test_the_estimate_covers_a_short_wide_batch(engine):
+    """2 samples of many members: the per-member arrays, not the record, make the run (the
+    estimate once said 3.2 GB where 1e7 members took 12 GB)."""
+    n = 20000
+    spec = LoopSpec(params=PARAMS, controller=LFB, t_final=1e-3, dt=1e-3)
+    x0 = np.tile([0.0, 0.0, 0.2, 0.0], (n, 1))
+    tracemalloc.start()
+    try:
+        simulate(params=PARAMS, controller=LFB, initial_state=x0, t_final=1e-3, dt=1e-3,
+                 engine=engine)  # fmt: skip
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    estimate = memory_estimate(n, spec)
+    assert peak <= estimate <= 3 * peak, (peak, estimate)
+
+
+def test_a_batch_too_wide_is_refused_naming_the_runs(monkeypatch):
+    monkeypatch.setattr(simulate_module, "memory_limit", lambda: 10**8)
+    x0 = np.zeros((10**5, 4))
+    with pytest.raises(ValueError, match=r"initial_state holds 100000 runs, about 177 MB"):
+        simulate(params=PARAMS, controller=LFB, initial_state=x0, t_final=1e-3, dt=1e-3)
+
+
 def test_a_run_too_large_is_refused_before_it_starts():
     with pytest.raises(ValueError) as err:
         simulate(params=PARAMS, controller=LFB, initial_state=[0, 0, 0.2, 0], t_final=1e4, dt=1e-7)

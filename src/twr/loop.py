@@ -81,6 +81,21 @@ def _positive(name: str, value, unit: str) -> float:
     return number
 
 
+#: Tolerances of the adaptive reference (DOP853): rtol in [RTOL_RANGE] (below about 100
+#: machine epsilons scipy raises it itself; 0 or NaN never finish), atol in [ATOL_RANGE].
+RTOL_RANGE = (1e-13, 0.1)
+ATOL_RANGE = (0.0, 1.0)
+
+
+def _in_range(name: str, value, low: float, high: float) -> float:
+    number = math.nan
+    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
+        number = float(value)
+    if not (math.isfinite(number) and low <= number <= high):
+        raise ValueError(f"{name} must be a finite number in [{low:g}, {high:g}]; got {value!r}")
+    return number
+
+
 @dataclass(frozen=True)
 class LoopSpec:
     """One closed loop to simulate, validated on construction (SI units).
@@ -176,6 +191,8 @@ class LoopSpec:
         if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
             raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
         put("fall_angle", _positive("fall_angle", self.fall_angle, "rad"))
+        put("rtol", _in_range("rtol", self.rtol, *RTOL_RANGE))
+        put("atol", _in_range("atol", self.atol, *ATOL_RANGE))
         if self.control_period is not None:
             period = _positive("control_period", self.control_period, "s")
             if period > self.t_final:

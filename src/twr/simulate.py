@@ -45,12 +45,18 @@ __all__ = [
     "memory_estimate",
     "memory_limit",
     "BYTES_PER_SAMPLE",
+    "BYTES_PER_MEMBER",
 ]
 
 #: Memory one recorded sample of one member takes while a run is recorded and wrapped: state
 #: (4 doubles), torque, limit flag, Lyapunov value, and the temporaries of computing the
 #: Lyapunov values of the whole record (measured: tests/test_simulate_memory.py).
 BYTES_PER_SAMPLE = 160
+#: Memory each member takes besides its samples: its start, status, end time, message and
+#: step-metric accumulators and the per-member arrays of the result (measured 1340 bytes on
+#: the C engine and 620 on numpy's for 2-sample runs of 2000 to 100000 members:
+#: tests/test_simulate_memory.py). A short wide batch is made of this term.
+BYTES_PER_MEMBER = 1450
 
 METHODS = ("rk4", "reference")
 ENGINES = ("auto", "numpy", "c")
@@ -138,6 +144,11 @@ def simulate(
         raise ValueError(f"method must be one of {METHODS}; got {method!r}")
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {ENGINES}; got {engine!r}")
+    if method == "reference" and engine != "auto":  # it would be ignored: DOP853 is scipy's
+        raise ValueError(
+            f"engine picks the fixed-step RK4 (method='rk4'); method='reference' is scipy's "
+            f"DOP853: give one of them, not engine={engine!r} with method='reference'"
+        )
     spec = LoopSpec(
         params=params,
         controller=controller,
@@ -178,8 +189,9 @@ def simulate(
 
 
 def memory_estimate(n_members: int, spec: LoopSpec) -> int:
-    """Bytes a run of ``n_members`` initial states under ``spec`` needs for its record."""
-    return int(n_members) * spec.n_records * BYTES_PER_SAMPLE
+    """Bytes a run of ``n_members`` initial states under ``spec`` needs: its record and
+    each member's own arrays."""
+    return int(n_members) * (spec.n_records * BYTES_PER_SAMPLE + BYTES_PER_MEMBER)
 
 
 def memory_limit() -> int:
@@ -200,6 +212,9 @@ def _check_memory(n_members: int, spec: LoopSpec) -> None:
             f"{n_members} run(s), about {_size(need)}, more than the {_size(limit)} allowed "
             f"(half of this machine's memory): give record_every >= {every} or a shorter "
             "t_final"
+            if n_members * BYTES_PER_MEMBER <= limit // 2
+            else f"initial_state holds {n_members} runs, about {_size(need)}, more than the "
+            f"{_size(limit)} allowed (half of this machine's memory): run fewer at a time"
         )
 
 

@@ -10,6 +10,7 @@ from ..plotting import figure_png, plot_transient
 from ..serialise import write_atomic, write_json
 from ..simulate import ENGINES, simulate
 from .common import (
+    CliError,
     add_plant_option,
     add_robot_options,
     display,
@@ -63,6 +64,11 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Simulate, print the metrics table (or JSON) and write the files of --out."""
+    if args.method == "reference" and args.engine != "auto":  # it would be ignored
+        raise CliError(
+            f"--engine {args.engine} picks the fixed-step RK4 (--method rk4); --method reference "
+            "is scipy's DOP853: give one of them"
+        )
     out = None if args.out is None else output_folder(args.out)
     params = robot_from_args(args)
     controller = controller_from_args(params, args)
