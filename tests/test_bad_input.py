@@ -120,6 +120,8 @@ API_CASES = [
     (lambda: LQRController.lqr(P, r=math.nan), "R must be"),
     (lambda: SensorModel(seed=-1), "seed"),
     (lambda: SensorModel(seed=True), "seed"),
+    (lambda: SensorModel(delay_periods=10**9), "delay_periods must be an integer in [0, 10000]"),
+    (lambda: SensorModel(delay_periods=True), "delay_periods must be an integer"),
     (
         lambda: rollout_final(
             np.zeros((2, 2)), params=P, controller=LQRController.lqr(P), t_final=1.0

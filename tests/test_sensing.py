@@ -92,8 +92,14 @@ def test_delay_destabilises_the_lqr_before_the_lfb():
     [
         (lambda: SensorModel(noise_std=(0.0, -1.0, 0.0, 0.0)), "noise_std must be 4 finite"),
         (lambda: SensorModel(noise_std=(0.0, 1.0)), "noise_std must be 4 finite"),
-        (lambda: SensorModel(delay_periods=-1), "delay_periods must be an integer >= 0"),
-        (lambda: SensorModel(delay_periods=1.5), "delay_periods must be an integer >= 0"),
+        (
+            lambda: SensorModel(delay_periods=-1),
+            r"delay_periods must be an integer in \[0, 10000\]",
+        ),
+        (
+            lambda: SensorModel(delay_periods=1.5),
+            r"delay_periods must be an integer in \[0, 10000\]",
+        ),
         (lambda: _run(control_period=None, sensor=SensorModel()), "sensor needs a sampled"),
     ],
 )

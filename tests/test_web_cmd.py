@@ -1,6 +1,7 @@
 """``twr web``: refuses an unbuilt page with a one-line hint, and serves a built one on
 127.0.0.1 with the MIME types a module page with WebAssembly needs."""
 
+import os
 import socket
 import threading
 import time
@@ -251,3 +252,18 @@ def test_a_missing_page_outside_a_checkout_does_not_say_make(tmp_path, monkeypat
     monkeypatch.setenv("TWR_WEB_DIR", str(tmp_path / "dist"))
     assert main(["web", "--port", "0"]) == 2
     assert "make web" in capsys.readouterr().err
+
+
+def test_a_fifo_or_a_socket_in_the_folder_is_not_opened(served):
+    """Opening a FIFO blocks until a writer comes: each request for it held a server thread.
+    Only regular files are served; the requests return at once and the server goes on."""
+    dist, port = served
+    os.mkfifo(dist / "pipe.js")
+    (dist / "sub").mkdir()
+    os.mkfifo(dist / "sub" / "index.html")
+    start = time.monotonic()
+    for target in ["/pipe.js", "/sub/", "/sub/index.html"] * 3:
+        code, _, _ = raw_request(port, target)
+        assert code == 404, target
+    assert time.monotonic() - start < 5
+    assert raw_request(port, "/index.html")[0] == 200

@@ -18,7 +18,12 @@ import numpy as np
 
 from .model import STATE_SIZE, STATE_UNITS
 
-__all__ = ["SensorModel", "DelayLine"]
+__all__ = ["SensorModel", "DelayLine", "MAX_DELAY_PERIODS"]
+
+
+#: Longest transport delay, control periods: each member queues that many outputs (1e9 asked
+#: for tens of GB); 10000 periods is 10 s at 1 kHz.
+MAX_DELAY_PERIODS = 10_000
 
 
 @dataclass(frozen=True)
@@ -31,7 +36,8 @@ class SensorModel:
         Standard deviation of the noise added to each state component at each control
         instant, in the state's units (m, m/s, rad, rad/s); zeros for exact measurements.
     delay_periods : int
-        Transport delay from measurement to torque, in control periods (>= 0).
+        Transport delay from measurement to torque, in control periods, in
+        [0, :data:`MAX_DELAY_PERIODS`].
     seed : int
         Seed of the noise (member i uses the generator seeded by (seed, i)).
     """
@@ -48,10 +54,15 @@ class SensorModel:
                 f"noise_std must be 4 finite numbers >= 0 ({units}); got {self.noise_std!r}"
             )
         object.__setattr__(self, "noise_std", std)
-        if not (isinstance(self.delay_periods, int | np.integer) and self.delay_periods >= 0):
+        delay = self.delay_periods
+        if not (
+            isinstance(delay, int | np.integer)
+            and not isinstance(delay, bool)
+            and 0 <= delay <= MAX_DELAY_PERIODS
+        ):
             raise ValueError(
-                f"delay_periods must be an integer >= 0 (control periods); got "
-                f"{self.delay_periods!r}"
+                f"delay_periods must be an integer in [0, {MAX_DELAY_PERIODS}] (control "
+                f"periods); got {delay!r}"
             )
         if not (
             isinstance(self.seed, int | np.integer)

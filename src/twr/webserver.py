@@ -124,6 +124,15 @@ class _Handler(http.server.SimpleHTTPRequestHandler):
         if os.path.commonpath([root, target]) != root:
             self.send_error(HTTPStatus.NOT_FOUND, "File not found")
             return None
+        if not (os.path.isdir(target) or os.path.isfile(target)):
+            # a FIFO, socket or device: opening a FIFO blocks this thread until a writer comes
+            self.send_error(HTTPStatus.NOT_FOUND, "File not found")
+            return None
+        if os.path.isdir(target):  # its index.html, if any, must be a regular file too
+            index = os.path.join(target, "index.html")
+            if os.path.lexists(index) and not os.path.isfile(index):
+                self.send_error(HTTPStatus.NOT_FOUND, "File not found")
+                return None
         return super().send_head()
 
     def list_directory(self, path):
