@@ -95,5 +95,7 @@ def test_outputs_are_written_through_a_temporary_name(tmp_path):
     """The files appear whole: no temporary file is left beside them."""
     out = tmp_path / "run"
     assert main(["compare", "--pitch0", "5", "--t-final", "0.2", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["figure.png", "metrics.json"]
+    # besides the set: the folder's lock and the mark of the command that wrote it
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [".twr-lock", ".twr-output", "figure.png", "metrics.json"]
     assert (out / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -19,7 +19,7 @@ from .codegen_config import (
     real_literal,
 )
 from .csources import csrc_dir
-from .serialise import write_atomic
+from .outputs import carry_over, check_output_folder, command_output
 
 __all__ = [
     "export_c",
@@ -182,13 +182,20 @@ def export_c(
     than this export's and that the previous export did not leave as it is (an edited
     ``example.c``) is kept: the export raises :class:`EditedFiles` unless ``force``.
 
+    The files are built in a staging folder and moved into ``out`` together under its lock
+    (:func:`twr.outputs.command_output`); files of the user's own there are kept.
+
     Raises
     ------
     FileNotFoundError
         When neither a source checkout nor the installed package holds libtwr's sources.
+    twr.outputs.UnsafeOutput
+        When ``out`` is the root, a source checkout, a folder of other files that no export
+        wrote, or holds a symbolic link.
     EditedFiles
         When files would be overwritten that were edited, without ``force``.
     """
+    check_output_folder(out, "export-c", owned_if=MANIFEST)  # before anything is read there
     src = csrc_dir()
     files = {}
     # The library files the law needs (no rollout or threads): csrc/sources.mk.
@@ -221,11 +228,12 @@ def export_c(
                 edited.append(name)
     if edited and not force:
         raise EditedFiles(out, edited)
-    written = []
-    for name, data in files.items():
-        (out / name).parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(out / name, data)
-        written.append(out / name)
     manifest = {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}
-    write_atomic(out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
-    return written
+    with command_output(out, "export-c", owned_if=MANIFEST) as staging:  # one set, or none
+        for name, data in files.items():
+            (staging / name).parent.mkdir(parents=True, exist_ok=True)
+            (staging / name).write_bytes(data)
+        (staging / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+        for folder in {name.split("/")[0] for name in files if "/" in name}:
+            carry_over(out, staging, folder, skip=known)  # the user's own files there stay
+    return [out / name for name in files]

@@ -11,6 +11,8 @@ run beside the report of another.
 from __future__ import annotations
 
 import contextlib
+import fnmatch
+import json
 import os
 import shutil
 import tempfile
@@ -21,7 +23,20 @@ try:  # POSIX; elsewhere runs are not locked against each other
 except ImportError:  # pragma: no cover (Windows)
     fcntl = None
 
-__all__ = ["FolderBusy", "locked", "output_set", "recover", "LOCK_NAME", "STAGING_PREFIX"]
+__all__ = [
+    "FolderBusy",
+    "UnsafeOutput",
+    "locked",
+    "output_set",
+    "command_output",
+    "command_set",
+    "check_output_folder",
+    "carry_over",
+    "recover",
+    "LOCK_NAME",
+    "STAGING_PREFIX",
+    "MARKER",
+]
 
 #: The lock file of an output folder.
 LOCK_NAME = ".twr-lock"
@@ -31,8 +46,122 @@ _COMPLETE = ".complete"
 _OLD = ".old-"
 
 
+#: The file of an output set that names the command which wrote it (JSON).
+MARKER = ".twr-output"
+
+
 class FolderBusy(ValueError):
     """Another run holds the output folder's lock."""
+
+
+class UnsafeOutput(ValueError):
+    """An output folder that a command must not write into: the root, a source checkout, a
+    folder of other files or of another command's output, or one holding symbolic links."""
+
+
+def check_output_folder(
+    folder: str | Path, command: str, legacy=(), owned_if: str | None = None
+) -> None:
+    """Refuse (:class:`UnsafeOutput`, one line naming the folder) an output folder of
+    ``command`` that is the file system's root or a source checkout, that is not empty and
+    not a previous output of ``command`` (its :data:`MARKER`, or with none every entry one
+    of the ``legacy`` names or patterns the command writes, or a file ``owned_if`` that the
+    command writes there), or that holds a symbolic link (a write through it would land
+    outside the folder)."""
+    folder = Path(folder)
+    resolved = folder.resolve()
+    if resolved == Path(resolved.anchor):
+        raise UnsafeOutput(f"output folder {folder} is the root of the file system")
+    if _is_checkout(resolved):
+        raise UnsafeOutput(f"output folder {folder} is a source checkout; give a folder of its own")
+    if not folder.is_dir():
+        return  # created by the run (a file in its place is refused by the caller)
+    entries = sorted(
+        e.name
+        for e in folder.iterdir()
+        if e.name != LOCK_NAME and not e.name.startswith(STAGING_PREFIX)
+    )
+    if not entries:
+        return
+    owner = _marker(folder)
+    if owner is None and owned_if is not None and (folder / owned_if).is_file():
+        owner = command
+    if owner is None and not (legacy and all(_matches(n, legacy) for n in entries)):
+        shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+        raise UnsafeOutput(
+            f"output folder {folder} is not empty ({shown}) and holds no output of twr "
+            f"{command}; give an empty or new folder"
+        )
+    if owner is not None and owner != command:
+        raise UnsafeOutput(
+            f"output folder {folder} holds the output of twr {owner}, not of twr {command}; "
+            "give another folder"
+        )
+    for root, dirs, files in os.walk(folder):  # does not follow links
+        for name in dirs + files:
+            if os.path.islink(os.path.join(root, name)):
+                inside = os.path.relpath(os.path.join(root, name), folder)
+                raise UnsafeOutput(
+                    f"output folder {folder} holds a symbolic link {inside}: twr writes only "
+                    "inside its folder; remove the link"
+                )
+
+
+@contextlib.contextmanager
+def command_output(folder: str | Path, command: str, legacy=(), owned_if: str | None = None):
+    """``with command_output(out, "simulate") as staging:`` one run of ``command`` writing
+    its output set: the folder's lock, then :func:`command_set` under it."""
+    with locked(folder), command_set(folder, command, legacy, owned_if) as staging:
+        yield staging
+
+
+@contextlib.contextmanager
+def command_set(folder: str | Path, command: str, legacy=(), owned_if: str | None = None):
+    """The output set of ``command`` (call it under :func:`locked`):
+    :func:`check_output_folder`, then the files written into ``staging`` moved into place
+    together (:func:`output_set`) with the :data:`MARKER` that names the command."""
+    check_output_folder(folder, command, legacy, owned_if)
+    with output_set(folder) as staging:
+        (staging / MARKER).write_text(json.dumps({"command": command}) + "\n")
+        yield staging
+
+
+def carry_over(folder: str | Path, staging: Path, name: str, skip=()) -> None:
+    """Copy the regular files of ``folder/name`` into ``staging/name`` (but those the set
+    already has and the paths relative to ``folder`` in ``skip``), so that the set replacing
+    that subfolder keeps what earlier runs put there (the figures of other experiments,
+    files of the user's own beside an export)."""
+    source = Path(folder) / name
+    if not source.is_dir() or source.is_symlink():
+        return
+    for path in sorted(source.rglob("*")):
+        inside = path.relative_to(folder).as_posix()
+        if path.is_file() and not path.is_symlink() and inside not in skip:
+            target = staging / name / path.relative_to(source)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            if not target.exists():
+                shutil.copy2(path, target)
+
+
+def _marker(folder: Path) -> str | None:
+    try:
+        with open(folder / MARKER, "rb") as f:
+            command = json.loads(f.read(4096).decode("utf-8")).get("command")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return command if isinstance(command, str) else None
+
+
+def _matches(name: str, legacy) -> bool:
+    return any(fnmatch.fnmatchcase(name, pattern) for pattern in legacy)
+
+
+def _is_checkout(path: Path) -> bool:
+    """A version-controlled or Python source tree, or a folder that holds this package."""
+    if any((path / name).exists() for name in (".git", "pyproject.toml", "setup.py")):
+        return True
+    package = Path(__file__).resolve().parent
+    return path == package or path in package.parents
 
 
 @contextlib.contextmanager

@@ -26,7 +26,7 @@ from .experiments import (
     run_experiment,
 )
 from .htmlpage import CSS, table_cell, to_html
-from .outputs import locked, output_set
+from .outputs import check_output_folder, command_set, locked
 from .params import preset
 from .progress import Progress
 from .provenance import git_commit
@@ -41,6 +41,9 @@ __all__ = [
     "errata_markdown",
     "write_report",
 ]
+
+#: What a reproduce folder holds (a folder of these only is a previous output of it).
+REPORT_NAMES = ("cache", "figures", "report.html", "report.md", "metrics.json")
 
 #: The choices the paper leaves open, stated in the report.
 CHOICES = (
@@ -367,6 +370,7 @@ def reproduce(
     at a time per folder (:func:`twr.outputs.locked`: a second one raises FolderBusy), and
     the report's files replace the previous ones together (:func:`twr.outputs.output_set`)."""
     out = Path(out)
+    check_output_folder(out, "reproduce", REPORT_NAMES)  # before the lock creates it
     with locked(out):
         return _reproduce(out, quick, use_cache, names, progress)
 
@@ -390,7 +394,7 @@ def _reproduce(out: Path, quick: bool, use_cache: bool, names, progress: bool) -
         bar.update(
             f"{name} {'cached' if name in results and results[name].meta.get('cached') else 'done'}"
         )
-    with output_set(out) as staging:  # the set replaces the previous one together
+    with command_set(out, "reproduce", REPORT_NAMES) as staging:  # replaces the previous set
         doc = write_report(
             results,
             staging,

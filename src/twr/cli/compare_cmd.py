@@ -4,10 +4,14 @@ table (the library is :mod:`twr.compare`)."""
 from __future__ import annotations
 
 from ..metrics import SUMMARY_LABELS
+from ..outputs import check_output_folder, command_output
 from ..serialise import write_json
 from .common import add_plant_option, add_robot_options, output_folder, print_json, robot_from_args
 from .controller_options import add_lfb_options, add_lqr_options, lfb_from_args, lqr_from_args
 from .run_options import add_run_options, run_inputs, run_kwargs, start_state
+
+#: The files of --out (a folder holding these only is a previous output of the command).
+OUTPUT_FILES = ("figure.png", "metrics.json")
 
 
 def register(sub) -> None:
@@ -34,6 +38,8 @@ def run(args) -> int:
     from ..serialise import write_atomic
 
     out = None if args.out is None else output_folder(args.out)
+    if out is not None:  # before the runs: a folder it must not write into is refused at once
+        check_output_folder(out, "compare", OUTPUT_FILES)
     params = robot_from_args(args)
     controllers = [lfb_from_args(params, args), lqr_from_args(params, args)]
     results = compare(params, controllers, start_state(args), **run_kwargs(args))
@@ -43,14 +49,14 @@ def run(args) -> int:
         "inputs": run_inputs(args, params, controllers),
     }
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
         fig = plot_transient(
             [r.trajectory for r in results],
             [r.name for r in results],
             title=f"{' vs '.join(r.name for r in results)} from {args.pitch0:g} deg",
         )
-        write_atomic(out / "figure.png", figure_png(fig, dpi=120))
-        write_json(out / "metrics.json", report)
+        with command_output(out, "compare", OUTPUT_FILES) as staging:  # one set, or none
+            write_atomic(staging / "figure.png", figure_png(fig, dpi=120))
+            write_json(staging / "metrics.json", report)
     if args.json:
         print_json(report)
         return 0

@@ -50,8 +50,29 @@ def _as_scenario(message: str, scenario) -> str:
     return f"scenario file {scenario}: {message}"
 
 
+#: What --out holds (a folder of these only is a previous output of the command).
+OUTPUT_NAMES = ("cache", "figures")
+
+
+def _run(exp, args, out, robot):
+    """The experiment's result (computed, or from the cache under ``out``)."""
+    from ..experiments import run_experiment
+    from .common import CliError
+
+    try:
+        result = run_experiment(
+            exp.name, quick=args.quick, out=out, scenario_path=args.scenario, robot=robot
+        )
+    except ValueError as exc:  # in the words of the scenario file, which set those values
+        raise CliError(_as_scenario(str(exc), args.scenario)) from None
+    if result.meta.get("cache_note"):
+        print(f"twr experiment: {result.meta['cache_note']}", file=sys.stderr)
+    return result
+
+
 def run(args) -> int:
-    from ..experiments import ORDER, get, load_scenario, run_experiment
+    from ..experiments import ORDER, get, load_scenario
+    from ..outputs import carry_over, check_output_folder, command_set, locked
     from ..params import load_params
     from ..plotting import figure_png
     from ..serialise import write_atomic
@@ -65,19 +86,18 @@ def run(args) -> int:
     if args.show_scenario:
         print_json(load_scenario(exp.name, args.quick, path=args.scenario, robot=robot))
         return 0
-    try:
-        result = run_experiment(
-            exp.name, quick=args.quick, out=out, scenario_path=args.scenario, robot=robot
-        )
-    except ValueError as exc:  # in the words of the scenario file, which set those values
-        raise CliError(_as_scenario(str(exc), args.scenario)) from None
-    if result.meta.get("cache_note"):
-        print(f"twr experiment: {result.meta['cache_note']}", file=sys.stderr)
-    if out is not None:
-        figdir = out / "figures"
-        figdir.mkdir(parents=True, exist_ok=True)
-        for fname, fig, _caption in exp.plot(result):
-            write_atomic(figdir / fname, figure_png(fig))
+    if out is None:
+        result = _run(exp, args, None, robot)
+    else:  # one run per folder (a running reproduce holds it too), its own kind of folder
+        check_output_folder(out, "experiment", OUTPUT_NAMES)
+        with locked(out):
+            result = _run(exp, args, out, robot)
+            figures = [(name, figure_png(fig)) for name, fig, _ in exp.plot(result)]
+            with command_set(out, "experiment", OUTPUT_NAMES) as staging:
+                carry_over(out, staging, "figures")  # the figures of the other experiments
+                (staging / "figures").mkdir(exist_ok=True)
+                for name, png in figures:
+                    write_atomic(staging / "figures" / name, png)
     print_json(
         {
             "name": exp.name,

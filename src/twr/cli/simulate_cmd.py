@@ -6,6 +6,7 @@ import math
 
 from ..margins import controller_margins
 from ..metrics import SUMMARY_LABELS, summary
+from ..outputs import check_output_folder, command_output
 from ..plotting import figure_png, plot_transient
 from ..serialise import write_atomic, write_json
 from ..simulate import ENGINES, simulate
@@ -27,6 +28,9 @@ from .controller_options import (
 )
 from .hardware_options import add_hardware_options, hardware_inputs, hardware_kwargs
 from .run_options import add_run_options, run_inputs, run_kwargs, start_state
+
+#: The files of --out (a folder holding these only is a previous output of the command).
+OUTPUT_FILES = ("trajectory.csv", "trajectory.npz", "metrics.json", "figure.png")
 
 
 def register(sub) -> None:
@@ -70,6 +74,8 @@ def run(args) -> int:
             "is scipy's DOP853: give one of them"
         )
     out = None if args.out is None else output_folder(args.out)
+    if out is not None:  # before the run: a folder it must not write into is refused at once
+        check_output_folder(out, "simulate", OUTPUT_FILES)
     params = robot_from_args(args)
     controller = controller_from_args(params, args)
     state0 = start_state(args)
@@ -96,13 +102,13 @@ def run(args) -> int:
     report["inputs"]["run"]["engine"] = args.engine
     report["engine"] = traj.meta["engine"]
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        traj.to_csv(out / "trajectory.csv")
-        traj.to_npz(out / "trajectory.npz")
-        fig = plot_transient([traj], title=f"{controller.name} from {args.pitch0:g} deg")
-        write_atomic(out / "figure.png", figure_png(fig, dpi=120))
-        write_json(out / "metrics.json", report)
         report["out"] = str(out)
+        with command_output(out, "simulate", OUTPUT_FILES) as staging:  # one set, or none
+            traj.to_csv(staging / "trajectory.csv")
+            traj.to_npz(staging / "trajectory.npz")
+            fig = plot_transient([traj], title=f"{controller.name} from {args.pitch0:g} deg")
+            write_atomic(staging / "figure.png", figure_png(fig, dpi=120))
+            write_json(staging / "metrics.json", {k: v for k, v in report.items() if k != "out"})
     if args.json:
         print_json(report)
         return 0
