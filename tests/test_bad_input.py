@@ -78,6 +78,8 @@ ROBOT_FILES = [
     ("[robot]\nM = " + "[" * 3000 + "]" * 3000 + "\n", "not valid TOML"),
     ("[robot\n", "not valid TOML"),
     (b"\xff\xfe[robot]\n", "not UTF-8"),
+    ('[robot]\nbase = "paper"\nplant = ["reaction"]\n', "plant must be one of"),
+    ('plant = 3\nbase = "paper"\n', "plant must be one of"),
 ]
 
 P = twr.preset("paper")
@@ -219,3 +221,51 @@ def test_a_few_cases_through_the_installed_command(tmp_path, argv, words):
     assert done.returncode == 2, done.stderr
     _check_line(done.stderr, words, " ".join(argv))
     assert done.stdout == ""
+
+
+def _damaged_run(tmp_path, damage: str):
+    """A run folder of twr simulate --out whose trajectory.npz is damaged."""
+    run = tmp_path / "run"
+    assert main([*SIM[:-1], "0.2", "--out", str(run)]) == 0
+    path = run / "trajectory.npz"
+    if damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "truncated":
+        path.write_bytes(path.read_bytes()[:100])
+    elif damage == "a folder":
+        path.unlink()
+        path.mkdir()
+    else:
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files}
+        if damage == "nan time":
+            arrays["t"] = arrays["t"].copy()
+            arrays["t"][3] = np.nan
+        elif damage == "wrong shape":
+            arrays["state"] = arrays["state"][:, :3]
+        else:  # "pickled"
+            arrays["meta_keys"] = np.array([object()], dtype=object)
+        np.savez(path, **arrays)
+    return run
+
+
+@pytest.mark.parametrize(
+    "damage", ["empty", "truncated", "a folder", "nan time", "wrong shape", "pickled"]
+)
+def test_animate_refuses_a_damaged_run_in_one_line(capsys, tmp_path, damage):
+    run = _damaged_run(tmp_path, damage)
+    capsys.readouterr()
+    code, err = _run(["animate", str(run), "--out", str(tmp_path / "a.gif")], capsys)
+    assert code == 2, err
+    _check_line(err, f"RUN_DIR {run}")
+    assert not (tmp_path / "a.gif").exists()
+
+
+@pytest.mark.parametrize(("option", "value"), [("--fps", "1e-320"), ("--speed", "1e-320"),
+                                               ("--fps", "0.01"), ("--speed", "1e-9")])  # fmt: skip
+def test_animate_refuses_a_tiny_rate_naming_it(capsys, tmp_path, option, value):
+    run = _damaged_run(tmp_path, "none")
+    capsys.readouterr()
+    code, err = _run(["animate", str(run), "--out", str(tmp_path / "a.gif"), option, value], capsys)
+    assert code == 2, err
+    _check_line(err, f"{option} must be in [")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ast
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -23,10 +24,19 @@ from .params import RobotParams
 from .serialise import atomic_path
 from .simulate import Trajectory, load_npz
 
-__all__ = ["FORMATS", "load_run", "frame_times", "check_output", "save"]
+__all__ = ["FORMATS", "FPS_RANGE", "SPEED_RANGE", "load_run", "frame_times", "check_output", "save"]
 
 #: Output formats by file suffix.
 FORMATS = (".gif", ".mp4")
+#: Largest trajectory.npz read, bytes (a 600 s run at 1 ms is about 50 MB).
+MAX_RUN_BYTES = 1 << 30
+#: What reading a damaged or foreign trajectory.npz raises (empty, truncated, pickled...).
+UNREADABLE = (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile)
+#: Frames per second of a video (a GIF frame lasts a whole number of ms: 1e-320 frames/s
+#: made an infinite duration), and simulated seconds per video second (1e-320 made an
+#: infinite frame count), both closed ranges.
+FPS_RANGE = (0.1, 120.0)
+SPEED_RANGE = (1e-3, 1e3)
 
 
 def load_run(run_dir: str | Path) -> tuple[Trajectory, RobotParams]:
@@ -36,10 +46,26 @@ def load_run(run_dir: str | Path) -> tuple[Trajectory, RobotParams]:
         raise ValueError(
             f"RUN_DIR {run_dir} has no trajectory.npz (write one with twr simulate --out DIR)"
         )
-    traj = load_npz(path)
+    if path.stat().st_size > MAX_RUN_BYTES:
+        raise ValueError(f"RUN_DIR {run_dir}: trajectory.npz is larger than {MAX_RUN_BYTES} bytes")
+    try:
+        traj = load_npz(path)
+        params = RobotParams(**ast.literal_eval(traj.meta["params"]))
+    except (*UNREADABLE, SyntaxError) as exc:  # truncated, empty, not ours, edited
+        raise ValueError(
+            f"RUN_DIR {run_dir}: trajectory.npz is not a run written by twr simulate --out "
+            f"({type(exc).__name__}); write it again"
+        ) from None
     if traj.batched:
         raise ValueError(f"RUN_DIR {run_dir} holds a batch; animate needs a single run")
-    params = RobotParams(**ast.literal_eval(traj.meta["params"]))
+    t, state, torque = (np.asarray(a) for a in (traj.t, traj.state, traj.torque))
+    shapes_ok = t.ndim == 1 and len(t) >= 1 and state.shape == (len(t), 4)
+    shapes_ok = shapes_ok and torque.shape == (len(t),)
+    if not shapes_ok or not (np.isfinite(t).all() and np.all(np.diff(t) > 0)):
+        raise ValueError(
+            f"RUN_DIR {run_dir}: trajectory.npz holds no run of increasing finite times with "
+            f"4 states and a torque each (t {t.shape}, state {state.shape}); write it again"
+        )
     return traj, params
 
 
@@ -48,7 +74,10 @@ def frame_times(traj: Trajectory, fps: float, speed: float, max_frames: int) -> 
     of simulation per second of video, at most ``max_frames`` (then spread evenly)."""
     end = traj.end_time if math.isfinite(traj.end_time) else traj.t[-1]
     valid = np.flatnonzero(traj.t <= end + 1e-12)
-    n = int(min(max_frames, max(2, math.floor(end / speed * fps) + 1)))
+    with np.errstate(all="ignore"):
+        wanted_frames = end / speed * fps + 1
+    frames = wanted_frames if math.isfinite(wanted_frames) else max_frames  # capped below
+    n = int(min(max_frames, max(2, math.floor(min(frames, max_frames)))))
     wanted = np.linspace(0.0, traj.t[valid[-1]], n)
     return np.unique(np.searchsorted(traj.t[valid], wanted - 1e-12).clip(0, valid[-1]))
 
@@ -119,9 +148,15 @@ def save(
     Each frame is drawn once, straight into the writer (a FuncAnimation would draw it twice).
     """
     path = check_output(path)
-    for name, value in (("fps", fps), ("speed", speed)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a finite number > 0; got {value!r}")
+    for name, value, (low, high), unit in (
+        ("fps", fps, FPS_RANGE, "frames/s"),
+        ("speed", speed, SPEED_RANGE, "s/s"),
+    ):
+        number = value if isinstance(value, int | float) and not isinstance(value, bool) else None
+        if number is None or not (math.isfinite(number) and low <= number <= high):
+            raise ValueError(
+                f"{name} must be a number in [{low:g}, {high:g}] {unit}; got {value!r}"
+            )
     if not (isinstance(max_frames, int) and max_frames >= 2):
         raise ValueError(f"max_frames must be an integer >= 2; got {max_frames!r}")
     frames = frame_times(traj, fps, speed, max_frames)

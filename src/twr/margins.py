@@ -18,6 +18,7 @@ some Q >= 0 and R > 0 if and only if |1 + L(jw)| >= 1 at every frequency, so a l
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
@@ -119,9 +120,13 @@ def loop_margins(params: RobotParams, K, plant: str = "paper") -> Margins:
         raise ValueError(f"K must hold 3 finite gains on (speed error, pitch, pitch rate); got {K}")
     A, B = reduced_linearisation(params, plant=plant)
     stable = bool(np.max(np.linalg.eigvals(A - B @ K.reshape(1, -1)).real) < 0)
-    L = control.ss2tf(loop_transfer(params, K, plant))
-    gm, pm, sm, _, _, _ = control.stability_margins(L)
-    gms, pms, sms, _, wcs, _ = control.stability_margins(L, returnall=True)
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        # python-control compares NaN frequencies for gains of tiny magnitude (a subnormal
+        # --kw); the margins it then returns are judged below, not its warnings printed
+        warnings.simplefilter("ignore", RuntimeWarning)
+        L = control.ss2tf(loop_transfer(params, K, plant))
+        gm, pm, sm, _, _, _ = control.stability_margins(L)
+        gms, pms, sms, _, wcs, _ = control.stability_margins(L, returnall=True)
     gms = np.asarray(gms, dtype=float)
     lower = gms[gms < 1]
     upper = gms[gms > 1]

@@ -193,7 +193,7 @@ def _cell(value) -> str:
 
 def load_npz(path: str | Path) -> Trajectory:
     """Read a trajectory written by :meth:`Trajectory.to_npz` (metadata come back as strings)."""
-    with np.load(path) as data:
+    with open(path, "rb") as f, np.load(f) as data:  # the file is closed if it is no archive
         status = data["status"]
         message = data["message"]
         end_time = data["end_time"]

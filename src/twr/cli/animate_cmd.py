@@ -3,7 +3,7 @@ animation (the library is :mod:`twr.animation`)."""
 
 from __future__ import annotations
 
-from .common import number, output_file
+from .common import CliError, number, output_file
 
 
 def register(sub) -> None:
@@ -33,8 +33,14 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..animation import check_output, load_run, save
+    from ..animation import FPS_RANGE, SPEED_RANGE, check_output, load_run, save
 
+    for option, value, (low, high), unit in (
+        ("--fps", args.fps, FPS_RANGE, "frames/s"),
+        ("--speed", args.speed, SPEED_RANGE, "s/s"),
+    ):  # the library's ranges (imported here: matplotlib loads with them)
+        if not low <= value <= high:
+            raise CliError(f"{option} must be in [{low:g}, {high:g}] {unit}; got {value:g}")
     check_output(output_file(args.out))
     traj, params = load_run(args.run_dir)
     n = save(traj, params, args.out, fps=args.fps, speed=args.speed, max_frames=args.max_frames)

@@ -90,7 +90,9 @@ def add_robot_options(parser: argparse.ArgumentParser) -> None:
 def robot_from_args(args) -> RobotParams:
     """The robot chosen by --preset / --file (default: the paper's)."""
     if getattr(args, "file", None):
-        return load_params(args.file)
+        params = load_params(args.file)
+        plant_from_args(args)  # its plant key is checked too, whether or not the command reads it
+        return params
     return preset(getattr(args, "preset", None) or "paper")
 
 

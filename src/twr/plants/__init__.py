@@ -75,7 +75,7 @@ def plant_of_table(table, where: str, default: str) -> str:
     """The ``plant`` key of a robot or scenario table (``default`` when absent), checked
     against :data:`PLANTS`; a ``ValueError`` naming ``where`` otherwise."""
     name = table.get("plant", default) if isinstance(table, dict) else default
-    if name not in PLANTS:
+    if not isinstance(name, str) or name not in PLANTS:  # ["reaction"] is not hashable
         raise ValueError(f"{where}: plant must be one of {list(PLANTS)}; got {name!r}")
     return name
 
