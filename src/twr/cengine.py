@@ -200,7 +200,11 @@ def _run(x0, cfg, params, controller, speed_ref, threads, scalar, arrays, kernel
     if kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {tuple(KERNELS)}; got {kernel!r}")
     check_reference(controller, speed_ref)
-    if not (isinstance(threads, int | np.integer) and 1 <= threads <= 64):
+    if not (
+        isinstance(threads, int | np.integer)
+        and not isinstance(threads, bool)
+        and 1 <= threads <= 64
+    ):
         raise ValueError(f"threads must be an integer in [1, 64]; got {threads!r}")
     x0 = c_states(x0, "initial_state")
     for key, array in arrays.items():  # outputs: allocated here, checked all the same

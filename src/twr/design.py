@@ -104,10 +104,16 @@ def design_lfb(
     """
     if (theta_tilde is None) == (k1 is None):
         raise ValueError("give exactly one of theta_tilde (rad) and k1")
+    real = isinstance(kv, int | float | np.integer | np.floating) and not isinstance(kv, bool)
+    if not (real and math.isfinite(kv) and kv > 0):
+        raise ValueError(f"kv must be a finite number > 0; got {kv!r}")
     if k1 is None:
         k1 = k1_for_theta_tilde(theta_tilde)
     sigma = 1.0 / math.sqrt(3.0 * (1.0 + params.a) * (k1 - 1.0))
-    return LFBGains(k1=k1, kd=8.0 * sigma * (k1 - 1.0) / (3.0 * kv), kv=kv, kw=sigma / (3.0 * kv))
+    kd, kw = 8.0 * sigma * (k1 - 1.0) / (3.0 * kv), sigma / (3.0 * kv)
+    if not all(math.isfinite(g) and g > 0 for g in (kd, kw)):  # kv near 0 or near overflow
+        raise ValueError(f"kv = {kv:g} makes kd = {kd:g} and kw = {kw:g}: give a kv of order 1")
+    return LFBGains(k1=k1, kd=kd, kv=kv, kw=kw)
 
 
 def paper_scaling_gains(params: RobotParams, theta_tilde: float | None = None) -> LFBGains:

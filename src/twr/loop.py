@@ -72,10 +72,9 @@ MAX_STEPS = 10**12
 
 
 def _positive(name: str, value, unit: str) -> float:
-    try:
-        number = math.nan if isinstance(value, bool) else float(value)
-    except (TypeError, ValueError):
-        number = math.nan
+    # a number only: True is not 1 and "1" is not 1
+    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    number = float(value) if real else math.nan
     if not (math.isfinite(number) and number > 0):
         raise ValueError(f"{name} must be a finite number > 0 {unit}; got {value!r}")
     return number
@@ -180,12 +179,11 @@ class LoopSpec:
         get_plant(self.plant)
         if self.torque_limit is not None:
             put("torque_limit", _positive("torque_limit", self.torque_limit, "N m"))
-        try:
-            speed = float(self.speed_ref)
-        except (TypeError, ValueError):
-            speed = math.nan
+        value = self.speed_ref
+        real = isinstance(value, int | float | np.integer | np.floating)
+        speed = float(value) if real and not isinstance(value, bool) else math.nan
         if not math.isfinite(speed):
-            raise ValueError(f"speed_ref must be a finite number (m/s); got {self.speed_ref!r}")
+            raise ValueError(f"speed_ref must be a finite number (m/s); got {value!r}")
         put("speed_ref", speed)
         every = self.record_every
         if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):

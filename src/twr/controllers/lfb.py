@@ -88,12 +88,8 @@ class LFBGains:
         }
         for name, (low, rule) in checks.items():
             value = getattr(self, name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(
-                    f"LFB gain {name} must be a finite number {rule}; got {value!r}"
-                ) from None
+            real = isinstance(value, int | float | np.integer | np.floating)
+            number = float(value) if real and not isinstance(value, bool) else math.nan
             if not (math.isfinite(number) and number > low):
                 raise ValueError(f"LFB gain {name} must be a finite number {rule}; got {value!r}")
             object.__setattr__(self, name, number)
@@ -122,6 +118,9 @@ def k1_for_theta_tilde(theta_tilde_rad: float) -> float:
     k1 above 1 + :data:`DEFAULT_SINGULAR_GUARD` (about 1.81 degrees), where the law is defined
     near upright."""
     low = math.acos(1.0 / math.sqrt(1.0 + DEFAULT_SINGULAR_GUARD))
+    real = isinstance(theta_tilde_rad, int | float | np.integer | np.floating)
+    if not real or isinstance(theta_tilde_rad, bool):
+        raise ValueError(f"theta_tilde must be a number (rad); got {theta_tilde_rad!r}")
     if not low < theta_tilde_rad < math.pi / 2:
         raise ValueError(
             f"theta_tilde must be in ({math.degrees(low):.3g}, 90) degrees (closer to 0 the "

@@ -44,7 +44,8 @@ def _weights(q, r, n):
         raise ValueError(f"Q must have {n} diagonal entries or be {n}x{n}; got shape {q.shape}")
     if not np.all(np.isfinite(Q)) or np.any(np.linalg.eigvalsh(Q / 2 + Q.T / 2) < 0):
         raise ValueError("Q must be finite, symmetric and positive semidefinite")
-    R = float(r)
+    real = isinstance(r, int | float | np.integer | np.floating) and not isinstance(r, bool)
+    R = float(r) if real else math.nan
     if not (math.isfinite(R) and R > 0):
         raise ValueError(f"R must be a finite number > 0 (1/(N m)^2); got {r!r}")
     return Q, np.array([[R]])

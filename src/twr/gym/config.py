@@ -37,6 +37,8 @@ PLANTS = ("paper", "reaction")
 MAX_CONTROL_RATE = 1e6
 MAX_DT = 1.0
 MAX_HOLD_STEPS = 100_000
+#: Largest |speed reference|, m/s (the command line's range; the reward squares it).
+MAX_SPEED_REF = 50.0
 #: Observation kinds: the true state, or what a robot's sensors read (see ``observe``).
 OBSERVATIONS = ("state", "sensor")
 #: Uniform start distribution: half-widths of each state component around the upright (m,
@@ -178,8 +180,12 @@ def make_config(
         raise ValueError(f"start: unknown keys {unknown}; allowed ['center', 'halfwidth']")
     center = _four("start center", start.get("center", (0.0,) * 4), low=-math.inf)
     halfwidth = _four("start halfwidth", start.get("halfwidth", DEFAULT_START))
-    if not math.isfinite(float(speed_ref)):
-        raise ValueError(f"speed_ref must be a finite number (m/s); got {speed_ref!r}")
+    real = isinstance(speed_ref, int | float | np.integer | np.floating)
+    if not (real and not isinstance(speed_ref, bool) and abs(speed_ref) <= MAX_SPEED_REF):
+        raise ValueError(
+            f"speed_ref must be a number in [-{MAX_SPEED_REF:g}, {MAX_SPEED_REF:g}] m/s; got "
+            f"{speed_ref!r}"
+        )
     noise_std = _four("noise", noise if noise is not None else (0.0,) * 4)
     integer = isinstance(delay, int | np.integer) and not isinstance(delay, bool)
     if not (integer and 0 <= delay <= 1000):

@@ -1,0 +1,96 @@
+"""The bad-input corpus of the Python API and the Gym environment, generated from the
+signatures: every parameter annotated as a number (float or int) of the public functions
+below is given NaN, +-inf, 0, -1, 1e308, 1e-320, True and a string, the others at a valid
+value. The call either works or raises a one-line ValueError naming the parameter; any other
+exception (a TypeError, an OverflowError, numpy's words) or a hang is a failure. A parameter
+added to these functions is probed the day it is added."""
+
+from __future__ import annotations
+
+import inspect
+import math
+import re
+
+import numpy as np
+import pytest
+
+import twr
+import twr.gym
+from twr.design import design_lfb
+from twr.gym import BalanceEnv, BalanceVectorEnv
+from twr.sil_process import TimeLimits
+
+P = twr.preset("paper")
+LQR = twr.LQRController.lqr(P)
+PROBES = (math.nan, math.inf, -math.inf, 0, -1, 1e308, 1e-320, True, "1")
+
+#: name -> (function, valid keywords it needs). Positional parameters are given by name.
+FUNCTIONS = {
+    "simulate": (twr.simulate, {"params": P, "controller": LQR,
+                                "initial_state": [0, 0, 0.1, 0], "t_final": 0.05}),
+    "BalanceEnv": (BalanceEnv, {}),
+    "BalanceVectorEnv": (BalanceVectorEnv, {"num_envs": 2}),
+    "SensorModel": (twr.sensing.SensorModel, {}),
+    "TimeLimits": (TimeLimits, {}),
+    "LQRController.lqr": (twr.LQRController.lqr, {"params": P}),
+    "design_lfb": (design_lfb, {"params": P, "theta_tilde": 1.0}),
+}  # fmt: skip
+#: Numbers whose signature does not say so (Gymnasium's **kwargs of the environments).
+EXTRA = {
+    "BalanceEnv": inspect.signature(twr.gym.make_config).parameters,
+    "BalanceVectorEnv": {
+        **inspect.signature(twr.gym.make_config).parameters,
+        **inspect.signature(BalanceVectorEnv).parameters,
+    },
+}
+
+
+def _numbers(name, function):
+    params = dict(EXTRA.get(name, {})) or dict(inspect.signature(function).parameters)
+    for key, p in params.items():
+        annotation = str(p.annotation)
+        if re.search(r"\b(float|int)\b", annotation) and "tuple" not in annotation:
+            yield key
+
+
+CASES = [
+    (name, key, value)
+    for name, (function, _) in FUNCTIONS.items()
+    for key in _numbers(name, function)
+    for value in PROBES
+]
+
+
+def test_the_corpus_reaches_the_parameters():
+    probed = {(n, k) for n, k, _ in CASES}
+    assert {("simulate", "rtol"), ("simulate", "dt"), ("BalanceEnv", "control_rate")} <= probed
+    assert ("BalanceVectorEnv", "num_envs") in probed and ("SensorModel", "delay_periods") in probed
+
+
+def _call(name, key, value):
+    function, base = FUNCTIONS[name]
+    result = function(**{**base, key: value})
+    if isinstance(result, BalanceEnv | BalanceVectorEnv):  # an environment steps too
+        result.reset(seed=0)
+        n = getattr(result, "num_envs", 1)
+        result.step(np.zeros((n, 1)) if n > 1 else np.zeros(1))
+
+
+@pytest.mark.parametrize(("name", "key", "value"), CASES,
+                         ids=[f"{n} {k}={v!r}" for n, k, v in CASES])  # fmt: skip
+def test_every_numeric_parameter_takes_a_bad_value_in_one_line(name, key, value):
+    try:
+        _call(name, key, value)
+    except ValueError as exc:
+        text = str(exc)
+        assert len(text.strip().splitlines()) == 1, text
+        assert key in text or key.replace("_", " ") in text or "R must" in text, text
+    except Exception as exc:  # noqa: BLE001 (what this test looks for)
+        pytest.fail(f"{name}({key}={value!r}) raised {type(exc).__name__}: {exc}")
+    else:
+        bad = (
+            value is True
+            or isinstance(value, str)
+            or (isinstance(value, float) and not math.isfinite(value))
+        )
+        assert not bad, f"{name} took {key}={value!r}"
