@@ -145,3 +145,14 @@ def test_margins_of_a_reaction_plant_law_use_that_plants_linearisation(capsys):
     ctrl = LFBReactionController(p, lfb_gains(p, "designed", None, "reaction"))
     assert controller_margins(p, ctrl, "reaction")["closed_loop_stable"] is True
     assert controller_margins(p, ctrl, "paper")["closed_loop_stable"] is False
+
+
+@pytest.mark.parametrize(
+    "K", [[-1e308, -100.0, -20.0], [-10.0, -1e308, -20.0], [1e154] * 3, [1e150] * 3]
+)
+def test_gains_beyond_double_precision_are_one_line_naming_k(K):
+    """numpy's "Array must not contain infs or NaNs" and python-control's IndexError came
+    through for such gains."""
+    with pytest.raises(ValueError, match=r"^K = \[") as err:
+        loop_margins(preset("paper"), K)
+    assert len(str(err.value).splitlines()) == 1 and "infs" not in str(err.value)

@@ -119,14 +119,24 @@ def loop_margins(params: RobotParams, K, plant: str = "paper") -> Margins:
     if K.shape != (3,) or not np.all(np.isfinite(K)):
         raise ValueError(f"K must hold 3 finite gains on (speed error, pitch, pitch rate); got {K}")
     A, B = reduced_linearisation(params, plant=plant)
-    stable = bool(np.max(np.linalg.eigvals(A - B @ K.reshape(1, -1)).real) < 0)
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        # python-control compares NaN frequencies for gains of tiny magnitude (a subnormal
-        # --kw); the margins it then returns are judged below, not its warnings printed
-        warnings.simplefilter("ignore", RuntimeWarning)
-        L = control.ss2tf(loop_transfer(params, K, plant))
-        gm, pm, sm, _, _, _ = control.stability_margins(L)
-        gms, pms, sms, _, wcs, _ = control.stability_margins(L, returnall=True)
+    with np.errstate(all="ignore"):
+        closed = A - B @ K.reshape(1, -1)
+    if not np.all(np.isfinite(closed)):  # numpy's own words would be "must not contain infs"
+        raise ValueError(f"K = {K.tolist()} overflows the closed loop A - B K: gains too large")
+    try:
+        stable = bool(np.max(np.linalg.eigvals(closed).real) < 0)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            # python-control compares NaN frequencies for gains of tiny magnitude (a subnormal
+            # --kw); the margins it then returns are judged below, not its warnings printed
+            warnings.simplefilter("ignore", RuntimeWarning)
+            L = control.ss2tf(loop_transfer(params, K, plant))
+            gm, pm, sm, _, _, _ = control.stability_margins(L)
+            gms, pms, sms, _, wcs, _ = control.stability_margins(L, returnall=True)
+    except (np.linalg.LinAlgError, ValueError, IndexError) as exc:  # IndexError: python-control
+        raise ValueError(
+            f"K = {K.tolist()}: the margins of this loop cannot be computed in double "
+            f"precision ({type(exc).__name__}); gains this large or small are out of reach"
+        ) from None
     gms = np.asarray(gms, dtype=float)
     lower = gms[gms < 1]
     upper = gms[gms > 1]
