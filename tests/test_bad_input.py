@@ -171,6 +171,7 @@ SCENARIOS = [
     ("[quick.run]\nnope = 1\n", "unknown entry quick.run.nope"),
     ('[quick.run]\ndt_s = "x"\n', "quick.run.dt_s must be a number"),
     ("quick = 3\n", "quick must be a table"),
+    ("[run]\nt_final_s = nan\n", "run.t_final_s must be a finite number"),
     (b"\xff\xfe[run]\n", "is not UTF-8"),
 ]
 
@@ -181,7 +182,8 @@ def test_a_bad_scenario_file_is_one_line_naming_the_entry(capsys, tmp_path, text
     scenario.write_bytes(text if isinstance(text, bytes) else text.encode())
     code, err = _run(["experiment", "E1", "--quick", "--scenario", str(scenario)], capsys)
     assert code == 2, err
-    _check_line(err, words)
+    _check_line(err, words, str(text))  # a nan the file holds may be quoted back
+    assert err.count("scenario file") == 1
 
 
 @pytest.mark.parametrize("command", ["params", "simulate"])
@@ -269,3 +271,25 @@ def test_animate_refuses_a_tiny_rate_naming_it(capsys, tmp_path, option, value):
     code, err = _run(["animate", str(run), "--out", str(tmp_path / "a.gif"), option, value], capsys)
     assert code == 2, err
     _check_line(err, f"{option} must be in [")
+
+
+@pytest.mark.parametrize(
+    ("experiment", "text", "words"),
+    [
+        ("C2", "[sweep]\npitch_step_deg = 0.0\n", "sweep.pitch_step_deg must be a number > 0"),
+        ("C2", "[sweep]\npitch_step_deg = -2.0\n", "sweep.pitch_step_deg must be a number > 0"),
+        ("S", "[grid]\nn_pitch = 1000000000\n", "grid.n_pitch must be an integer in [1, 4500]"),
+        ("S", "[grid]\nn_pitch = 0\n", "grid.n_pitch must be an integer in"),
+        ("S", "[grid]\nn_pitch = 4.5\n", "grid.n_pitch must be an integer in"),
+    ],
+)
+def test_a_scenario_count_or_step_out_of_range_is_refused(
+    capsys, tmp_path, experiment, text, words
+):
+    """A step of 0 never ends a range (numpy: "arange: cannot compute length") and a count of
+    1e9 allocates without bound: both refused naming the entry."""
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
+    code, err = _run(["experiment", experiment, "--quick", "--scenario", str(scenario)], capsys)
+    assert code == 2, err
+    _check_line(err, words)

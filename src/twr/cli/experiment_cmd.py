@@ -43,7 +43,7 @@ SCENARIO_KEYS = {
 def _as_scenario(message: str, scenario) -> str:
     """A library message naming the scenario's entries (``run.dt_s``) instead of the
     keywords they became (``dt``), when a scenario file was given."""
-    if scenario is None:
+    if scenario is None or message.startswith("scenario file "):  # it names it already
         return message
     for word, entry in SCENARIO_KEYS.items():
         message = re.sub(rf"(?<![\w.-]){word}(?![\w-])", entry, message)

@@ -19,6 +19,7 @@ import copy
 import hashlib
 import importlib
 import json
+import math
 import time
 import tomllib
 import zipfile
@@ -219,8 +220,30 @@ def _check_entries(path, user: dict, base: dict, where: str = "") -> None:
                 raise ValueError(f"scenario file {path}: {name} must be {type(known).__name__}")
         elif isinstance(known, int | float) and not isinstance(value, int | float):
             raise ValueError(f"scenario file {path}: {name} must be a number; got {value!r}")
+        elif isinstance(known, int | float):
+            _check_number(path, name, key, value, known)
         elif isinstance(known, str) and not isinstance(value, str):
             raise ValueError(f"scenario file {path}: {name} must be a string; got {value!r}")
+
+
+#: Most a count of a scenario (an ``n_*`` or ``*_steps`` entry) may grow over the packaged
+#: value: a grid of 1e9 points is refused before it is allocated.
+COUNT_GROWTH = 100
+
+
+def _check_number(path, name: str, key: str, value, known) -> None:
+    """A user's number: finite (TOML has nan and inf), a count an integer in [1,
+    :data:`COUNT_GROWTH` x the packaged one], a step (``*_step*``) > 0 (0 never ends a
+    range)."""
+    where = f"scenario file {path}: {name}"
+    if not math.isfinite(value):
+        raise ValueError(f"{where} must be a finite number; got {value!r}")
+    if key.startswith("n_") or key.endswith("_steps"):
+        high = COUNT_GROWTH * max(int(known), 10)
+        if not (isinstance(value, int) and 1 <= value <= high):
+            raise ValueError(f"{where} must be an integer in [1, {high}]; got {value!r}")
+    if "_step" in key and not key.endswith("_steps") and not value > 0:
+        raise ValueError(f"{where} must be a number > 0; got {value!r}")
 
 
 #: What reading a damaged cache entry raises (truncated zip or JSON, missing keys...).
