@@ -57,6 +57,10 @@ CLI_CASES = [
     (["animate", "no-such-run", "--out", "run.gif"], "RUN_DIR"),
     (["animate", "no-such-run", "--out", "run.avi"], "--out"),
     (["experiment", "E1", "--scenario", "no-such.toml"], "scenario file no-such.toml"),
+    ([*SIM, "--method", "reference", "--engine", "c"], "--engine c picks the fixed-step RK4"),
+    ([*SIM, "--method", "reference", "--engine", "numpy"], "--method reference is scipy's"),
+    (["experiment", "E1", "--scenario", "."], "scenario file . is a folder"),
+    (["experiment", "E1", "--scenario", "/dev/zero"], "scenario file /dev/zero does not exist or"),
 ]
 
 # (robot file text, words): each through `twr params --file` and `twr simulate --file`
@@ -74,6 +78,8 @@ ROBOT_FILES = [
     ("[robot]\nM = " + "[" * 3000 + "]" * 3000 + "\n", "not valid TOML"),
     ("[robot\n", "not valid TOML"),
     (b"\xff\xfe[robot]\n", "not UTF-8"),
+    ('[robot]\nbase = "paper"\nplant = ["reaction"]\n', "plant must be one of"),
+    ('plant = 3\nbase = "paper"\n', "plant must be one of"),
 ]
 
 P = twr.preset("paper")
@@ -100,6 +106,13 @@ API_CASES = [
     (_sim(control_period=1e300), "control_period must be at most t_final = 1 s"),
     (_sim(initial_state=[0, 0, 0.1]), "initial_state"),
     (_sim(method="euler"), "method"),
+    (_sim(method="reference", rtol=math.nan), "rtol must be a finite number in [1e-13, 0.1]"),
+    (_sim(method="reference", rtol=0.0, atol=0.0), "rtol must be a finite number in"),
+    (_sim(method="reference", rtol=-1.0), "rtol must be"),
+    (_sim(method="reference", rtol=True), "rtol must be"),
+    (_sim(method="reference", atol=-1e-9), "atol must be a finite number in [0, 1]"),
+    (_sim(method="reference", atol=math.inf), "atol must be"),
+    (_sim(method="reference", engine="c"), "not engine='c' with method='reference'"),
     (_sim(t_final=1e4, dt=1e-7), "record_every = 1 keeps"),
     (lambda: P.replace(M=1e-300), "M (body mass"),
     (lambda: P.replace(l=math.inf), "l (centre-of-mass height"),
@@ -109,6 +122,8 @@ API_CASES = [
     (lambda: LQRController.lqr(P, r=math.nan), "R must be"),
     (lambda: SensorModel(seed=-1), "seed"),
     (lambda: SensorModel(seed=True), "seed"),
+    (lambda: SensorModel(delay_periods=10**9), "delay_periods must be an integer in [0, 10000]"),
+    (lambda: SensorModel(delay_periods=True), "delay_periods must be an integer"),
     (
         lambda: rollout_final(
             np.zeros((2, 2)), params=P, controller=LQRController.lqr(P), t_final=1.0
@@ -153,16 +168,22 @@ SCENARIOS = [
     ("[run]\ndt_s = 0.07\n", "run.t_final_s must be a whole multiple of run.dt_s = 0.07 s"),
     ("[nonsense]\nx = 1\n", "unknown tables ['nonsense']"),
     ("run = 5\n", "run must be a table"),
+    ("[quick.run]\nnope = 1\n", "unknown entry quick.run.nope"),
+    ('[quick.run]\ndt_s = "x"\n', "quick.run.dt_s must be a number"),
+    ("quick = 3\n", "quick must be a table"),
+    ("[run]\nt_final_s = nan\n", "run.t_final_s must be a finite number"),
+    (b"\xff\xfe[run]\n", "is not UTF-8"),
 ]
 
 
 @pytest.mark.parametrize(("text", "words"), SCENARIOS, ids=[w for _, w in SCENARIOS])
 def test_a_bad_scenario_file_is_one_line_naming_the_entry(capsys, tmp_path, text, words):
     scenario = tmp_path / "s.toml"
-    scenario.write_text(text)
+    scenario.write_bytes(text if isinstance(text, bytes) else text.encode())
     code, err = _run(["experiment", "E1", "--quick", "--scenario", str(scenario)], capsys)
     assert code == 2, err
-    _check_line(err, words)
+    _check_line(err, words, str(text))  # a nan the file holds may be quoted back
+    assert err.count("scenario file") == 1
 
 
 @pytest.mark.parametrize("command", ["params", "simulate"])
@@ -202,3 +223,73 @@ def test_a_few_cases_through_the_installed_command(tmp_path, argv, words):
     assert done.returncode == 2, done.stderr
     _check_line(done.stderr, words, " ".join(argv))
     assert done.stdout == ""
+
+
+def _damaged_run(tmp_path, damage: str):
+    """A run folder of twr simulate --out whose trajectory.npz is damaged."""
+    run = tmp_path / "run"
+    assert main([*SIM[:-1], "0.2", "--out", str(run)]) == 0
+    path = run / "trajectory.npz"
+    if damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "truncated":
+        path.write_bytes(path.read_bytes()[:100])
+    elif damage == "a folder":
+        path.unlink()
+        path.mkdir()
+    else:
+        with np.load(path) as data:
+            arrays = {k: data[k] for k in data.files}
+        if damage == "nan time":
+            arrays["t"] = arrays["t"].copy()
+            arrays["t"][3] = np.nan
+        elif damage == "wrong shape":
+            arrays["state"] = arrays["state"][:, :3]
+        else:  # "pickled"
+            arrays["meta_keys"] = np.array([object()], dtype=object)
+        np.savez(path, **arrays)
+    return run
+
+
+@pytest.mark.parametrize(
+    "damage", ["empty", "truncated", "a folder", "nan time", "wrong shape", "pickled"]
+)
+def test_animate_refuses_a_damaged_run_in_one_line(capsys, tmp_path, damage):
+    run = _damaged_run(tmp_path, damage)
+    capsys.readouterr()
+    code, err = _run(["animate", str(run), "--out", str(tmp_path / "a.gif")], capsys)
+    assert code == 2, err
+    _check_line(err, f"RUN_DIR {run}")
+    assert not (tmp_path / "a.gif").exists()
+
+
+@pytest.mark.parametrize(("option", "value"), [("--fps", "1e-320"), ("--speed", "1e-320"),
+                                               ("--fps", "0.01"), ("--speed", "1e-9")])  # fmt: skip
+def test_animate_refuses_a_tiny_rate_naming_it(capsys, tmp_path, option, value):
+    run = _damaged_run(tmp_path, "none")
+    capsys.readouterr()
+    code, err = _run(["animate", str(run), "--out", str(tmp_path / "a.gif"), option, value], capsys)
+    assert code == 2, err
+    _check_line(err, f"{option} must be in [")
+
+
+@pytest.mark.parametrize(
+    ("experiment", "text", "words"),
+    [
+        ("C2", "[sweep]\npitch_step_deg = 0.0\n", "sweep.pitch_step_deg must be a number > 0"),
+        ("C2", "[sweep]\npitch_step_deg = -2.0\n", "sweep.pitch_step_deg must be a number > 0"),
+        ("S", "[grid]\nn_pitch = 1000000000\n", "grid.n_pitch must be an integer in [1, 4500]"),
+        ("S", "[grid]\nn_pitch = 0\n", "grid.n_pitch must be an integer in"),
+        ("S", "[grid]\nn_pitch = 4.5\n", "grid.n_pitch must be an integer in"),
+    ],
+)
+def test_a_scenario_count_or_step_out_of_range_is_refused(
+    capsys, tmp_path, experiment, text, words
+):
+    """A step of 0 never ends a range (numpy: "arange: cannot compute length") and a count of
+    1e9 allocates without bound: both refused naming the entry."""
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(text)
+    code, err = _run(["experiment", experiment, "--quick", "--scenario", str(scenario)], capsys)
+    assert code == 2, err
+    _check_line(err, words)

@@ -74,12 +74,26 @@ MAX_STEPS = 10**12
 
 
 def _positive(name: str, value, unit: str) -> float:
-    try:
-        number = math.nan if isinstance(value, bool) else float(value)
-    except (TypeError, ValueError):
-        number = math.nan
+    # a number only: True is not 1 and "1" is not 1
+    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    number = float(value) if real else math.nan
     if not (math.isfinite(number) and number > 0):
         raise ValueError(f"{name} must be a finite number > 0 {unit}; got {value!r}")
+    return number
+
+
+#: Tolerances of the adaptive reference (DOP853): rtol in [RTOL_RANGE] (below about 100
+#: machine epsilons scipy raises it itself; 0 or NaN never finish), atol in [ATOL_RANGE].
+RTOL_RANGE = (1e-13, 0.1)
+ATOL_RANGE = (0.0, 1.0)
+
+
+def _in_range(name: str, value, low: float, high: float) -> float:
+    number = math.nan
+    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
+        number = float(value)
+    if not (math.isfinite(number) and low <= number <= high):
+        raise ValueError(f"{name} must be a finite number in [{low:g}, {high:g}]; got {value!r}")
     return number
 
 
@@ -168,17 +182,18 @@ class LoopSpec:
         put("plant", get_plant(self.plant))
         if self.torque_limit is not None:
             put("torque_limit", _positive("torque_limit", self.torque_limit, "N m"))
-        try:
-            speed = float(self.speed_ref)
-        except (TypeError, ValueError):
-            speed = math.nan
+        value = self.speed_ref
+        real = isinstance(value, int | float | np.integer | np.floating)
+        speed = float(value) if real and not isinstance(value, bool) else math.nan
         if not math.isfinite(speed):
-            raise ValueError(f"speed_ref must be a finite number (m/s); got {self.speed_ref!r}")
+            raise ValueError(f"speed_ref must be a finite number (m/s); got {value!r}")
         put("speed_ref", speed)
         every = self.record_every
         if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
             raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
         put("fall_angle", _positive("fall_angle", self.fall_angle, "rad"))
+        put("rtol", _in_range("rtol", self.rtol, *RTOL_RANGE))
+        put("atol", _in_range("atol", self.atol, *ATOL_RANGE))
         if self.control_period is not None:
             period = _positive("control_period", self.control_period, "s")
             if period > self.t_final:

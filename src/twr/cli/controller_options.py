@@ -159,7 +159,7 @@ def lqr_from_args(robot: Robot, args) -> LQRController:
         return LQRController.lqr(robot.params, q=q, r=r, plant=robot.plant)
     except NoLqrGain as exc:
         q_text = ",".join(f"{v:g}" for v in exc.q)
-        raise CliError(f"--q {q_text} and --r {exc.r:g} {exc.REASON}") from None
+        raise CliError(f"--q {q_text} and --r {exc.r:g} {exc.REASON}{exc.why}") from None
 
 
 def _typed(names) -> str:

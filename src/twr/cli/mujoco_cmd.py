@@ -59,8 +59,8 @@ def run(args) -> int:
         raise CliError("twr mujoco needs the mujoco package (pip install mujoco)") from None
     robot = robot_from_args(args)
     params, plant = robot.params, robot.plant
-    ctrl = controller_from_args(robot, args)
-    state0 = [0.0, 0.0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
+    ctrl = controller_from_args(robot, args)  # the other law's options refused
+    state0 = [0.0, args.speed0, math.radians(args.pitch0), math.radians(args.pitch_rate0)]
     result = mujoco_sim.run(
         params,
         plant=plant,
@@ -80,5 +80,6 @@ def run(args) -> int:
         f"{args.pitch0:g} deg: {out['status']}, recovered: {out['recovered']}, "
         f"final pitch {out['final_pitch_deg']:.3g} deg, max slip {out['max_slip_m']:.3g} m, "
         f"peak friction demand {out['peak_friction_demand']:.3g}"
+        + (f" ({out['message']})" if "message" in out else "")
     )
     return 0

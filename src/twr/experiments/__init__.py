@@ -19,6 +19,7 @@ import copy
 import hashlib
 import importlib
 import json
+import math
 import time
 import tomllib
 import zipfile
@@ -29,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import read_toml
 from ..serialise import atomic_path, dumps, read_json, write_atomic
 
 __all__ = [
@@ -75,20 +77,45 @@ class ExperimentResult:
     meta: dict = field(default_factory=dict)
 
     def save(self, stem: Path) -> None:
-        """Write ``stem.json`` and ``stem.npz``, each atomically (the JSON last: its presence
-        marks done), so a killed run leaves no part-written entry."""
+        """Write ``stem.json``, ``stem.npz`` and their checksums ``stem.sha256``, each
+        atomically (the checksums last: an entry without them is not served), so a killed
+        run leaves no part-written entry and an edited one is recomputed."""
         with atomic_path(stem.with_suffix(".npz")) as tmp:
             np.savez_compressed(tmp, **self.arrays)
         payload = {"name": self.name, "metrics": self.metrics, "meta": self.meta}
         write_atomic(stem.with_suffix(".json"), dumps(payload, indent=1, exact=True))  # bit for bit
+        write_atomic(stem.with_suffix(".sha256"), _checksums(stem))
+
+
+def _checksums(stem: Path) -> str:
+    """The SHA-256 of an entry's ``.json`` and ``.npz`` files, one line each."""
+    lines = []
+    for suffix in (".json", ".npz"):
+        digest = hashlib.sha256(stem.with_suffix(suffix).read_bytes()).hexdigest()
+        lines.append(f"{digest}  {stem.name}{suffix}\n")
+    return "".join(lines)
 
 
 def load_result(stem: Path) -> ExperimentResult:
-    """Read a result written by :meth:`ExperimentResult.save` (``null`` numbers as NaN)."""
+    """Read a result written by :meth:`ExperimentResult.save` (``null`` numbers as NaN).
+
+    Raises
+    ------
+    ValueError
+        When the entry's files do not match the checksums saved with them (edited by hand,
+        or damaged), or the checksums are missing.
+    """
     payload = read_json(stem.with_suffix(".json"))
     with open(stem.with_suffix(".npz"), "rb") as f, np.load(f) as data:  # closed if bad
         arrays = {k: data[k] for k in data.files}
-    return ExperimentResult(payload["name"], payload["metrics"], arrays, payload["meta"])
+    result = ExperimentResult(payload["name"], payload["metrics"], arrays, payload["meta"])
+    try:
+        saved = stem.with_suffix(".sha256").read_text()
+    except FileNotFoundError:
+        raise ValueError("no checksums saved with it") from None
+    if saved != _checksums(stem):
+        raise ValueError("its files do not match the checksums saved with them")
+    return result
 
 
 @dataclass(frozen=True)
@@ -149,19 +176,20 @@ def load_scenario(
     text = resources.files(__package__).joinpath("scenarios", f"{name.upper()}.toml").read_text()
     data = tomllib.loads(text)
     if path is not None:
-        try:
-            user = tomllib.loads(Path(path).read_text())
-        except FileNotFoundError:
-            raise ValueError(f"scenario file {path} does not exist") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+        user = read_toml(path, "scenario file")  # regular, UTF-8, at most 1 MiB
         unknown = sorted(set(user) - set(data))
         if unknown:
             raise ValueError(
                 f"scenario file {path}: unknown tables {unknown} for {name.upper()}; "
                 f"allowed {sorted(data)}"
             )
-        _check_entries(path, user, data)
+        _check_entries(path, {k: v for k, v in user.items() if k != "quick"}, data)
+        if "quick" in user:  # its [quick] overrides any entry of the quick run it makes
+            if not isinstance(user["quick"], dict):
+                raise ValueError(f"scenario file {path}: quick must be a table")
+            quick_base = _merge({k: v for k, v in data.items() if k != "quick"},
+                                data.get("quick", {}))  # fmt: skip
+            _check_entries(path, user["quick"], quick_base, "quick.")
     else:
         user = {}
     # the package's scenario, its [quick] (if asked), then the user's entries and their [quick]
@@ -181,8 +209,6 @@ def _check_entries(path, user: dict, base: dict, where: str = "") -> None:
     for key, value in user.items():
         name = f"{where}{key}"
         if key not in base:
-            if where.startswith("quick."):
-                continue  # [quick] may override any entry; checked against the table below
             raise ValueError(f"scenario file {path}: unknown entry {name}; allowed {sorted(base)}")
         known = base[key]
         if isinstance(known, dict):
@@ -194,8 +220,30 @@ def _check_entries(path, user: dict, base: dict, where: str = "") -> None:
                 raise ValueError(f"scenario file {path}: {name} must be {type(known).__name__}")
         elif isinstance(known, int | float) and not isinstance(value, int | float):
             raise ValueError(f"scenario file {path}: {name} must be a number; got {value!r}")
+        elif isinstance(known, int | float):
+            _check_number(path, name, key, value, known)
         elif isinstance(known, str) and not isinstance(value, str):
             raise ValueError(f"scenario file {path}: {name} must be a string; got {value!r}")
+
+
+#: Most a count of a scenario (an ``n_*`` or ``*_steps`` entry) may grow over the packaged
+#: value: a grid of 1e9 points is refused before it is allocated.
+COUNT_GROWTH = 100
+
+
+def _check_number(path, name: str, key: str, value, known) -> None:
+    """A user's number: finite (TOML has nan and inf), a count an integer in [1,
+    :data:`COUNT_GROWTH` x the packaged one], a step (``*_step*``) > 0 (0 never ends a
+    range)."""
+    where = f"scenario file {path}: {name}"
+    if not math.isfinite(value):
+        raise ValueError(f"{where} must be a finite number; got {value!r}")
+    if key.startswith("n_") or key.endswith("_steps"):
+        high = COUNT_GROWTH * max(int(known), 10)
+        if not (isinstance(value, int) and 1 <= value <= high):
+            raise ValueError(f"{where} must be an integer in [1, {high}]; got {value!r}")
+    if "_step" in key and not key.endswith("_steps") and not value > 0:
+        raise ValueError(f"{where} must be a number > 0; got {value!r}")
 
 
 #: What reading a damaged cache entry raises (truncated zip or JSON, missing keys...).
