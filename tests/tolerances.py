@@ -174,3 +174,7 @@ KALMAN_C_VS_PYTHON = 1e-13
 #: estimate carries such errors (measured 2.2e-6 rad/s on the pitch rate, 1.4e-6 m/s on the
 #: speed); 2e-5 leaves a margin of 9.
 KALMAN_FLOAT = 2e-5
+#: The SOS loop polynomials (exact rationals, divided by -det) against the plant's Cramer's
+#: rule in doubles, relative to the size of the acceleration: the same algebra in another
+#: order (measured 1.1e-14).
+SOS_POLYNOMIALS_VS_PLANT = 1e-12
