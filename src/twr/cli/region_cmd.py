@@ -14,20 +14,30 @@ from .common import (
     print_json,
     robot_from_args,
 )
-from .controller_options import add_lfb_options, lfb_from_args
+from .controller_options import (
+    add_lfb_options,
+    add_lqr_options,
+    check_controller_options,
+    lfb_from_args,
+)
+from .region_certify import add_certify_options, check_certify_options, run_certify
 from .run_options import add_start_options, start_state
 
 
 def register(sub) -> None:
     p = sub.add_parser(
         "region",
-        help="certified stability region of the LFB law",
+        help="certified stability region of the LFB law (or of the LQR, by SOS)",
         description="theta_tilde, the Omega_0 and Omega_1 levels (corrected and "
-        "as printed) and whether an initial state is certified (in Omega_1).",
+        "as printed) and whether an initial state is certified (in Omega_1); with "
+        "--controller lqr --certify sos the LQR's region certified by sums of squares "
+        "against its empirical region.",
     )
     add_robot_options(p)
     add_plant_option(p)
+    add_certify_options(p)
     add_lfb_options(p)
+    add_lqr_options(p)
     add_start_options(p, pitch_required=False, pitch_help="initial pitch to test, degrees")
     p.add_argument("--plot", metavar="OUT.png", default=None, help="draw the region to this file")
     p.add_argument(
@@ -44,6 +54,10 @@ def register(sub) -> None:
 def run(args) -> int:
     if args.plot is not None:
         args.plot = _plot_path(args.plot)
+    check_certify_options(args)
+    check_controller_options(args, lqr_only=("q", "r"))
+    if args.controller == "lqr":
+        return run_certify(args, args.plot)
     params = robot_from_args(args)
     ctrl = lfb_from_args(params, args)
     g = ctrl.gains
