@@ -23,8 +23,8 @@ def test_lqr_sos_json_and_plot(capsys, tmp_path):
     assert data["verified_by_sampling"] is True and data["verified"] is True
     assert 0 < data["certified_tilt_deg"] < 90
     assert 0 < data["certified_fraction_of_empirical"] <= 1
-    # No state of the empirical grid inside the certified set fails to converge.
-    assert data["comparison"]["certified_not_converged"] == 0
+    # No state of the empirical grid inside the certified set fails.
+    assert data["comparison"]["certified_failed"] == 0
     assert data["comparison"]["certified_grid_states"] > 0
     assert plot.stat().st_size > 0 and data["plot"] == str(plot)
 

@@ -121,6 +121,16 @@ class SosCertificate:
         z = np.asarray(z, dtype=float)
         return np.einsum("...i,ij,...j->...", z, self.P, z)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> SosCertificate:
+        """The certificate of :meth:`to_dict` (for figures built from saved results)."""
+        return cls(
+            plant=d["plant"], law=d["law"], P=np.asarray(d["P"], dtype=float),
+            rho=float(d["rho_rad2"]), degree=int(d["lyapunov_degree"]), solver=d["solver"],
+            solve_time_s=float(d["solve_time_s"]), eps=float(d["eps"]),
+            bisection=dict(d["bisection"]), gram=dict(d["gram"]), sampling=dict(d["sampling"]),
+        )  # fmt: skip
+
     def to_dict(self) -> dict:
         return {
             "plant": self.plant,
@@ -517,7 +527,8 @@ def verify_by_sampling(
 def compare_with_roa(cert: SosCertificate, roa: RoaResult, speed: float = 0.0) -> dict:
     """The certificate against an empirical region of attraction on its (theta, thetadot) grid
     at wheel speed ``speed`` - xdot_ref (m/s): the share of the converged grid states inside
-    the certified set, and the certified states that did not converge (which would refute it)."""
+    the certified set, and the certified states that failed (which would refute it) or were
+    still in transit at the horizon."""
     th, rt = np.meshgrid(np.radians(roa.theta_deg), np.radians(roa.rate_deg_s), indexing="ij")
     z = np.stack([np.full(th.shape, speed), th, rt], axis=-1)
     inside = cert.V(z) <= cert.rho
@@ -537,7 +548,9 @@ def _coverage(inside, converged, outcome) -> dict:
         "certified_fraction_of_empirical": (
             float(np.sum(inside & converged) / n_conv) if n_conv else math.nan
         ),
-        "certified_not_converged": int(np.sum(inside & (outcome != Outcome.CONVERGED))),
+        # A certified state that fails refutes the certificate; one in transit is slow.
+        "certified_failed": int(np.sum(inside & (outcome == Outcome.FAILED))),
+        "certified_in_transit": int(np.sum(inside & (outcome == Outcome.TRANSIT))),
     }
 
 

@@ -34,11 +34,16 @@ def _sos_slice(cert: SosCertificate, theta_deg, rate_deg_s):
     return cert.V(z) / cert.rho if cert.rho > 0 else np.full(th.shape, np.inf)
 
 
-def certified_regions_figure(panels: list[RegionPanel], suptitle: str = "") -> Figure:
-    """The panels side by side: grid outcomes as points, the SOS set's boundary (solid) or the
-    LFB's Omega_1 (filled, from the certified mask of its grid)."""
-    fig = Figure(figsize=(5.2 * len(panels), 4.6), layout="constrained")
-    axes = fig.subplots(1, len(panels), squeeze=False)[0]
+def certified_regions_figure(
+    panels: list[RegionPanel], suptitle: str = "", ncols: int | None = None
+) -> Figure:
+    """The panels in rows of ``ncols`` (all in one row by default): grid outcomes as points,
+    the SOS set's boundary (solid) or the LFB's Omega_1 (filled, from the certified mask of its
+    grid)."""
+    ncols = ncols or len(panels)
+    nrows = -(-len(panels) // ncols)
+    fig = Figure(figsize=(5.2 * ncols, 4.6 * nrows), layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()[: len(panels)]
     for ax, panel in zip(axes, panels, strict=True):
         roa = panel.roa
         T, R = np.meshgrid(roa.theta_deg, roa.rate_deg_s, indexing="ij")

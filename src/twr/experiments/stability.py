@@ -16,6 +16,7 @@ from ..plotting import subplots
 from ..region import Outcome, empirical_roa, level_set_grid, levels, search_printed_counterexample
 from . import ExperimentResult, register
 from .common import lfb_controller, robot
+from .sos_comparison import certified_regions, certified_regions_caption, certified_regions_plot
 
 #: The start of the trade-off's reference torque: the paper's second comparison (C2), deg.
 TRADEOFF_REFERENCE_PITCH_DEG = 28.0
@@ -148,6 +149,10 @@ def _plot(result: ExperimentResult):
             "closed-loop polynomial is gain-free) and more torque near the boundary.",
         )
     )
+    if "plants" in m.get("sos", {}):
+        figs.append(
+            ("s_certified_regions.png", certified_regions_plot(m, a), certified_regions_caption(m))
+        )
     return figs
 
 
@@ -209,6 +214,8 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
         "ls_V1": ls["V1"],
     }
     arrays.update({f"tradeoff_{k}": v for k, v in trade.items()})
+    metrics["sos"], sos_arrays = certified_regions(params, scenario["sos"], (th, rt), sim, roa, lfb)
+    arrays.update(sos_arrays)
     if ce["state"] is not None:
         st, tr = ce["state"], ce["trajectory"]
         metrics["counterexample"].update(
