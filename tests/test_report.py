@@ -23,6 +23,7 @@ REQUIRED_CLAIMS = {
     "robust_inertia_0_05_1_35",
     "robust_com_height_0_1_1m",
     "region_computable",
+    "region_lqr_not_computable",
 }
 
 
@@ -221,6 +222,11 @@ MUTATIONS = {
     "region_computable": (
         [_set("S.roa.lfb.certified_failed", 0), _set("S.counterexample.n_failed", 0)],
         [_set("S.roa.lfb.certified_failed", 1)],
+    ),
+    "region_lqr_not_computable": (
+        [_set("S.sos.plants.*.lqr.verified", False)],
+        [_set("S.sos.plants.*.lqr.verified", True),
+         _set("S.sos.plants.*.lqr.certified_failed", 0)],
     ),
 }  # fmt: skip
 

@@ -32,6 +32,7 @@ from .judges import (  # noqa: F401 (the thresholds are part of this module's in
     _e1_stabilises,
     _e1_tracks,
     _region,
+    _region_lqr_computable,
     _robust,
 )
 
@@ -162,6 +163,17 @@ CLAIMS: tuple[ClaimRule, ...] = (
         "not hold: a state certified by the corrected constants fails",
         _region,
     ),
+    ClaimRule(
+        "region_lqr_not_computable",
+        "[the LFB's case:] the control strategy presents computable stability region [, which "
+        "the linear baseline does not]",
+        "Abstract; Sec. III-A, eqs. 17-18 (the comparison the paper implies)",
+        ("S",),
+        "does not hold: the baseline LQR's region is certified by sums of squares on every plant "
+        "of S (the Gram matrices exactly positive definite, no sampled or simulated check "
+        "failing, no certified grid state failing); partly: on some plants; holds: on none",
+        _region_lqr_computable,
+    ),
 )
 
 
@@ -190,6 +202,10 @@ DEPENDS_ON: dict[str, str] = {
     "robust_inertia_0_05_1_35": "as for the mass",
     "robust_com_height_0_1_1m": "as for the mass",
     "region_computable": "the S grid of states, its horizon and the corrected Ω1 level",
+    "region_lqr_not_computable": "the S baseline LQR (twr.design.LQR_BASE_WEIGHTS) designed "
+    "for each plant, a quadratic V (its Riccati P) and the SOS program of twr.sos_region (its "
+    "constraints tying sin and cos to θ, multiplier degrees, the bisection's 1 % bracket, the "
+    "solver), the sampled check (runs from the set's boundary) and the S grid and horizon",
 }
 
 

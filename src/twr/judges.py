@@ -299,3 +299,30 @@ def _region(m):
     if lfb["certified_failed"] > 0:
         return measured, FAILS
     return measured, HOLDS if ce["n_failed"] == 0 else PARTLY
+
+
+def _region_lqr_computable(m):
+    """The comparative reading of the computable region: the LFB's is computable and the
+    baseline LQR's is not. It does not hold once an SOS certificate of the LQR is verified
+    (exact Gram check and sampling) on every plant of S; partly on some."""
+    sos = m["S"]["sos"]
+    if "plants" not in sos:
+        return f"the LQR's region was not certified: {sos.get('skipped', 'no SOS result')}", (
+            NOT_TESTED
+        )
+    parts, verified = [], []
+    for plant, p in sos["plants"].items():
+        lqr, lfb = p["lqr"], p["lfb"]
+        ok = bool(lqr["verified"]) and lqr["certified_failed"] == 0
+        verified.append(ok)
+        parts.append(
+            f"{plant} plant: LQR SOS set {'verified' if ok else 'not verified'}, rest tilt "
+            f"{lqr['certified_tilt_deg']:.1f}°, {lqr['certified_fraction_of_empirical']:.0%} of "
+            f"its empirical region ({lqr['solve_time_s']:.1f} s); LFB Ω1 rest tilt "
+            f"{lfb['certified_tilt_deg']:.1f}°, {lfb['certified_fraction_of_empirical']:.0%} of "
+            "its empirical region"
+        )
+    measured = "; ".join(parts)
+    if all(verified):
+        return measured, FAILS
+    return measured, PARTLY if any(verified) else HOLDS
