@@ -20,7 +20,7 @@ EXPECTED = {
     "PF": ["lfb_points", "front_peak_torque_Nm", "front_torque_energy_N2m2s", "n_lqr"],
     "R": ["sweeps", "grid", "tilt_sweep"],
     "T": ["max_recovered_lfb_deg", "max_recovered_lqr_deg", "holding_torque_85deg_Nm"],
-    "S": ["levels", "roa", "counterexample", "tradeoff"],
+    "S": ["levels", "roa", "counterexample", "tradeoff", "sos"],
     "N": ["max_tolerated_delay_ms", "noise", "delay_ms"],
     "M": ["starts_deg", "85", "86", "28", "lfb_reaction_gains"],
     "F": ["mu", "engines", "paper_starts", "bound_reaction_largest_start_deg"],

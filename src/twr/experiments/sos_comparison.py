@@ -101,14 +101,14 @@ def certified_regions_plot(metrics: dict, arrays: dict):
         panels.append(
             RegionPanel(
                 f"{plant} plant, LFB Ω1: rest tilt {lfb['certified_tilt_deg']:.1f}°, "
-                f"{lfb['certified_fraction_of_empirical']:.0%} of its converged grid",
+                f"{lfb['certified_fraction_of_empirical']:.0%} of converged",
                 roa_lfb,
             )
         )
         panels.append(
             RegionPanel(
                 f"{plant} plant, LQR by SOS: rest tilt {lqr['certified_tilt_deg']:.1f}°, "
-                f"{lqr['certified_fraction_of_empirical']:.0%} of its converged grid",
+                f"{lqr['certified_fraction_of_empirical']:.0%} of converged",
                 roa_lqr,
                 SosCertificate.from_dict(lqr),
             )
