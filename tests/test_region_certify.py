@@ -32,7 +32,12 @@ def test_lqr_sos_json_and_plot(capsys, tmp_path):
 @pytest.mark.parametrize(
     "args, needle",
     [
-        (["--certify", "sos"], "--certify is for --controller lqr"),
+        (["--certify", "sos"], "--certify needs --controller lqr"),
+        (["--torque-limit", "50"], "--torque-limit needs --controller lqr"),
+        (
+            ["--controller", "lqr", "--certify", "sos", "--torque-limit", "-1"],
+            "--torque-limit: must be in (0, inf) N m",
+        ),
         (["--controller", "lqr"], "--controller lqr needs --certify sos"),
         (["--controller", "lqr", "--certify", "sos", "--degree", "4"], "--degree must be one of"),
         (["--controller", "lqr", "--certify", "sos", "--k1", "4"], "--k1 is for --controller lfb"),

@@ -99,3 +99,19 @@ def test_a_too_large_level_is_refused(paper_certificate):
     wrong = sos_region.SosCertificate(**{**cert.__dict__, "rho": 1.05 * bound})
     wrong.sampling = too_large
     assert not wrong.verified
+
+
+@pytest.mark.slow
+def test_a_torque_limited_certificate_covers_saturated_states():
+    """With |T| <= 300 N m the linear and the saturated cases are both certified (three
+    levels of the bisection keep the test short), checked exactly and by sampling the
+    saturated loop, and the set reaches states where the law saturates."""
+    ctrl = lqr_family(PARAMS)
+    limit = 300.0
+    cert = sos_region.certify_lqr(PARAMS, ctrl, plant="paper", torque_limit=limit, max_steps=3)
+    assert cert.rho > 0 and cert.verified, (cert.bisection, cert.gram, cert.sampling)
+    assert set(cert.gram["cases"]) == {"linear", "saturated"}
+    assert cert.sampling["passed"] and cert.torque_limit == limit
+    K = ctrl.K
+    peak = math.sqrt(cert.rho * K @ np.linalg.solve(cert.P, K))  # max |K z| on the set
+    assert peak > limit

@@ -212,12 +212,14 @@ def empirical_roa(
     engine: str | None = None,
     plant=None,
     plant_model: str = "paper",
+    torque_limit: float | None = None,
 ) -> RoaResult:
     """Simulate every grid state as one batch and classify it. For an LFB controller (either
     plant's law) the certified mask (corrected constants) and the confusion matrix are
     included; a certified state that fails is a bug of the certificate and shows in
     ``confusion["certified_failed"]``. ``plant`` (default ``params``) is the simulated robot,
-    ``plant_model`` its plant model (a key of :data:`twr.plants.PLANTS`)."""
+    ``plant_model`` its plant model (a key of :data:`twr.plants.PLANTS`), ``torque_limit``
+    (N m) the motors' symmetric limit (None: unlimited)."""
     states = _plane_states(theta_deg, rate_deg_s, speed)
     shape = states.shape[:-1]
     kwargs = {} if engine is None else {"engine": engine}
@@ -230,6 +232,7 @@ def empirical_roa(
         record_every=record_every,
         speed_ref=speed_ref,
         plant=plant_model,
+        torque_limit=torque_limit,
         **kwargs,
     )
     outcome = classify(traj, ball).reshape(shape)

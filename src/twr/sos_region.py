@@ -92,6 +92,7 @@ class SosCertificate:
     solve_time_s: float
     eps: float
     bisection: dict  #: steps, the feasible and infeasible levels bracketing rho, the domain cap
+    torque_limit: float | None = None  #: N m, the saturation certified (None: no limit)
     gram: dict = field(default_factory=dict)  #: the exact check (:func:`verify_gram`)
     sampling: dict = field(default_factory=dict)  #: the sampled check (:func:`verify_by_sampling`)
     multipliers: dict = field(default_factory=dict, repr=False)
@@ -129,6 +130,7 @@ class SosCertificate:
             rho=float(d["rho_rad2"]), degree=int(d["lyapunov_degree"]), solver=d["solver"],
             solve_time_s=float(d["solve_time_s"]), eps=float(d["eps"]),
             bisection=dict(d["bisection"]), gram=dict(d["gram"]), sampling=dict(d["sampling"]),
+            torque_limit=d.get("torque_limit_Nm"),
         )  # fmt: skip
 
     def to_dict(self) -> dict:
@@ -136,6 +138,7 @@ class SosCertificate:
             "plant": self.plant,
             "law": self.law,
             "lyapunov_degree": self.degree,
+            "torque_limit_Nm": self.torque_limit,
             "rho_rad2": self.rho,
             "certified_tilt_deg": self.certified_tilt_deg,
             "slice_area_deg2_s": self.slice_area_deg2_s,
@@ -155,9 +158,10 @@ def _exact(params: RobotParams) -> dict[str, Fraction]:
     return {k: Fraction(getattr(params, k)) for k in ("M", "m", "I", "Ip", "l", "r", "g")}
 
 
-def closed_loop_polynomials(params: RobotParams, K, plant: str):
-    """(D, D edot, D thetaddot) of the loop T = -K z as exact polynomials in (e, theta, w, s, h),
-    divided by D at the upright (so D is 1 there): eqs. 1-2 (or 1r-2) times -det."""
+def closed_loop_polynomials(params: RobotParams, K, plant: str, torque=None):
+    """(D, D edot, D thetaddot) of the loop T = -K z (or of the constant torque ``torque``,
+    N m: a saturated motor) as exact polynomials in (e, theta, w, s, h), divided by D at the
+    upright (so D is 1 there): eqs. 1-2 (or 1r-2) times -det."""
     if plant not in ("paper", "reaction"):
         raise ValueError(f"plant must be 'paper' or 'reaction'; got {plant!r}")
     p = _exact(params)
@@ -165,8 +169,7 @@ def closed_loop_polynomials(params: RobotParams, K, plant: str):
     x = [sos.Poly.variable(N_VARS, i, Fraction(1)) for i in range(N_VARS)]
     e, th, w, s, h = x
     c = 1 - h
-    k0, k1, k2 = (Fraction(float(v)) for v in np.asarray(K, dtype=float).reshape(-1))
-    T = -(k0 * e + k1 * th + k2 * w)
+    T = _command(K, x) if torque is None else sos.Poly.constant(N_VARS, Fraction(torque))
     body = -T if plant == "reaction" else 0
     a11, a12, a21, a22 = M * l * c, M * l * l + Ip, r * (M + m) + I / r, M * l * r * c
     b1 = M * g * l * s + body
@@ -174,6 +177,12 @@ def closed_loop_polynomials(params: RobotParams, K, plant: str):
     D = a12 * a21 - a11 * a22
     D0 = a12 * a21 - M * l * M * l * r
     return D * (1 / D0), (a12 * b2 - a22 * b1) * (1 / D0), (a21 * b1 - a11 * b2) * (1 / D0)
+
+
+def _command(K, x) -> sos.Poly:
+    """The unsaturated torque -K z (N m) as an exact polynomial."""
+    k0, k1, k2 = (Fraction(float(v)) for v in np.asarray(K, dtype=float).reshape(-1))
+    return -(k0 * x[E] + k1 * x[TH] + k2 * x[W])
 
 
 def _scaled_P(controller: LQRController) -> np.ndarray:
@@ -207,10 +216,17 @@ def _parity_blocks(basis) -> list[list[tuple[int, ...]]]:
     ]
 
 
-class _Program:
-    """The SOS program of one loop with rho as a cvxpy parameter (compiled once)."""
+#: The cases of a torque limit: the law unsaturated, and saturated at +T_max. The case
+#: saturated at -T_max is the mirror image of the latter (the loop is odd under the mirror
+#: (e, theta, w, s) -> -(e, theta, w, s) and V is even), so one program covers both.
+CASES = ("linear", "saturated")
 
-    def __init__(self, params, controller, plant, P, eps, solver):
+
+class _Program:
+    """The SOS program of one loop with rho as a cvxpy parameter (compiled once); with a
+    ``torque_limit`` (N m) the program of one of its :data:`CASES`."""
+
+    def __init__(self, params, controller, plant, P, eps, solver, torque_limit=None, case=None):
         import cvxpy as cp  # the optional "sos" extra
 
         self.cp = cp
@@ -221,16 +237,22 @@ class _Program:
         z = [e, th, w]
         Pq = [[F(float(P[i, j])) for j in range(3)] for i in range(3)]
         self.V = sum((Pq[i][j] * z[i] * z[j] for i in range(3) for j in range(3)), sos.Poly(5))
-        D, De, Dw = closed_loop_polynomials(params, controller.K, plant)
+        saturated = case == "saturated"
+        torque = torque_limit if saturated else None
+        D, De, Dw = closed_loop_polynomials(params, controller.K, plant, torque)
         f = [De, D * w, Dw]
         DVdot = sum((2 * Pq[i][j] * z[i] * f[j] for i in range(3) for j in range(3)), sos.Poly(5))
         self.fixed = -DVdot - F(eps) * (e * e + th * th + w * w)
         one = sos.Poly.constant(N_VARS, F(1))
-        # Each SOS term: (name, polynomial it multiplies, sign in p, its Gram basis). lambda
-        # has no constant (p vanishes at the origin, where V - rho = -rho).
+        # Away from the origin (the saturated case) p may have a constant: the bases start
+        # at degree 0 and the mirror symmetry does not split them.
+        self.symmetric = not saturated
+        low = 0 if saturated else 1
+        # Each SOS term: (name, polynomial it multiplies, sign in p, its Gram basis). Without
+        # saturation lambda has no constant (p vanishes at the origin, where V - rho = -rho).
         self.terms = [
-            ("main", one, -1, sos.monomials(N_VARS, 1, 3)),
-            ("lambda", self.V - 0, +1, sos.monomials(N_VARS, 1, 2)),
+            ("main", one, -1, sos.monomials(N_VARS, low, 3)),
+            ("lambda", self.V - 0, +1, sos.monomials(N_VARS, low, 2)),
             # g(x) >= 0 for every real theta:
             ("cos_lower", th * th * F(1, 2) - h, -1, sos.monomials(N_VARS, 0, 2)),
             (
@@ -241,14 +263,19 @@ class _Program:
             ),
             ("sin_taylor", th**6 * F(1, 36) - (s - th) * (s - th), -1, sos.monomials(N_VARS, 0, 0)),
         ]
+        if torque_limit is not None:
+            u = _command(controller.K, x) * (1 / F(torque_limit))  # -K z / T_max
+            g = u - 1 if saturated else 1 - u * u
+            # 1 - u^2 is 1 at the origin, where p vanishes: its multiplier has no constant.
+            self.terms.append((case, g, -1, sos.monomials(N_VARS, low if saturated else 1, 2)))
         self.circle = s * s - 2 * h + h * h
-        self.mu_monos = [m for m in sos.monomials(N_VARS, 0, 4) if _even(m)]
+        self.mu_monos = [m for m in sos.monomials(N_VARS, 0, 4) if _even(m) or saturated]
         idx = sos.MonomialIndex()
         for mono in self.fixed.terms:
             idx(mono)
         trip, self.blocks = {}, {}
         for name, g, _, basis in self.terms:
-            self.blocks[name] = _parity_blocks(basis)
+            self.blocks[name] = _parity_blocks(basis) if self.symmetric else [basis]
             for k, blk in enumerate(self.blocks[name]):
                 trip[name, k] = sos.product_map(g, blk, idx)
                 if name == "lambda":
@@ -309,16 +336,21 @@ def certify_lqr(
     max_steps: int = 20,
     rel_tol: float = RHO_REL_TOL,
     sampling: dict | None = None,
+    torque_limit: float | None = None,
 ) -> SosCertificate:
     """The largest level rho (by bisection) whose set {V <= rho} the SOS program certifies for
     the LQR ``controller`` on ``plant``, checked in exact arithmetic (:func:`verify_gram`) and
     by sampling (:func:`verify_by_sampling`, with the keyword arguments ``sampling``).
 
+    With ``torque_limit`` (N m) the loop is T = sat(-K z): a level is certified when the
+    program of each of :data:`CASES` is (the unsaturated law where |K z| <= T_max, and the
+    torque T_max where -K z >= T_max, which by the mirror also covers -T_max).
+
     Raises
     ------
     ValueError
         For a controller with position feedback or without a Riccati P, an unknown solver or
-        plant, or ``max_steps`` below 1.
+        plant, ``max_steps`` below 1 or a torque limit that is not a positive number.
     """
     if not isinstance(controller, LQRController) or controller.P is None:
         raise ValueError("controller must be an LQRController with its Riccati P (.lqr(...))")
@@ -333,19 +365,35 @@ def certify_lqr(
     eps = _eps(params, controller, P, plant)
     if not eps > 0:
         raise ValueError("the LQR's P does not decrease on the linearisation of this plant")
-    prog = _Program(params, controller, plant, P, eps, solver)
+    if torque_limit is not None and not (math.isfinite(torque_limit) and torque_limit > 0):
+        raise ValueError(f"torque_limit must be a finite number > 0 N m; got {torque_limit!r}")
+    cases = CASES if torque_limit is not None else (None,)
+    progs = {
+        case: _Program(params, controller, plant, P, eps, solver, torque_limit, case)
+        for case in cases
+    }
     cap = _domain_rho(P, fall_angle)
-    lo, hi, steps, total, best = 0.0, cap, 0, 0.0, None
-    ok, sec = prog.solve(cap)
-    steps, total = 1, sec
-    if ok:
-        lo, hi, best = cap, None, prog.solution()
+    steps, total = 0, 0.0
+
+    def feasible(rho):
+        nonlocal steps, total
+        steps += 1
+        for prog in progs.values():  # every case must be certified at this level
+            ok, sec = prog.solve(rho)
+            total += sec
+            if not ok:
+                return None
+        return {case: prog.solution() for case, prog in progs.items()}
+
+    lo, hi = 0.0, cap
+    best = feasible(cap)
+    if best is not None:
+        lo, hi = cap, None
     while hi is not None and steps < max_steps and (lo == 0.0 or hi / lo - 1.0 > rel_tol):
         mid = 0.5 * (lo + hi) if lo > 0 else hi / 4.0
-        ok, sec = prog.solve(mid)
-        steps, total = steps + 1, total + sec
-        if ok:
-            lo, best = mid, prog.solution()
+        sol = feasible(mid)
+        if sol is not None:
+            lo, best = mid, sol
         else:
             hi = mid
     cert = SosCertificate(
@@ -364,11 +412,17 @@ def certify_lqr(
             "rho_domain": cap,
             "fall_angle_deg": math.degrees(fall_angle),
             "rel_tol": rel_tol,
-            "gram_margin": None if best is None else best["t"],
+            "gram_margin": None if best is None else min(b["t"] for b in best.values()),
+            "cases": [c or "unlimited" for c in cases],
         },
+        torque_limit=torque_limit,
         multipliers=best or {},
     )
-    cert.gram = verify_gram(cert, prog) if best is not None else {"passed": False}
+    if best is None:
+        cert.gram = {"passed": False}
+    else:
+        checks = {c or "unlimited": verify_gram(cert.rho, best[c], progs[c]) for c in cases}
+        cert.gram = {"passed": all(v["passed"] for v in checks.values()), "cases": checks}
     cert.sampling = verify_by_sampling(params, controller, cert, **(sampling or {}))
     return cert
 
@@ -378,14 +432,13 @@ def _rational_matrix(X: np.ndarray):
     return [[sos.rational(v) for v in row] for row in X]
 
 
-def verify_gram(cert: SosCertificate, prog: _Program) -> dict:
+def verify_gram(rho: float, sol: dict, prog: _Program) -> dict:
     """Recompute the certificate in rationals: the multipliers' Gram matrices rounded to
     fractions must be positive definite exactly, and the main Gram matrix projected onto the
     exact identity (:func:`twr.sos.project_gram`) too. ``passed`` only when all are."""
     start = time.perf_counter()
-    sol = cert.multipliers
     F = Fraction
-    rho = F(cert.rho)
+    rho = F(rho)
     exact = {key: _rational_matrix(X) for key, X in sol["grams"].items() if key[0] != "main"}
     mu = sos.Poly(
         N_VARS, {m: sos.rational(v) for m, v in zip(prog.mu_monos, sol["mu"], strict=True)}
@@ -397,8 +450,10 @@ def verify_gram(cert: SosCertificate, prog: _Program) -> dict:
         target = target + mult * (g - rho) if name == "lambda" else target - mult * g
     # The terms linear in h cannot be a sum of squares without a constant: the free
     # multiplier's constant (mu_0 h_circle = mu_0 (s^2 - 2h + h^2)) absorbs them exactly.
-    lin = tuple(int(i == H) for i in range(N_VARS))
-    target = target + F(target.terms.get(lin, 0)) / 2 * prog.circle
+    # (Only without a constant in the basis: the saturated case's basis has one.)
+    if prog.symmetric:
+        lin = tuple(int(i == H) for i in range(N_VARS))
+        target = target + F(target.terms.get(lin, 0)) / 2 * prog.circle
     checks = {f"{n}_{k}": sos.positive_definite_exact(G) for (n, k), G in exact.items()}
     basis = [m for blk in prog.blocks["main"] for m in blk]
     sizes = [len(blk) for blk in prog.blocks["main"]]
@@ -446,12 +501,16 @@ def certified_mask(cert: SosCertificate, states, speed_ref: float = 0.0) -> np.n
 def lyapunov_derivative(params: RobotParams, controller, cert: SosCertificate, z) -> np.ndarray:
     """dV/dt (rad^2/s) of the certificate's V along the loop at z = (xdot - xdot_ref, theta,
     thetadot), shape (..., 3), from the plant's own accelerations (not the polynomials)."""
-    return _vdot(params, controller, cert.plant, cert.P, np.asarray(z, dtype=float))
+    return _vdot(
+        params, controller, cert.plant, cert.P, np.asarray(z, dtype=float), cert.torque_limit
+    )
 
 
-def _vdot(params, controller, plant, P, z):
+def _vdot(params, controller, plant, P, z, torque_limit=None):
     st = _states(z, 0.0)
     T = controller(st).torque
+    if torque_limit is not None:
+        T = np.clip(T, -torque_limit, torque_limit)
     xdd, thdd = get_plant(plant)(params, st[..., THETA], st[..., THETADOT], T)
     f = np.stack([xdd, st[..., THETADOT], thdd], axis=-1)
     return 2.0 * np.einsum("...i,ij,...j->...", z, P, f)
@@ -487,7 +546,7 @@ def verify_by_sampling(
         return math.sqrt(level) * np.linalg.solve(Lc.T, (u * radius[:, None]).T).T
 
     z = np.concatenate([points(n_dense // 2, True), points(n_dense - n_dense // 2, False)])
-    vdot = _vdot(params, controller, cert.plant, cert.P, z)
+    vdot = _vdot(params, controller, cert.plant, cert.P, z, cert.torque_limit)
     norm2 = np.einsum("ij,ij->i", z, z)
     worst = float(np.max(vdot / np.maximum(norm2, 1e-300)))
     starts = _states(points(n_runs, True), 0.0)
@@ -499,6 +558,7 @@ def verify_by_sampling(
         dt=dt,
         record_every=1,  # V is compared at every integration step
         plant=cert.plant,
+        torque_limit=cert.torque_limit,
     )
     status = np.atleast_1d(np.asarray(traj.status))
     V = cert.V(_z(traj.state, 0.0))

@@ -11,7 +11,7 @@ from ..region import empirical_roa
 from ..sos_region import SOS_SOLVERS, certified_mask, certify_lqr, compare_with_roa
 from .common import CliError, plant_from_args, print_json, robot_from_args
 from .controller_options import lqr_from_args
-from .run_options import start_state
+from .run_options import add_torque_limit, start_state
 
 __all__ = ["add_certify_options", "run_certify", "DEFAULT_ROA_HORIZON_S", "ROA_GRID_POINTS"]
 
@@ -45,6 +45,11 @@ def add_certify_options(parser) -> None:
         metavar="D",
         help="degree of the Lyapunov function of --certify sos (only 2, the Riccati V, for now)",
     )
+    add_torque_limit(
+        parser,
+        "with --certify sos: the wheel-torque limit the certificate and the empirical region "
+        "assume, N m (default none)",
+    )
     parser.add_argument(
         "--solver",
         choices=[s.lower() for s in SOS_SOLVERS],
@@ -56,10 +61,15 @@ def add_certify_options(parser) -> None:
 def check_certify_options(args) -> None:
     """Refuse --certify options without --controller lqr, and the reverse."""
     if args.controller == "lfb":
-        given = [f"--{n}" for n in ("certify", "degree", "solver") if getattr(args, n) is not None]
+        given = [
+            f"--{n.replace('_', '-')}"
+            for n in ("certify", "degree", "solver", "torque_limit")
+            if getattr(args, n) is not None
+        ]
         if given:
             raise CliError(
-                f"{', '.join(given)} is for --controller lqr (the LFB's Omega_1 is analytic)"
+                f"{', '.join(given)} {'needs' if len(given) == 1 else 'need'} --controller "
+                "lqr (the LFB's Omega_1 is analytic)"
             )
         return
     if args.certify is None:
@@ -87,12 +97,13 @@ def run_certify(args, plot_path=None) -> int:
     plant = plant_from_args(args)
     ctrl = lqr_from_args(params, args)
     solver = (args.solver or SOS_SOLVERS[0].lower()).upper()
-    cert = certify_lqr(params, ctrl, plant=plant, solver=solver)
+    limit = args.torque_limit
+    cert = certify_lqr(params, ctrl, plant=plant, solver=solver, torque_limit=limit)
     theta, rate = _grid(cert)
     horizon = DEFAULT_ROA_HORIZON_S if args.roa is None else args.roa
     roa = empirical_roa(
         params, ctrl, theta, rate, t_final=horizon, speed=args.speed0,
-        speed_ref=args.speed_ref, plant_model=plant,
+        speed_ref=args.speed_ref, plant_model=plant, torque_limit=limit,
     )  # fmt: skip
     comparison = compare_with_roa(cert, roa)
     out = {
@@ -101,6 +112,7 @@ def run_certify(args, plot_path=None) -> int:
         **ctrl.describe(),
         "certify": "sos",
         "degree": cert.degree,
+        "torque_limit_Nm": limit,
         "certified_tilt_deg": cert.certified_tilt_deg,
         "certified_fraction_of_empirical": comparison["certified_fraction_of_empirical"],
         "verified_by_sampling": cert.verified_by_sampling,
