@@ -91,6 +91,10 @@ def _grid(cert):
 def run_certify(args, plot_path=None) -> int:
     """Certify the LQR of the parsed options, compare with its empirical region, print (JSON
     or text) and draw to ``plot_path`` if given."""
+    try:
+        import cvxpy  # noqa: F401 (the optional "sos" extra)
+    except ImportError:
+        raise CliError("--certify sos needs cvxpy: pip install 'twr[sos]'") from None
     if args.speed0 != args.speed_ref:
         raise CliError("--certify sos compares at zero speed error: give --speed0 = --speed-ref")
     params = robot_from_args(args)
