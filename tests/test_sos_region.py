@@ -56,7 +56,7 @@ def paper_certificate():
 def test_paper_certificate_is_exact_and_verified_by_sampling(paper_certificate):
     ctrl, cert = paper_certificate
     assert cert.rho > 0 and cert.gram["passed"], cert.gram
-    assert all(cert.gram["checks"].values())
+    assert all(cert.gram["cases"]["unlimited"]["checks"].values())
     check = cert.sampling
     assert check["passed"] and cert.verified, check
     assert check["runs_completed"] == check["n_runs"] and check["max_vdot_over_z2"] < 0
@@ -64,6 +64,10 @@ def test_paper_certificate_is_exact_and_verified_by_sampling(paper_certificate):
     b = cert.bisection
     assert b["rho_feasible"] == cert.rho
     assert b["rho_infeasible"] is None or b["rho_infeasible"] / cert.rho - 1 <= b["rel_tol"]
+    # Every level tried is reported, each with the solver's status.
+    assert len(b["levels"]) == b["steps"]
+    assert max(v["rho_rad2"] for v in b["levels"] if v["feasible"]) == cert.rho
+    assert all(v["status"]["unlimited"] for v in b["levels"])
     # The certified rest tilt, simulated: it comes back.
     start = np.zeros(4)
     start[THETA] = math.radians(cert.certified_tilt_deg)

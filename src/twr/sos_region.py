@@ -69,6 +69,11 @@ EPS_FRACTION = 0.01
 #: The bisection on rho stops when the bracket is this narrow (relative).
 RHO_REL_TOL = 1e-2
 
+#: The sampled check allows V to rise from one integration step to the next by this many
+#: ulps of the level: the rounding of z' P z near it (a real rise is of the order dt * eps |z|^2,
+#: 1e-7 of the level and more).
+V_RISE_ULPS = 64
+
 #: A level counts as feasible when the program's smallest Gram eigenvalue t (which it
 #: maximises, at most 1) exceeds this: below it, solver tolerance (1e-8) could fake a PSD Gram.
 MIN_GRAM_MARGIN = 1e-7
@@ -306,17 +311,19 @@ class _Program:
         cons += [X - self.t * np.eye(X.shape[0]) >> 0 for X in self.X.values()]
         self.problem = cp.Problem(cp.Maximize(self.t), cons)
 
-    def solve(self, rho: float) -> tuple[bool, float]:
-        """(feasible with margin, seconds) at the level rho."""
+    def solve(self, rho: float) -> tuple[bool, float, str]:
+        """(feasible with margin, seconds, the solver's status) at the level rho; a solver
+        error is the status "solver error" (counted as not feasible, and reported)."""
         self.rho.value = rho
         start = time.perf_counter()
         try:
             self.problem.solve(solver=self.solver)
         except self.cp.error.SolverError:
-            return False, time.perf_counter() - start
+            return False, time.perf_counter() - start, "solver error"
         seconds = time.perf_counter() - start
-        ok = self.problem.status in ("optimal", "optimal_inaccurate") and self.t.value is not None
-        return bool(ok and self.t.value > MIN_GRAM_MARGIN), seconds
+        status = str(self.problem.status)
+        ok = status in ("optimal", "optimal_inaccurate") and self.t.value is not None
+        return bool(ok and self.t.value > MIN_GRAM_MARGIN), seconds, status
 
     def solution(self) -> dict:
         return {
@@ -375,14 +382,20 @@ def certify_lqr(
     cap = _domain_rho(P, fall_angle)
     steps, total = 0, 0.0
 
+    levels = []  # every level tried: how hard the bisection searched, and what it met
+
     def feasible(rho):
         nonlocal steps, total
         steps += 1
-        for prog in progs.values():  # every case must be certified at this level
-            ok, sec = prog.solve(rho)
+        row = {"rho_rad2": float(rho), "feasible": False, "status": {}}
+        levels.append(row)
+        for case, prog in progs.items():  # every case must be certified at this level
+            ok, sec, status = prog.solve(rho)
             total += sec
+            row["status"][case or "unlimited"] = status
             if not ok:
                 return None
+        row["feasible"] = True
         return {case: prog.solution() for case, prog in progs.items()}
 
     lo, hi = 0.0, cap
@@ -414,6 +427,7 @@ def certify_lqr(
             "rel_tol": rel_tol,
             "gram_margin": None if best is None else min(b["t"] for b in best.values()),
             "cases": [c or "unlimited" for c in cases],
+            "levels": levels,
         },
         torque_limit=torque_limit,
         multipliers=best or {},
@@ -564,8 +578,7 @@ def verify_by_sampling(
     V = cert.V(_z(traj.state, 0.0))
     rise = np.diff(V, axis=-1)
     max_rise = float(np.nanmax(rise / level))
-    # Rounding in V near the level: a few ulps of it.
-    rise_ok = max_rise <= 64 * np.finfo(float).eps
+    rise_ok = max_rise <= V_RISE_ULPS * np.finfo(float).eps
     final_ratio = float(np.nanmax(V[:, -1] / V[:, 0]))
     completed = int(np.sum(status == SimStatus.COMPLETED))
     passed = bool(worst < 0 and completed == n_runs and rise_ok and final_ratio < 1.0)
