@@ -208,3 +208,7 @@ KALMAN_FLOOR_DEG = {
 #: Relative energy drift of DOP853 (rtol 1e-10) over 0.1 s of the unforced toy cart-pole of
 #: tests/test_toy_plant.py: the local error control keeps it at a few rtol.
 TOY_ENERGY_DRIFT = 1e-8
+#: The SOS loop polynomials (exact rationals, divided by -det) against the plant's Cramer's
+#: rule in doubles, relative to the size of the acceleration: the same algebra in another
+#: order (measured 1.1e-14).
+SOS_POLYNOMIALS_VS_PLANT = 1e-12

@@ -8,12 +8,15 @@ import numpy as np
 
 from .cchecks import c_scalar
 from .cengine import _lib, _plant_each, _rows, c_lfb_reaction, ffi
+from .cengine import rk4_step as rk4_step_paper
 from .controllers.lfb_reaction import LFBReactionController
 from .params import RobotParams
+from .plants import PAPER, REACTION, get_plant
 
 __all__ = [
     "reaction_dynamics",
     "reaction_rk4_step",
+    "rk4_step_of",
     "reaction_control",
     "reaction_lfb_v1",
     "reaction_lfb_in_region",
@@ -63,3 +66,11 @@ def reaction_lfb_v1(controller: LFBReactionController, states, speed_ref: float 
 def reaction_lfb_in_region(controller: LFBReactionController, states, speed_ref: float = 0.0):
     """The reaction law's Omega_1 monitor (``twr_lfb_reaction_in_region``)."""
     return _reaction_each(controller, states, speed_ref, _lib().twr_lfb_reaction_in_region, bool)
+
+
+def rk4_step_of(plant, user: str):
+    """libtwr's RK4 step of ``plant`` (a name or a :class:`~twr.plants.Plant`):
+    ``twr_rk4_step`` or ``twr_reaction_rk4_step``; refused by name, for ``user``, where libtwr
+    has no model of the plant."""
+    steps = {PAPER.code: rk4_step_paper, REACTION.code: reaction_rk4_step}
+    return steps[get_plant(plant).c_code(user)]

@@ -304,9 +304,10 @@ def lqr_default_weights(
     return tuple(1.0 / s**2 for s in scales), 1.0 / params.torque_scale**2
 
 
-def lqr_family(params: RobotParams, **weights: float):
-    """LQR on the upright linearisation with the weights of :data:`LQR_BASE_WEIGHTS`, any of
-    them overridden by keyword (``q_speed``, ``q_pitch``, ``q_rate``, ``r``).
+def lqr_family(params: RobotParams, plant: str | Plant = "paper", **weights: float):
+    """LQR on the upright linearisation of ``plant`` with the weights of
+    :data:`LQR_BASE_WEIGHTS`, any of them overridden by keyword (``q_speed``, ``q_pitch``,
+    ``q_rate``, ``r``).
 
     The families the comparisons tune are one-parameter slices of this: ``q_speed`` sets how
     fast the speed (the slowest mode) is regulated, ``r`` how much torque the law spends.
@@ -319,7 +320,8 @@ def lqr_family(params: RobotParams, **weights: float):
             f"unknown LQR weights {sorted(unknown)}; allowed {sorted(LQR_BASE_WEIGHTS)}"
         )
     w = {**LQR_BASE_WEIGHTS, **weights}
-    ctrl = LQRController.lqr(params, q=(w["q_speed"], w["q_pitch"], w["q_rate"]), r=w["r"])
+    q = (w["q_speed"], w["q_pitch"], w["q_rate"])
+    ctrl = LQRController.lqr(params, q=q, r=w["r"], plant=plant)
     ctrl.weights = w
     return ctrl
 

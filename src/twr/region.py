@@ -224,12 +224,14 @@ def empirical_roa(
     engine: str | None = None,
     robot: RobotParams | None = None,
     plant: str | Plant = "paper",
+    torque_limit: float | None = None,
 ) -> RoaResult:
     """Simulate every grid state as one batch and classify it. For an LFB controller (either
     plant's law) the certified mask (corrected constants) and the confusion matrix are
     included; a certified state that fails is a bug of the certificate and shows in
     ``confusion["certified_failed"]``. ``robot`` (default ``params``) is the simulated robot,
-    ``plant`` its plant model (a :class:`twr.plants.Plant` or its name)."""
+    ``plant`` its plant model (a :class:`twr.plants.Plant` or its name), ``torque_limit``
+    (N m) the motors' symmetric limit (None: unlimited)."""
     states = _plane_states(theta_deg, rate_deg_s, speed)
     shape = states.shape[:-1]
     kwargs = {} if engine is None else {"engine": engine}
@@ -242,6 +244,7 @@ def empirical_roa(
         record_every=record_every,
         speed_ref=speed_ref,
         plant=plant,
+        torque_limit=torque_limit,
         **kwargs,
     )
     outcome = classify(traj, ball).reshape(shape)

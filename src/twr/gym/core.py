@@ -19,8 +19,7 @@ import math
 
 import numpy as np
 
-from .. import cengine
-from ..creaction import reaction_rk4_step
+from ..creaction import rk4_step_of
 from ..model import STATE_SIZE, THETA, THETADOT, XDOT, X
 from .config import BalanceConfig
 
@@ -78,7 +77,7 @@ def advance(config: BalanceConfig, states: np.ndarray, torques: np.ndarray) -> n
     """The states one control period later under torques held over it (N m), by
     ``hold_steps`` RK4 steps of libtwr's step of the plant (``twr.cengine.rk4_step``, or
     ``twr.creaction.reaction_rk4_step``)."""
-    step = reaction_rk4_step if config.plant == "reaction" else cengine.rk4_step
+    step = rk4_step_of(config.plant, "the Gym environment")
     x = np.asarray(states, dtype=float)
     for _ in range(config.hold_steps):
         x = step(config.params, x, torques, config.dt)

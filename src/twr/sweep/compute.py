@@ -23,7 +23,7 @@ import numpy as np
 from .. import cengine
 from ..controllers import LFBController, LQRController
 from ..controllers.lfb_reaction import LFBReactionController
-from ..design import design_lfb, lfb_gains, paper_scaling_gains
+from ..design import lfb_gains, lfb_law
 from ..model import STATE_NAMES, THETA, THETADOT, XDOT
 from ..params import RobotParams
 from ..region import classify
@@ -66,10 +66,8 @@ def _build_controller(spec: SweepSpec, design: tuple[float, ...]):
     if spec.controller == "lqr":
         return plant, LQRController.lqr(model, q=spec.lqr_q, r=spec.lqr_r, plant=spec.plant)
     tt = math.radians(values["theta_tilde_deg"])
-    if spec.plant == "reaction":  # the law re-derived for it (spec: designed gains only)
-        return plant, LFBReactionController(model, lfb_gains(model, "designed", tt, "reaction"))
-    gains = design_lfb(model, tt) if spec.gains == "designed" else paper_scaling_gains(model, tt)
-    return plant, LFBController(model, gains)
+    law = lfb_law(spec.plant)  # the law derived for the plant (the spec checked its preset)
+    return plant, law.controller(model, lfb_gains(model, spec.gains, tt, spec.plant))
 
 
 def run_rows(spec: SweepSpec, rows: np.ndarray, threads: int = 1) -> dict[str, np.ndarray]:

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..design import lfb_law
 from ..params import RobotParams, load_params, preset, read_text
 from ..plants import PLANT_NAMES, robot_file_plant
 
@@ -261,8 +262,11 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
         raise ValueError(
             f"[grid]: unknown axes {unknown}; allowed {list(DESIGN_AXES + START_AXES)}"
         )
-    if plant == "reaction" and choices["controller"] == "lfb" and choices["gains"] != "designed":
-        raise ValueError("[sweep] gains must be 'designed' on the reaction plant (its LFB law)")
+    presets = lfb_law(plant).presets if choices["controller"] == "lfb" else {}
+    if choices["controller"] == "lfb" and choices["gains"] not in presets:
+        raise ValueError(
+            f"[sweep] gains must be one of {sorted(presets)} on the {plant} plant (its LFB law)"
+        )
     if choices["controller"] == "lqr" and "theta_tilde_deg" in grid:
         raise ValueError("[grid] theta_tilde_deg applies to controller = 'lfb' only")
     axes = {}
