@@ -4,11 +4,11 @@ as one table and their traces in one figure (:func:`twr.plotting.plot_transient`
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from .metrics import summary
 from .params import RobotParams
+from .serialise import value_text
 from .simulate import Trajectory, simulate
 
 __all__ = ["Compared", "compare", "metrics_table"]
@@ -39,7 +39,7 @@ def compare(params: RobotParams, controllers, initial_state, **run) -> list[Comp
 
 def metrics_table(results: list[Compared], labels: dict[str, str]) -> str:
     """A plain-text table: one row per metric (``labels``: key -> label with unit), one
-    column per controller; NaN reads "not settled"."""
+    column per controller; a missing value reads "not settled" (a settling time) or "none"."""
     names = [r.name for r in results]
     width = max(len(v) for v in labels.values())
     cols = [max(12, len(n)) for n in names]
@@ -50,8 +50,7 @@ def metrics_table(results: list[Compared], labels: dict[str, str]) -> str:
     for key, label in labels.items():
         cells = []
         for r, c in zip(results, cols, strict=True):
-            v = r.metrics[key]
-            text = "not settled" if isinstance(v, float) and math.isnan(v) else f"{v:.4g}"
+            text = value_text(r.metrics[key], key=key)  # a missing value: none, not settled
             cells.append(f"{text:>{c}}")
         lines.append(f"{label:<{width}}  " + "  ".join(cells))
     return "\n".join(lines)

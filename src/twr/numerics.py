@@ -108,15 +108,22 @@ class IntegrationCheck:
 
 def rk4_unstable_modes(spec, n_members: int) -> IntegrationCheck:
     """Which members' linearised loops RK4 cannot integrate at ``spec.dt`` (see the module)."""
-    jac = closed_loop_jacobian(spec, n_members).reshape(n_members, STATE_SIZE * STATE_SIZE)
+    with np.errstate(all="ignore"):  # gains beyond double precision give no linearisation
+        jac = closed_loop_jacobian(spec, n_members).reshape(n_members, STATE_SIZE * STATE_SIZE)
+    # a member whose linearisation is not finite is run as it is (its run says what happens)
+    jac = np.where(np.isfinite(jac).all(axis=1)[:, None], jac, np.nan)
     # members that share a plant and a law share a matrix: one eigenvalue problem each
     unique, index = np.unique(jac, axis=0, return_inverse=True)
+    lam = np.full((unique.shape[0], STATE_SIZE), np.nan, dtype=complex)
+    ok = np.isfinite(unique).all(axis=1)
     with np.errstate(all="ignore"):
-        lam = np.linalg.eigvals(unique.reshape(-1, STATE_SIZE, STATE_SIZE))[index.reshape(-1)]
+        lam[ok] = np.linalg.eigvals(unique[ok].reshape(-1, STATE_SIZE, STATE_SIZE))
+    lam = lam[index.reshape(-1)]
     finite = np.isfinite(lam).all(axis=1)
     lam = np.where(np.isfinite(lam), lam, 0.0)
     decaying = lam.real < 0.0
-    grows = rk4_amplification(lam * spec.dt) > _GROWTH
+    with np.errstate(over="ignore", invalid="ignore"):  # |lambda dt| near 1e308: inf grows
+        grows = rk4_amplification(lam * spec.dt) > _GROWTH
     unstable = finite & np.any(decaying & grows, axis=1)
     fastest = np.max(np.abs(lam), axis=1) * spec.dt
     return IntegrationCheck(unstable, fastest, spec.dt)
