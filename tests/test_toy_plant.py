@@ -21,6 +21,7 @@ from tolerances import (
 )
 from twr import contact, design, estimators, margins, model, preset, robot, simulate, slip
 from twr.cengine import rk4_batch, rollout_final
+from twr.cestimator import estimator_files
 from twr.ckalman import kalman_export
 from twr.codegen import export_c
 from twr.codegen_config import config_header
@@ -151,6 +152,9 @@ REFUSALS = {
     ),
     "twr.ckalman.kalman_export": lambda: kalman_export(
         PARAMS, 0.01, INSTRUMENTS, None, "twr export-c", "imu", TOY
+    ),
+    "twr.cestimator.estimator_files": lambda: estimator_files(
+        "kalman", PARAMS, 0.01, "twr export-c", instruments=INSTRUMENTS, sensors="imu", plant=TOY
     ),
     "twr.interop.control.linearised_plant": lambda: interop.linearised_plant(PARAMS, plant=TOY),
     "twr.slip.slip_accelerations": lambda: slip.slip_accelerations(PARAMS, [0] * 6, 1, 1, 1, TOY),
