@@ -14,7 +14,7 @@ from twr.batching import (
     LinearGainBatch,
     MemberwiseController,
     PerMemberLimit,
-    PlantBatch,
+    RobotBatch,
     simulate_groups,
 )
 from twr.design import design_lfb, lqr_family
@@ -27,7 +27,7 @@ STATES = RNG.uniform(-0.5, 0.5, size=(6, 4))
 
 def test_plant_batch_dynamics_equal_each_member_alone():
     plants = [PARAMS, PARAMS.replace(M=60.0), PARAMS.replace(l=0.4), PARAMS.replace(Ip=0.3)] * 2
-    batch = PlantBatch.of(plants[:6])
+    batch = RobotBatch.of(plants[:6])
     torques = RNG.uniform(-20, 20, size=6)
     together = dynamics(batch, STATES, torques)
     alone = [dynamics(p, x, t) for p, x, t in zip(plants[:6], STATES, torques, strict=True)]
@@ -119,7 +119,7 @@ def test_groups_with_motors_run_on_c_per_group_and_with_instruments_as_one_batch
 
 def test_plant_batch_and_linear_gain_batch_validate_input():
     with pytest.raises(ValueError):
-        PlantBatch.of([])
+        RobotBatch.of([])
     with pytest.raises(ValueError):
         LinearGainBatch(np.ones((2, 2)))
-    assert len(PlantBatch.of([PARAMS, PARAMS.replace(M=50.0)])) == 2
+    assert len(RobotBatch.of([PARAMS, PARAMS.replace(M=50.0)])) == 2

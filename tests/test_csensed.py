@@ -13,7 +13,7 @@ import pytest
 from test_cengine import assert_same
 from tolerances import C_VS_PYTHON, ENCODER_C_VS_PYTHON, ESTIMATED_C_VS_PYTHON, ROLLOUT_GROWTH
 from twr import LFBController, LQRController, SimStatus, cengine, preset, simulate
-from twr.batching import PlantBatch
+from twr.batching import RobotBatch
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.design import design_lfb
 from twr.engines import libtwr, libtwr_sensed
@@ -198,7 +198,7 @@ def test_a_position_lqr_needs_a_zero_reference_on_the_sensed_loop_too():
 
 
 def test_a_batch_of_plants_runs_on_the_numpy_engine():
-    plants = PlantBatch.of([P, P.replace(M=40.0)])
+    plants = RobotBatch.of([P, P.replace(M=40.0)])
     kw = dict(params=plants, controller=LFB, initial_state=STARTS[:2], t_final=0.1)
     kw.update(control_period=0.01, sensor=SensorModel(NOISE, 1, 2))
     assert simulate(**kw).meta["engine"] == "numpy"

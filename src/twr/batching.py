@@ -5,7 +5,7 @@ The numpy engine costs about the same per step for one member as for a thousand,
 differ. These small adapters make a batch out of such variations without a second copy of
 the dynamics or of any control law:
 
-- :class:`PlantBatch`: one plant per member (each parameter an array over the batch); it
+- :class:`RobotBatch`: one robot per member (each parameter an array over the batch); it
   duck-types :class:`~twr.params.RobotParams` for :func:`twr.model.dynamics`, which is
   written with broadcasting arithmetic only.
 - :class:`MemberwiseController`: a different controller for each member.
@@ -35,7 +35,7 @@ from .trajectory import select
 
 __all__ = [
     "BATCH_ENGINE",
-    "PlantBatch",
+    "RobotBatch",
     "MemberwiseController",
     "LinearGainBatch",
     "PerMemberLimit",
@@ -50,20 +50,20 @@ _FIELDS = ("M", "m", "I", "Ip", "l", "r", "g")
 
 
 @dataclass(frozen=True)
-class PlantBatch:
+class RobotBatch:
     """One validated :class:`RobotParams` per member, viewed as arrays of shape (N,).
 
-    Build it with :meth:`of`; ``members[i]`` is the plant of member ``i``.
+    Build it with :meth:`of`; ``members[i]`` is the robot of member ``i``.
     """
 
     members: tuple[RobotParams, ...]
 
     @classmethod
-    def of(cls, plants: Sequence[RobotParams]) -> PlantBatch:
-        plants = tuple(plants)
-        if not plants or not all(isinstance(p, RobotParams) for p in plants):
-            raise ValueError("PlantBatch needs a non-empty sequence of RobotParams")
-        return cls(plants)
+    def of(cls, robots: Sequence[RobotParams]) -> RobotBatch:
+        robots = tuple(robots)
+        if not robots or not all(isinstance(p, RobotParams) for p in robots):
+            raise ValueError("RobotBatch needs a non-empty sequence of RobotParams")
+        return cls(robots)
 
     def __len__(self) -> int:
         return len(self.members)
@@ -200,7 +200,7 @@ def simulate_groups(
 
     With the fast engine (``engine="auto"`` resolving to C for every controller) each group
     is its own :func:`simulate` call. Otherwise (or with ``force_batch``) all groups run as
-    one numpy batch: plants through :class:`PlantBatch`, limits through
+    one numpy batch: robots through :class:`RobotBatch`, limits through
     :class:`PerMemberLimit`, controllers through :class:`MemberwiseController`, with every
     linear controller merged into one :class:`LinearGainBatch`. ``kwargs`` go to
     :func:`simulate` (``t_final``, ``dt``, ``record_every``, ``speed_ref``...).
@@ -255,7 +255,7 @@ def simulate_groups(
     members = (
         params
         if all(p == params for p in robots)
-        else PlantBatch.of([p for p, n in zip(robots, sizes, strict=True) for _ in range(n)])
+        else RobotBatch.of([p for p, n in zip(robots, sizes, strict=True) for _ in range(n)])
     )
     traj = simulate(
         params=members, controller=ctrl, initial_state=states, engine=BATCH_ENGINE, **kwargs

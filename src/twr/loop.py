@@ -88,8 +88,8 @@ class LoopSpec:
     Parameters
     ----------
     params : RobotParams
-        The plant's parameters (it may differ from the robot the controller was designed
-        for; :class:`twr.batching.PlantBatch` gives one plant per member).
+        The robot simulated (it may differ from the robot the controller was designed
+        for; :class:`twr.batching.RobotBatch` gives one robot per member).
     controller : Controller
         Any controller of :mod:`twr.controllers`.
     t_final : float
