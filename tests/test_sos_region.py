@@ -9,7 +9,8 @@ import pytest
 
 from tolerances import SOS_POLYNOMIALS_VS_PLANT
 from twr import sos_region
-from twr.design import lqr_family
+from twr.controllers import LQRController
+from twr.design import LQR_BASE_WEIGHTS, lqr_family
 from twr.model import THETA, THETADOT, XDOT
 from twr.params import preset
 from twr.plants import get_plant
@@ -119,3 +120,23 @@ def test_a_torque_limited_certificate_covers_saturated_states():
     K = ctrl.K
     peak = math.sqrt(cert.rho * K @ np.linalg.solve(cert.P, K))  # max |K z| on the set
     assert peak > limit
+
+
+@pytest.mark.slow
+def test_reaction_plant_certificate_is_verified():
+    """The baseline LQR designed for the reaction plant: certified exactly and by sampling
+    its own loop, and its rest tilt comes back on that plant."""
+    w = LQR_BASE_WEIGHTS
+    ctrl = LQRController.lqr(
+        PARAMS, q=(w["q_speed"], w["q_pitch"], w["q_rate"]), r=w["r"], plant="reaction"
+    )
+    cert = sos_region.certify_lqr(PARAMS, ctrl, plant="reaction")
+    assert cert.rho > 0 and cert.verified, (cert.gram, cert.sampling)
+    assert cert.sampling["runs_completed"] == cert.sampling["n_runs"]
+    start = np.zeros(4)
+    start[THETA] = math.radians(cert.certified_tilt_deg)
+    traj = simulate(
+        params=PARAMS, controller=ctrl, initial_state=start, t_final=10.0, dt=2e-3,
+        plant="reaction",
+    )  # fmt: skip
+    assert traj.status == SimStatus.COMPLETED and abs(traj.theta[-1]) < math.radians(0.5)
