@@ -33,7 +33,7 @@ def test_loop_polynomials_are_the_plant_times_minus_det(plant):
     pts = np.stack([st[:, XDOT], th, st[:, THETADOT], np.sin(th), 1 - np.cos(th)], axis=-1)
     d = D(pts)
     assert np.all(d > 0), "D = -det of the mass matrix is positive for every pitch"
-    xdd, thdd = get_plant(plant)(PARAMS, th, st[:, THETADOT], ctrl(st).torque)
+    xdd, thdd = get_plant(plant).accelerations(PARAMS, th, st[:, THETADOT], ctrl(st).torque)
     for poly, acc in ((De, xdd), (Dw, thdd)):
         err = np.abs(poly(pts) / d - acc) / (1 + np.abs(acc))
         assert err.max() < SOS_POLYNOMIALS_VS_PLANT

@@ -19,13 +19,25 @@ from tolerances import (
     RK4_VS_REFERENCE,
     TOY_ENERGY_DRIFT,
 )
-from twr import contact, design, estimators, margins, model, preset, robot, simulate, slip
+from twr import (
+    contact,
+    design,
+    estimators,
+    margins,
+    model,
+    preset,
+    robot,
+    simulate,
+    slip,
+    sos_region,
+)
 from twr.cengine import rk4_batch, rollout_final
 from twr.cestimator import estimator_files
 from twr.ckalman import kalman_export
 from twr.codegen import export_c
 from twr.codegen_config import config_header
 from twr.controllers.lqr import LQRController, lqr_gain, reduced_linearisation
+from twr.creaction import rk4_step_of
 from twr.engines import libtwr
 from twr.instruments import Instruments
 from twr.interop import control as interop
@@ -157,6 +169,14 @@ REFUSALS = {
         "kalman", PARAMS, 0.01, "twr export-c", instruments=INSTRUMENTS, sensors="imu", plant=TOY
     ),
     "twr.interop.control.linearised_plant": lambda: interop.linearised_plant(PARAMS, plant=TOY),
+    "twr.design.lqr_family": lambda: design.lqr_family(PARAMS, plant=TOY),
+    "twr.creaction.rk4_step_of": lambda: rk4_step_of(TOY, "a test"),
+    "twr.sos_region.closed_loop_polynomials": lambda: sos_region.closed_loop_polynomials(
+        PARAMS, K_PAPER, TOY
+    ),
+    "twr.sos_region.certify_lqr": lambda: sos_region.certify_lqr(
+        PARAMS, LQRController.lqr(PARAMS), plant=TOY
+    ),
     "twr.slip.slip_accelerations": lambda: slip.slip_accelerations(PARAMS, [0] * 6, 1, 1, 1, TOY),
     "twr.slip.run_slip": lambda: slip.run_slip(
         PARAMS, FREE, plant=TOY, mu=1.0, initial_state=STATE, t_final=0.1
@@ -251,6 +271,8 @@ ELSEWHERE = {
     "twr.gym.config.BalanceConfig.__init__": "make_config checks it",
     "twr.gym.config.make_config": "plant must be 'paper'",
     "twr.experiments.friction.bound_largest_start": "mu_lower_bound (above)",
+    "twr.sos_region.SosCertificate.__init__": "the record certify_lqr (above) returns",
+    "twr.sweep.spec.SweepSpec.__init__": "a sweep names a plant of PLANT_NAMES, checked when read",
 }
 
 

@@ -526,7 +526,7 @@ def _vdot(params, controller, plant, P, z, torque_limit=None):
     T = controller(st).torque
     if torque_limit is not None:
         T = np.clip(T, -torque_limit, torque_limit)
-    xdd, thdd = get_plant(plant)(params, st[..., THETA], st[..., THETADOT], T)
+    xdd, thdd = get_plant(plant).accelerations(params, st[..., THETA], st[..., THETADOT], T)
     f = np.stack([xdd, st[..., THETADOT], thdd], axis=-1)
     return 2.0 * np.einsum("...i,ij,...j->...", z, P, f)
 

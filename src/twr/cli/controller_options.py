@@ -39,9 +39,18 @@ LFB_ONLY = ("gains", "theta_tilde", "k1", "kd", "kv", "kw", "variant")
 LQR_ONLY = ("q", "r")
 
 
-def add_controller_option(parser: argparse.ArgumentParser) -> None:
-    """Add --controller lfb|lqr (required: the law is always named) to ``parser``."""
-    parser.add_argument("--controller", choices=("lfb", "lqr"), required=True, help="the law")
+def add_controller_option(
+    parser: argparse.ArgumentParser, default: str | None = None, help: str = "the law"
+) -> None:
+    """Add --controller lfb|lqr to ``parser``: required (the law is always named) unless the
+    command has a ``default`` law."""
+    parser.add_argument(
+        "--controller",
+        choices=("lfb", "lqr"),
+        required=default is None,
+        default=default,
+        help=help,
+    )
 
 
 def add_lfb_options(parser: argparse.ArgumentParser) -> None:

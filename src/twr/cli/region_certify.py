@@ -10,7 +10,7 @@ import numpy as np
 from ..region import empirical_roa
 from ..sos_region import SOS_SOLVERS, certified_mask, certify_lqr, compare_with_roa
 from .common import CliError, print_json, robot_from_args
-from .controller_options import lqr_from_args
+from .controller_options import add_controller_option, lqr_from_args
 from .run_options import add_torque_limit, start_state
 
 __all__ = ["add_certify_options", "run_certify", "DEFAULT_ROA_HORIZON_S", "ROA_GRID_POINTS"]
@@ -26,11 +26,8 @@ DEGREES = (2,)
 
 def add_certify_options(parser) -> None:
     """--controller, --certify, --degree and --solver of ``twr region``."""
-    parser.add_argument(
-        "--controller",
-        choices=("lfb", "lqr"),
-        default="lfb",
-        help="lfb: the analytic Omega_1 (default); lqr: needs --certify sos",
+    add_controller_option(
+        parser, default="lfb", help="lfb: the analytic Omega_1 (default); lqr: needs --certify sos"
     )
     parser.add_argument(
         "--certify",
