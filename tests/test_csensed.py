@@ -58,8 +58,11 @@ def assert_close(a, b, tol):
     pairs += [(a.step_metrics[k], b.step_metrics[k]) for k in a.step_metrics]
     for x, y in pairs:
         np.testing.assert_array_equal(np.isnan(x), np.isnan(y))
-        gap = np.abs(x - y) / np.maximum(1.0, np.abs(x))
-        assert np.all(np.isnan(x) | (gap <= tol)), f"max deviation {np.nanmax(gap)}"
+        # a friction demand is inf once the wheels lift off: the same steps on both engines
+        np.testing.assert_array_equal(np.isinf(x), np.isinf(y))
+        finite = np.isfinite(x)
+        gap = np.abs(x[finite] - y[finite]) / np.maximum(1.0, np.abs(x[finite]))
+        assert np.all(gap <= tol), f"max deviation {np.max(gap, initial=0.0)}"
 
 
 CASES = [

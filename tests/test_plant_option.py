@@ -110,9 +110,13 @@ def test_region_cli_certifies_85_degrees_on_the_reaction_plant(capsys):
     assert data["omega1_level"] == pytest.approx(REACTION_LFB.omega1_level())
     assert "certified_printed_constants" not in data
     code, out, _ = run_cli(capsys, "region", "--plant", "reaction", "--k1", "1.1", "--json")
-    assert json.loads(out)["theta_tilde_deg"] == pytest.approx(
-        math.degrees(L.certified_tilt(1.1, PARAMS))
+    data = json.loads(out)
+    # the certified tilt is where P reaches the guard, inside min(singularity, 90 deg)
+    assert data["certified_tilt_deg"] == pytest.approx(math.degrees(L.certified_tilt(1.1, PARAMS)))
+    assert data["theta_tilde_deg"] == pytest.approx(
+        math.degrees(min(L.theta_tilde(1.1, PARAMS), L.FALL_ANGLE))
     )
+    assert data["certified_tilt_deg"] < data["theta_tilde_deg"]
 
 
 @pytest.mark.parametrize(
