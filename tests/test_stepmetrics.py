@@ -169,3 +169,16 @@ def test_the_absolute_speed_band_is_the_time_to_stay_within_it():
     relative = settling_time_speed(coarse)
     assert math.isfinite(stepped) and math.isfinite(relative) and stepped > relative
     assert loop_settling_time(coarse, speed_band_m_s=SPEED_BAND_M_S) >= stepped
+
+
+@pytest.mark.parametrize("engine", ["numpy", "c"])
+def test_the_torque_variation_is_that_of_every_step(engine):
+    """C3's smoothness measure: the sum of |T(k+1) - T(k)| over the steps, not the samples."""
+    lfb = LFBController(P, design_lfb(P, math.radians(60)))
+    args = dict(controller=lfb, pitch=30.0, t_final=2.0, torque_limit=300.0)
+    coarse, fine = (_run("rk4", engine, r, **args) for r in (10, 1))
+    torque = fine.torque[np.isfinite(fine.torque)]
+    every_step = float(np.sum(np.abs(np.diff(torque))))
+    assert coarse.step_metrics["torque_total_variation_Nm"] == pytest.approx(
+        every_step, rel=C_VS_PYTHON
+    )

@@ -18,6 +18,7 @@ Definitions (per member, over the step grid t_k = k dt up to its end):
   :func:`twr.metrics.settling_time`: the band is 2 % of the initial error, or of the largest
   error when the signal starts on its target; the time of the first step after the last one
   outside the band, NaN when the last state is outside;
+- the total variation of the applied torque, the sum of |T_{k+1} - T_k| (N m);
 - with a ``lyapunov`` function (the controller's V, dimensionless): its largest value over its
   start value and its largest rise from one step to the next (negative when it never rises);
 - with a ``contact`` function (the wheel-ground forces F_t, F_n in N of a state under the
@@ -76,6 +77,7 @@ EXTRA_FIELDS = (
     "min_normal_force_N",
     "liftoff_time_s",
     "settling_time_speed_abs_s",
+    "torque_total_variation_Nm",
 )
 #: Keys of the accumulated metrics, each an array over the members.
 FIELDS = C_FIELDS + EXTRA_FIELDS
@@ -139,6 +141,8 @@ class StepAccumulator:
         self.demand = np.full(n, np.nan)
         self.normal_min = np.full(n, np.nan)
         self.liftoff = np.full(n, np.nan)
+        self.torque_prev = np.full(n, np.nan)
+        self.variation = np.zeros(n)
         self.ise_pitch, self.ise_speed, self.energy = _Integral(n), _Integral(n), _Integral(n)
         self.peaks = {k: np.zeros(n) for k in ("pitch", "speed", "speed_error", "torque")}
         self.past = np.zeros(n)
@@ -185,6 +189,9 @@ class StepAccumulator:
             tmask = mask & np.isfinite(torque)
             self.energy.add(t, tmask, torque**2)
             self._peak("torque", tmask, np.abs(torque))
+            jump = np.where(np.isnan(self.torque_prev), 0.0, np.abs(torque - self.torque_prev))
+            self.variation = np.where(tmask, self.variation + jump, self.variation)
+            self.torque_prev = np.where(tmask, torque, self.torque_prev)
             if self.contact is not None:
                 self._add_contact(t, tmask, x, torque)
 
@@ -231,6 +238,7 @@ class StepAccumulator:
         out["min_normal_force_N"] = self.normal_min
         out["liftoff_time_s"] = self.liftoff
         out["settling_time_speed_abs_s"] = self.speed_settling_abs.settled
+        out["torque_total_variation_Nm"] = np.where(self.energy.seen, self.variation, np.nan)
         return {k: np.where(none, np.nan, v).astype(float) for k, v in out.items()}
 
 
@@ -304,6 +312,11 @@ def record_extras(t, states, torques, speed_ref: float, *, lyapunov=None, contac
         enter = np.where(last_out < 0, np.argmax(ok, axis=1), last_out + 1)
         settled = ok.any(axis=1) & (last_out < last_ok)
         out["settling_time_speed_abs_s"] = np.where(settled, t[np.minimum(enter, k - 1)], np.nan)
+        # the torque's total variation over the steps a torque was applied (contiguous)
+        has_t = ok & np.isfinite(torques)
+        both = has_t[:, 1:] & has_t[:, :-1]
+        steps = np.where(both, np.abs(np.diff(np.where(has_t, torques, 0.0), axis=1)), 0.0)
+        out["torque_total_variation_Nm"] = np.where(has_t.any(axis=1), steps.sum(axis=1), np.nan)
         if lyapunov is not None:
             v = np.asarray(lyapunov(states), dtype=float).reshape(ok.shape)
             good = ok & np.isfinite(v)

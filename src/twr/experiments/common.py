@@ -131,7 +131,9 @@ def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
             "peak_speed_error_m_s": float(np.nanmax(np.abs(traj.xdot - speed_ref)))
             if sm is None or speed_ref != traj.meta["speed_ref"]
             else float(sm["peak_speed_error_m_s"]),
-            "torque_total_variation_Nm": float(np.sum(np.abs(np.diff(torque)))),
+            "torque_total_variation_Nm": float(np.sum(np.abs(np.diff(torque))))
+            if sm is None
+            else float(sm["torque_total_variation_Nm"]),
             "torque_oscillations": oscillations(torque, 0.02 * peak_t) if torque.size else 0,
             "pitch_oscillations": oscillations(np.degrees(traj.theta), 0.5),
             "loop_settling_time_s": loop_settling_time(traj),
