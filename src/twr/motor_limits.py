@@ -64,7 +64,11 @@ def recovery(traj, tilts, motor: MotorModel | None, upright_deg: float = 1.0) ->
     if count == 0:
         return RecoveryResult(0.0, step, math.nan, math.nan, math.nan)
     torque = traj.torque[:count]
-    worst_torque = float(np.nanmax(np.abs(torque)))
+    sm = traj.step_metrics  # the peak over every step, not over the samples
+    if sm is not None:
+        worst_torque = float(np.nanmax(np.atleast_1d(sm["peak_torque_Nm"])[:count]))
+    else:
+        worst_torque = float(np.nanmax(np.abs(torque)))
     current = math.nan if motor is None else worst_torque / motor.wheel_torque_per_amp
     saturated = float(np.mean(traj.saturated[:count][np.isfinite(torque)]))
     return RecoveryResult(float(tilts[count - 1]), step, current, worst_torque, saturated)

@@ -132,7 +132,7 @@ def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
             if sm is None or speed_ref != traj.meta["speed_ref"]
             else float(sm["peak_speed_error_m_s"]),
             "torque_total_variation_Nm": float(np.sum(np.abs(np.diff(torque))))
-            if sm is None
+            if sm is None or "torque_total_variation_Nm" not in sm
             else float(sm["torque_total_variation_Nm"]),
             "torque_oscillations": oscillations(torque, 0.02 * peak_t) if torque.size else 0,
             "pitch_oscillations": oscillations(np.degrees(traj.theta), 0.5),
