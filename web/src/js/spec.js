@@ -74,7 +74,7 @@ export const FIELDS = {
   r: num(PRESETS.paper.r, 1e-3, 10, { lowOpen: true, unit: 'm', label: 'r', doc: 'wheel radius' }),
   ctrl: { type: 'choice', def: 'both', choices: ['both', 'lfb', 'lqr'], label: 'controllers' },
   // the range of either plant; thetaTildeProblem() holds a value to its plant's own range
-  theta_tilde: num(DEFAULTS.theta_tilde_deg, 2, 179.9, { unit: '°', label: 'θ̃', doc: 'where the LFB law is singular (paper: k1 = 1/cos²θ̃; reaction: certified up to min(θ̃, 90°))' }),
+  theta_tilde: num(DEFAULTS.theta_tilde_deg, 2, 179.9, { unit: '°', label: 'θ̃', doc: 'where the LFB law is singular (paper: k1 = 1/cos²θ̃); certified up to where its guard starts, a little inside θ̃ (at most 90° on the reaction plant)' }),
   k1: num(null, 1.01, 1e6, { optional: true, unit: '', label: 'k1', doc: 'shape of V0 (overrides θ̃)' }),
   kv: num(1, 0, 1e6, { lowOpen: true, unit: '', label: 'kv', doc: 'damping gain of the law' }),
   kd: num(null, 0, 1e6, { lowOpen: true, optional: true, unit: '', label: 'kd', doc: 'weight of V0 in V1' }),
