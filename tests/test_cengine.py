@@ -251,7 +251,10 @@ def test_reaction_plant_agrees_with_the_numpy_reference(controller, sampled):
     assert_same(a, b)
     for key, u in a.step_metrics.items():
         v = b.step_metrics[key]
-        ok = np.isnan(u) | (np.abs(u - v) <= C_VS_PYTHON * np.maximum(1.0, np.abs(u)))
+        # the friction demand is inf once the wheels lift off, on both engines alike
+        with np.errstate(invalid="ignore"):
+            close = np.abs(u - v) <= C_VS_PYTHON * np.maximum(1.0, np.abs(u))
+        ok = np.isnan(u) | (np.isinf(u) & (u == v)) | close
         assert ok.all() and (np.isnan(u) == np.isnan(v)).all(), key
     # the plant matters: the same law on the paper's plant ends elsewhere
     paper = simulate(

@@ -10,7 +10,7 @@ import pytest
 from tolerances import SAME_FORMULA
 from twr import preset
 from twr.design import lqr_family
-from twr.engines import numpy_rk4
+from twr.engines import libtwr, numpy_rk4
 from twr.loop import LoopSpec, SimStatus
 from twr.matching import loop_settling_time
 from twr.model import linearise
@@ -82,12 +82,20 @@ def test_at_a_step_inside_the_region_the_same_lqr_settles():
     assert loop_settling_time(sub) == pytest.approx(loop_settling_time(traj), abs=0.02)
 
 
-def test_a_run_that_blows_up_on_its_way_is_numerical_in_the_numpy_engine():
+@pytest.mark.parametrize("run", [numpy_rk4.run, libtwr.run], ids=["numpy", "c"])
+@pytest.mark.parametrize("period", [None, 0.002])
+def test_a_run_that_blows_up_on_its_way_is_numerical_on_both_engines(run, period):
     """Past the check before the run (the engine called directly), the stiffness of the steps
-    themselves tells the blow-up from a fall."""
-    spec = LoopSpec(params=PAPER, controller=STIFF_LQR, t_final=2.0, dt=0.002)
-    result = numpy_rk4.run(np.array([START, [0.0, 0.0, 0.01, 0.0]]), spec)
-    assert list(result.status) == [SimStatus.NUMERICAL, SimStatus.NUMERICAL]
+    themselves tells the blow-up from a fall (the C engine's steps are recounted from its
+    record at every step, the stages again in numpy)."""
+    spec = LoopSpec(
+        params=PAPER, controller=STIFF_LQR, t_final=2.0, dt=0.002, control_period=period
+    )
+    result = run(np.array([START, [0.0, 0.0, 0.01, 0.0]]), spec)
+    if period is None:
+        assert list(result.status) == [SimStatus.NUMERICAL, SimStatus.NUMERICAL]
+    else:  # sampled at every step the loop is the plant's alone to RK4: a real fall
+        assert SimStatus.NUMERICAL not in list(result.status)
 
 
 @pytest.mark.parametrize("engine", ["numpy", "c"])

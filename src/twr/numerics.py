@@ -31,6 +31,7 @@ __all__ = [
     "IntegrationCheck",
     "rk4_unstable_modes",
     "StiffnessMonitor",
+    "stiff_steps",
     "STIFF_LIMIT",
     "STIFF_STEPS",
 ]
@@ -122,6 +123,19 @@ def rk4_unstable_modes(spec, n_members: int) -> IntegrationCheck:
     return IntegrationCheck(unstable, fastest, spec.dt)
 
 
+def stiff_steps(x, k1, k2, k3, dt: float) -> np.ndarray:
+    """Whether each RK4 step (states and stage slopes (..., 4)) has rho dt above
+    :data:`STIFF_LIMIT`, rho = |k3 - k2| / (dt/2 |k2 - k1|); a non-finite stage counts."""
+    with np.errstate(all="ignore"):
+        num = np.linalg.norm(k3 - k2, axis=-1)
+        den = 0.5 * dt * np.linalg.norm(k2 - k1, axis=-1)
+        # a difference of stages at the rounding of the state says nothing
+        scale = np.linalg.norm(x, axis=-1) + dt * np.linalg.norm(k1, axis=-1)
+        floor = 1e3 * np.finfo(float).eps * scale
+        stiff = (num * dt > STIFF_LIMIT * den) & (den > floor)
+    return stiff | ~np.isfinite(num)
+
+
 class StiffnessMonitor:
     """Counts, per member, the RK4 steps whose own stages put the local stiffness beyond
     :data:`STIFF_LIMIT`: rho dt with rho = |k3 - k2| / |g3 - g2| and g3 - g2 = dt/2 (k2 - k1).
@@ -134,18 +148,7 @@ class StiffnessMonitor:
 
     def step(self, x: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray) -> None:
         """Update the counts from one step's state and first three stage slopes (N, 4)."""
-        with np.errstate(all="ignore"):
-            num = np.linalg.norm(k3 - k2, axis=1)
-            den = 0.5 * self.dt * np.linalg.norm(k2 - k1, axis=1)
-            # a difference of stages at the rounding of the state says nothing
-            floor = (
-                1e3
-                * np.finfo(float).eps
-                * (np.linalg.norm(x, axis=1) + self.dt * np.linalg.norm(k1, axis=1))
-            )
-            stiff = (num * self.dt > STIFF_LIMIT * den) & (den > floor)
-            stiff |= ~np.isfinite(num)
-        self.count += stiff
+        self.count += stiff_steps(x, k1, k2, k3, self.dt)
 
     def numerical(self) -> np.ndarray:
         """Members whose run had :data:`STIFF_STEPS` steps beyond the limit (N,) bool."""

@@ -16,7 +16,9 @@ from dataclasses import replace
 import numpy as np
 
 from .. import cengine
-from ..loop import EngineResult, LoopSpec
+from ..loop import EngineResult, LoopSpec, SimStatus
+from ..model import dynamics
+from ..numerics import STIFF_STEPS, stiff_steps
 from ..plants import PLANT_CODES
 from ..stepmetrics import EXTRA_FIELDS, record_extras
 from .libtwr_sensed import ESTIMATORS, needs_sensed, run_sensed
@@ -67,24 +69,55 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     if reason:
         raise ValueError(reason)
     result = _run(x0, spec)
-    extras = _every_step_extras(x0, spec)
-    return result._replace(metrics={**result.metrics, **extras})
+    extras, numerical = _every_step_extras(x0, spec, result.status)
+    status = np.where(numerical, np.int8(SimStatus.NUMERICAL), result.status).astype(np.int8)
+    return result._replace(metrics={**result.metrics, **extras}, status=status)
 
 
-def _every_step_extras(x0: np.ndarray, spec: LoopSpec) -> dict:
+def _every_step_extras(x0: np.ndarray, spec: LoopSpec, status: np.ndarray):
     """:data:`EXTRA_FIELDS` of every member from the same loop recorded at every step (the
-    run is deterministic: the same steps), a group of members at a time."""
+    run is deterministic: the same steps), a group of members at a time; and which members
+    that fell or went non-finite had the numpy engine's stiff steps before (NUMERICAL)."""
     fine = replace(spec, record_every=1)
     per_group = max(1, EXTRAS_MAX_SAMPLES // (spec.n_steps + 1))
     if needs_sensed(spec):  # member i draws its noise by its index: keep the batch whole
         per_group = x0.shape[0]
-    parts = []
+    parts, numerical = [], np.zeros(x0.shape[0], dtype=bool)
     for lo in range(0, x0.shape[0], per_group):
         r = _run(x0[lo : lo + per_group], fine)
         parts.append(
             record_extras(r.t, r.states, r.torques, spec.speed_ref, **step_observers(spec))
         )
-    return {k: np.concatenate([p[k] for p in parts]) for k in EXTRA_FIELDS}
+        ended = np.isin(status[lo : lo + per_group], (SimStatus.FELL, SimStatus.NONFINITE))
+        if ended.any() and not needs_sensed(spec):
+            rows = np.flatnonzero(ended)
+            numerical[lo + rows] = _stiff_before_end(r.states[rows], r.torques[rows], spec)
+    return {k: np.concatenate([p[k] for p in parts]) for k in EXTRA_FIELDS}, numerical
+
+
+def _stiff_before_end(states: np.ndarray, torques: np.ndarray, spec: LoopSpec) -> np.ndarray:
+    """The numpy engine's stiffness count (:class:`twr.numerics.StiffnessMonitor`) over the
+    recorded steps of members (M, K, 4): the stages again from each step's state, with the
+    law at each stage (continuous) or the step's held torque (sampled)."""
+    dt = spec.dt
+    shape = states[:, :-1].shape
+    x = states[:, :-1].reshape(-1, 4)
+    live = np.all(np.isfinite(x), axis=-1) & np.isfinite(torques[:, :-1].reshape(-1))
+    x = np.where(live[:, None], x, 0.0)
+
+    def f(s, held):
+        torque = held
+        if spec.control_period is None:
+            torque = spec.saturate(spec.controller(s, spec.speed_ref).torque)[0]
+        return dynamics(spec.params, s, torque, spec.plant)
+
+    held = np.where(live, torques[:, :-1].reshape(-1), 0.0)
+    with np.errstate(all="ignore"):
+        k1 = f(x, held)
+        k2 = f(x + 0.5 * dt * k1, held)
+        k3 = f(x + 0.5 * dt * k2, held)
+    stiff = (stiff_steps(x, k1, k2, k3, dt) & live).reshape(shape[:2])
+    return np.sum(stiff, axis=1) >= STIFF_STEPS
 
 
 def _run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
