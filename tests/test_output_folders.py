@@ -146,3 +146,22 @@ def test_a_re_export_keeps_the_user_s_own_files(tmp_path, capsys):
     assert (out / "src" / "my_driver.c").read_text() == "/* mine */\n"
     assert (out / "board.c").read_text() == "/* my board */\n"
     assert "twr_lqr" in (out / "twr_config.h").read_text()
+
+
+def test_a_re_export_without_the_estimator_removes_its_old_header(tmp_path, capsys):
+    """A folder exported with --estimator, then without, kept twr_complementary.h: twr sil
+    then ran that stale filter as the folder's own."""
+    from twr.sil_filters import folder_filter
+
+    out = tmp_path / "fw"
+    argv = [*EXPORT, "--preset", "hobby", "--control-period", "0.005"]
+    estimator = ["--estimator", "complementary", "--accel-height", "0.1"]
+    assert run_cli(capsys, *argv, *estimator, "--out", str(out))[0] == 0
+    assert folder_filter(out) == "complementary"
+    assert run_cli(capsys, *argv, "--out", str(out))[0] == 0
+    assert folder_filter(out) is None and not (out / "twr_complementary.h").exists()
+    # an edited one is the user's: kept
+    assert run_cli(capsys, *argv, *estimator, "--out", str(out))[0] == 0
+    (out / "twr_complementary.h").write_text("/* tuned by hand */\n")
+    assert run_cli(capsys, *argv, "--out", str(out))[0] == 0
+    assert (out / "twr_complementary.h").read_text() == "/* tuned by hand */\n"

@@ -219,6 +219,7 @@ def export_c(
         known = json.loads((out / MANIFEST).read_text())
     except (OSError, ValueError):
         known = {}
+    known = known if isinstance(known, dict) else {}
     edited = []
     for name, data in files.items():
         path = out / name
@@ -236,4 +237,9 @@ def export_c(
         (staging / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
         for folder in {name.split("/")[0] for name in files if "/" in name}:
             carry_over(out, staging, folder, skip=known)  # the user's own files there stay
+    for name, digest in known.items():  # a previous export's file this one does not write
+        path = out / name
+        if name not in files and "/" not in name and path.is_file() and not path.is_symlink():
+            if hashlib.sha256(path.read_bytes()).hexdigest() == digest:  # unless edited
+                path.unlink()  # else twr sil would take a stale twr_complementary.h as ours
     return [out / name for name in files]
