@@ -138,3 +138,26 @@ def test_a_robot_file_with_the_reaction_plant_sweeps_that_plant(tmp_path):
     # an explicit [sweep] plant wins over the file's
     explicit = spec_file.read_text().replace("[sweep]\n", '[sweep]\nplant = "paper"\n')
     assert parse_spec(explicit, base_dir=tmp_path).plant == "paper"
+
+
+def test_the_command_writes_only_its_own_folder(tmp_path, capsys):
+    """A folder of other files, or a sweep folder whose chunks/ is a link elsewhere, is
+    refused before a chunk is computed."""
+    from tools import run_cli
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text("[sweep]\nt_final_s = 0.1\n[grid]\npitch0_deg = [1.0]\n")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    argv = ["sweep", str(spec), "--scheduler", "threads", "--workers", "1", "--no-progress"]
+    code, _, err = run_cli(capsys, *argv, "--out", str(mine))
+    assert code == 2 and "holds no output of twr sweep" in err
+    linked, elsewhere = tmp_path / "linked", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    linked.mkdir()
+    (linked / "manifest.json").write_text("{}")
+    (linked / "chunks").symlink_to(elsewhere, target_is_directory=True)
+    code, _, err = run_cli(capsys, *argv, "--out", str(linked))
+    assert code == 2 and "holds a symbolic link chunks" in err
+    assert list(elsewhere.iterdir()) == []

@@ -48,20 +48,24 @@ def run(args) -> int:
             f"twr sweep needs Dask and pyarrow ({exc}): pip install 'twr[sweep]'"
         ) from None
 
+    from ..outputs import check_output_folder, locked
     from ..plotting import figure_png
     from ..serialise import write_atomic
 
     spec = load_spec(args.spec)
-    result = run_sweep(
-        spec,
-        args.out,
-        scheduler=args.scheduler,
-        workers=int(args.workers),
-        progress=not args.no_progress,
-    )
-    rows = read_rows(args.out)
-    figure = Path(args.out) / "summary.png"
-    write_atomic(figure, figure_png(summary_figure(spec, rows), dpi=110))
+    # its own folder (a previous sweep's has its manifest), no symlink inside, one run at a time
+    check_output_folder(args.out, "sweep", owned_if="manifest.json")
+    with locked(args.out):
+        result = run_sweep(
+            spec,
+            args.out,
+            scheduler=args.scheduler,
+            workers=int(args.workers),
+            progress=not args.no_progress,
+        )
+        rows = read_rows(args.out)
+        figure = Path(args.out) / "summary.png"
+        write_atomic(figure, figure_png(summary_figure(spec, rows), dpi=110))
     out = {
         "out": str(args.out),
         "rows": int(len(rows["row"])),
