@@ -29,6 +29,8 @@ FAULTS = {
     "loop": ("hung", "did not return within", "for (;;) {}"),
     "nan": ("nonfinite", "non-finite torque", "board_set_torque((twr_real)NAN); return;"),
 }
+#: Firmware that reads stdin and prints on stdout: the protocol is not theirs to touch.
+NOISY = '{ extern int getchar(void); extern int puts(const char *); getchar(); puts("hi"); }'
 
 
 @pytest.fixture(scope="module")
@@ -164,3 +166,11 @@ def _zombie(pid: int) -> bool:
             return f.read().split(")")[-1].split()[0] == "Z"
     except OSError:
         return True
+
+
+def test_a_firmware_that_reads_stdin_and_prints_still_runs(healthy, tmp_path):
+    folder = broken(healthy, tmp_path, NOISY)
+    result = sil_simulate(folder, initial_state=TILT, t_final=0.2, limits=LIMITS)
+    clean = sil_simulate(healthy, initial_state=TILT, t_final=0.2, limits=LIMITS)
+    assert result.firmware.status == 0
+    assert (result.firmware.state == clean.firmware.state).all()  # the same bits

@@ -4,8 +4,9 @@ firmware ends the child, and twr reports it in one line (:class:`FirmwareFault`)
 folder, the firmware function that was running and what happened.
 
 The child is the export folder's C linked with ``board_sil.c`` and :data:`HOST_MAIN`, a small
-loop that reads requests on its stdin and answers on a copy of its stdout (the firmware's own
-``printf`` goes to /dev/null, its stderr to a file whose last line a fault quotes). Numbers
+loop that reads requests on a copy of its stdin and answers on a copy of its stdout (the
+firmware's own stdin and stdout are /dev/null, its stderr a file whose last line a fault
+quotes). Numbers
 cross as native doubles and 32-bit integers (the child is built on this host), so a healthy
 firmware gives the bits the in-process library gave.
 
@@ -68,12 +69,12 @@ void twr_sil_cf_update(void *f, const double r[4], double input, double out[4]);
 
 #define MAX_MEMBERS @MAX_MEMBERS@
 
-static int answer_fd = 1;
+static int request_fd = 0, answer_fd = 1;
 
 static int get(void *buf, size_t n) {
     char *p = (char *)buf;
     while (n > 0) {
-        ssize_t k = read(0, p, n);
+        ssize_t k = read(request_fd, p, n);
         if (k <= 0) return -1;
         p += k;
         n -= (size_t)k;
@@ -107,9 +108,13 @@ int main(int argc, char **argv) {
         cpu.rlim_cur = cpu.rlim_max = (rlim_t)atol(argv[1]);
         setrlimit(RLIMIT_CPU, &cpu);
     }
+    /* the firmware's own stdin and stdout are /dev/null: a getchar() or printf() in it
+     * cannot take or add bytes of the requests and answers */
+    request_fd = dup(0);
     answer_fd = dup(1);
-    null = open("/dev/null", O_WRONLY);
-    if (answer_fd < 0 || null < 0 || dup2(null, 1) < 0) return 252;
+    null = open("/dev/null", O_RDWR);
+    if (request_fd < 0 || answer_fd < 0 || null < 0) return 252;
+    if (dup2(null, 0) < 0 || dup2(null, 1) < 0) return 252;
     close(null);
     while (get(&op, 1) == 0) {
         if (op == 'I') {
