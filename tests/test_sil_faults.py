@@ -28,6 +28,7 @@ FAULTS = {
     "exit": ("exited", "exit status 0", "exit(0);"),
     "loop": ("hung", "did not return within", "for (;;) {}"),
     "nan": ("nonfinite", "non-finite torque", "board_set_torque((twr_real)NAN); return;"),
+    "fault code": ("unknown_fault", "board_fault(300)", "board_fault(300); return;"),
 }
 #: Firmware that reads stdin and prints on stdout: the protocol is not theirs to touch.
 NOISY = '{ extern int getchar(void); extern int puts(const char *); getchar(); puts("hi"); }'

@@ -28,7 +28,7 @@ import numpy as np
 
 from .codegen_config import DEFAULT_TORQUE_LIMIT
 from .controllers import LFBController, LQRController
-from .controllers.base import ControlOutput
+from .controllers.base import ControlOutput, ControlStatus
 from .controllers.lfb import LFBGains
 from .controllers.lfb_reaction import LFBReactionController
 from .model import THETA
@@ -248,11 +248,20 @@ class Firmware:
         Raises
         ------
         FirmwareFault
-            When the step crashes, ends the program, does not return in time, or sets a
-            non-finite torque without a fault.
+            When the step crashes, ends the program, does not return in time, sets a
+            non-finite torque without a fault, or reports a fault code twr does not know.
         """
         states = np.asarray(states, dtype=float).reshape(-1, 4)
         torque, fault = self.process.step(states, speed_ref)
+        known = np.isin(fault, [int(s) for s in ControlStatus])
+        if not np.all(known):  # the loop maps only these; another code has no meaning here
+            code = int(fault[np.argmin(known)])
+            self.close()
+            raise FirmwareFault(
+                f"{self.folder}: twr_example_step() called board_fault({code}), which is not a "
+                f"twr_ctrl_status ({', '.join(f'{int(s)} {s.name}' for s in ControlStatus)})",
+                "unknown_fault",
+            )
         bad = (fault == 0) & ~np.isfinite(torque)
         if np.any(bad):
             i = int(np.argmax(bad))

@@ -183,7 +183,7 @@ class FirmwareFault(RuntimeError):
     """The firmware crashed, ended the program, hung or gave a non-finite command.
     ``kind`` is one of :data:`FirmwareFault.KINDS`."""
 
-    KINDS = ("crashed", "exited", "hung", "nonfinite")
+    KINDS = ("crashed", "exited", "hung", "nonfinite", "unknown_fault")
 
     def __init__(self, message: str, kind: str) -> None:
         super().__init__(message)
