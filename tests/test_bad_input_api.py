@@ -7,6 +7,7 @@ added to these functions is probed the day it is added."""
 
 from __future__ import annotations
 
+import importlib.util
 import inspect
 import math
 import re
@@ -16,6 +17,7 @@ import pytest
 
 import twr
 import twr.gym
+from twr import mujoco_sim
 from twr.design import design_lfb
 from twr.gym import BalanceEnv, BalanceVectorEnv
 from twr.sil_process import TimeLimits
@@ -35,6 +37,10 @@ FUNCTIONS = {
     "LQRController.lqr": (twr.LQRController.lqr, {"params": P}),
     "design_lfb": (design_lfb, {"params": P, "theta_tilde": 1.0}),
 }  # fmt: skip
+if importlib.util.find_spec("mujoco") is not None:  # the mujoco extra
+    MUJOCO = {"params": P, "plant": "reaction", "mu": 1.0, "initial_state": [0, 0, 0.1, 0],
+              "t_final": 0.02, "controller": LQR}  # fmt: skip
+    FUNCTIONS["mujoco_sim.run"] = (mujoco_sim.run, MUJOCO)
 #: Numbers whose signature does not say so (Gymnasium's **kwargs of the environments).
 EXTRA = {
     "BalanceEnv": inspect.signature(twr.gym.make_config).parameters,

@@ -36,10 +36,36 @@ RECOVERED_PITCH_DEG = 2.0
 _SOLREF = (0.002, 1.0)
 
 
+#: Ranges of :func:`run`'s numbers (closed unless the low end is 0): the MuJoCo step, s; the
+#: horizon, s; the speed reference, m/s; the fall angle, rad; and the most MuJoCo steps of
+#: one run (a 1e-320 s step was an OverflowError, a NaN horizon no run at all).
+TIMESTEP_RANGE = (1e-6, 0.01)
+T_FINAL_MAX = 1e4
+SPEED_REF_MAX = 50.0
+MAX_MUJOCO_STEPS = 10**9
+
+
+def _number(name: str, value, low: float, high: float, unit: str, *, open_low=False) -> float:
+    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    number = float(value) if real else math.nan
+    inside = (number > low if open_low else number >= low) and number <= high
+    if not (math.isfinite(number) and inside):
+        bracket = "(" if open_low else "["
+        unit = f" {unit}" if unit else ""
+        raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}]{unit}; got {value!r}")
+    return number
+
+
+def _count(name: str, value) -> int:
+    if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 1):
+        raise ValueError(f"{name} must be an integer >= 1 step; got {value!r}")
+    return int(value)
+
+
 def mjcf(params: RobotParams, mu: float, *, timestep: float = DEFAULT_TIMESTEP) -> str:
     """MJCF text of the robot on a floor with friction coefficient ``mu`` (dimensionless)."""
-    if not (math.isfinite(mu) and 0.0 < mu <= 100.0):
-        raise ValueError(f"mu (wheel-floor friction coefficient) must be in (0, 100]; got {mu}")
+    mu = _number("mu (wheel-floor friction coefficient)", mu, 0.0, 100.0, "", open_low=True)
+    timestep = _number("timestep", timestep, *TIMESTEP_RANGE, "s")
     M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
     half_track, width = 2.0 * r, 0.2 * r
     wheel = (
@@ -237,8 +263,17 @@ def run(
         raise ValueError("give exactly one of controller and torque_fn")
     if speed_from not in ("true", "encoder"):
         raise ValueError(f"speed_from must be 'true' or 'encoder'; got {speed_from!r}")
-    if not (isinstance(control_every, int) and control_every >= 1):
-        raise ValueError(f"control_every must be an integer >= 1 step; got {control_every!r}")
+    control_every = _count("control_every", control_every)
+    record_every = _count("record_every", record_every)
+    timestep = _number("timestep", timestep, *TIMESTEP_RANGE, "s")
+    t_final = _number("t_final", t_final, 0.0, T_FINAL_MAX, "s", open_low=True)
+    speed_ref = _number("speed_ref", speed_ref, -SPEED_REF_MAX, SPEED_REF_MAX, "m/s")
+    fall_angle = _number("fall_angle", fall_angle, 0.0, math.pi, "rad", open_low=True)
+    if t_final / timestep > MAX_MUJOCO_STEPS:
+        raise ValueError(
+            f"t_final / timestep = {t_final / timestep:.3g} MuJoCo steps, more than "
+            f"{MAX_MUJOCO_STEPS:.0e}: give a larger timestep or a shorter t_final"
+        )
     chunk = control_every if controller is not None else 1
     if record_every % chunk:
         raise ValueError(
