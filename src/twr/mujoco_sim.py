@@ -279,15 +279,17 @@ def run(
         raise ValueError(
             f"record_every ({record_every}) must be a multiple of control_every ({chunk})"
         )
-    robot = MujocoRobot(params, plant, mu, timestep=timestep)
+    import mujoco
+
     said: list[str] = []  # MuJoCo's warnings, instead of its stdout and MUJOCO_LOG.TXT
-    previous = robot._mj.get_mju_user_warning()
-    robot._mj.set_mju_user_warning(said.append)
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)
     try:
+        robot = MujocoRobot(params, plant, mu, timestep=timestep)  # loading may warn too
         return _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref,
                     speed_from, timestep, record_every, fall_angle, chunk, said)  # fmt: skip
     finally:
-        robot._mj.set_mju_user_warning(previous)
+        mujoco.set_mju_user_warning(previous)
 
 
 def _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref, speed_from,
