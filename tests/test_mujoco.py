@@ -170,7 +170,19 @@ def test_the_command_starts_from_speed0(monkeypatch, capsys):
         return real(params, **kwargs)
 
     monkeypatch.setattr(S, "run", spy)
-    args = ["mujoco", "--mu", "1.0", "--pitch0", "0", "--speed0", "0.5", "--t-final", "0.01"]
+    args = [
+        "mujoco",
+        "--controller",
+        "lfb",
+        "--mu",
+        "1.0",
+        "--pitch0",
+        "0",
+        "--speed0",
+        "0.5",
+        "--t-final",
+        "0.01",
+    ]
     assert main([*args, "--json"]) == 0
     assert seen["initial_state"][1] == 0.5
     robot = S.MujocoRobot(PARAMS, "reaction", 1.0)

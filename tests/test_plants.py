@@ -45,7 +45,8 @@ def test_unknown_plant_names_the_known_ones():
 
 @pytest.mark.parametrize("method", ["rk4", "reference"])
 def test_engines_integrate_the_plant_of_the_spec(heavy_plant, method):
-    kw = dict(controller=LFB, initial_state=START, t_final=1.0, method=method, engine="numpy")
+    kw = dict(controller=LFB, initial_state=START, t_final=1.0, method=method,
+              engine="numpy" if method == "rk4" else "auto")  # fmt: skip
     named = simulate(params=PARAMS, plant=heavy_plant, **kw)
     direct = simulate(params=HEAVY, **kw)
     default = simulate(params=PARAMS, **kw)

@@ -37,7 +37,7 @@ def test_the_estimate_covers_what_a_run_takes(engine, n, t_final):
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    estimate = memory_estimate(n, spec)
+    estimate = memory_estimate(n, spec, engine)
     assert peak <= estimate <= 3 * peak, (peak, estimate)
 
 
@@ -55,14 +55,15 @@ def test_the_estimate_covers_a_short_wide_batch(engine):
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    estimate = memory_estimate(n, spec)
+    estimate = memory_estimate(n, spec, engine)
     assert peak <= estimate <= 3 * peak, (peak, estimate)
 
 
 def test_a_batch_too_wide_is_refused_naming_the_runs(monkeypatch):
     monkeypatch.setattr(simulate_module, "memory_limit", lambda: 10**8)
     x0 = np.zeros((10**5, 4))
-    with pytest.raises(ValueError, match=r"initial_state holds 100000 runs, about 177 MB"):
+    # 1e5 x (2 samples x 160 B + 1450 B) and the C engine's every-step run of 2e5 samples
+    with pytest.raises(ValueError, match=r"initial_state holds 100000 runs, about 209 MB"):
         simulate(params=PARAMS, controller=LFB, initial_state=x0, t_final=1e-3, dt=1e-3)
 
 
@@ -74,16 +75,19 @@ def test_a_run_too_large_is_refused_before_it_starts():
     assert "give record_every >=" in text and "shorter t_final" in text
 
 
-def test_the_suggested_record_every_fits(monkeypatch):
-    limit = memory_estimate(1, LoopSpec(params=PARAMS, controller=LFB, t_final=2.0)) // 3
+@pytest.mark.parametrize("engine", ["numpy", "c"])
+def test_the_suggested_record_every_fits(monkeypatch, engine):
+    """A limit a third of the way into the record: the suggested record_every fits it (on the
+    C engine beside its every-step run, which record_every does not shrink)."""
+    spec = LoopSpec(params=PARAMS, controller=LFB, t_final=2.0)
+    record = spec.n_records * simulate_module.BYTES_PER_SAMPLE
+    limit = memory_estimate(1, spec, engine) - record + record // 3
     monkeypatch.setattr(simulate_module, "memory_limit", lambda: limit)
+    run = dict(params=PARAMS, controller=LFB, initial_state=[0, 0, 0.2, 0], t_final=2.0)
     with pytest.raises(ValueError, match=r"give record_every >= (\d+)") as err:
-        simulate(params=PARAMS, controller=LFB, initial_state=[0, 0, 0.2, 0], t_final=2.0)
+        simulate(**run, engine=engine)
     every = int(re.search(r">= (\d+)", str(err.value)).group(1))
-    traj = simulate(
-        params=PARAMS, controller=LFB, initial_state=[0, 0, 0.2, 0], t_final=2.0,
-        record_every=every,
-    )  # fmt: skip
+    traj = simulate(**run, engine=engine, record_every=every)
     assert traj.t[-1] <= 2.0 and len(traj.t) < 2001
 
 

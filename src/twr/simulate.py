@@ -133,10 +133,11 @@ def simulate_spec(
         raise ValueError(
             f"initial_state must have shape (4,) or (N, 4); got {np.shape(initial_state)}"
         )
-    _check_memory(x0.shape[0], spec)
     check = None
     if method == "rk4":
         engine = resolve_engine(engine, spec)
+    _check_memory(x0.shape[0], spec, engine if method == "rk4" else "scipy")
+    if method == "rk4":
         # a member whose linearised loop RK4 cannot integrate at dt is not run: it would
         # diverge numerically and end as a fall the robot does not make
         check = rk4_unstable_modes(spec, x0.shape[0])
@@ -209,10 +210,16 @@ def simulate_substepped(**kwargs) -> Trajectory:
         n *= 2
 
 
-def memory_estimate(n_members: int, spec: LoopSpec) -> int:
-    """Bytes a run of ``n_members`` initial states under ``spec`` needs: its record and
-    each member's own arrays."""
-    return int(n_members) * (spec.n_records * BYTES_PER_SAMPLE + BYTES_PER_MEMBER)
+def memory_estimate(n_members: int, spec: LoopSpec, engine: str = "c") -> int:
+    """Bytes a run of ``n_members`` initial states under ``spec`` needs on ``engine``: its
+    record and each member's own arrays, and on the C engine the second run recorded at every
+    step that its every-step metrics come from (groups of at most
+    :data:`twr.engines.libtwr.EXTRAS_MAX_SAMPLES` member-steps)."""
+    n = int(n_members)
+    need = n * (spec.n_records * BYTES_PER_SAMPLE + BYTES_PER_MEMBER)
+    if engine == "c":
+        need += min(n * (spec.n_steps + 1), libtwr.EXTRAS_MAX_SAMPLES) * BYTES_PER_SAMPLE
+    return need
 
 
 def memory_limit() -> int:
@@ -224,19 +231,27 @@ def memory_limit() -> int:
         return 4 << 30
 
 
-def _check_memory(n_members: int, spec: LoopSpec) -> None:
-    need, limit = memory_estimate(n_members, spec), memory_limit()
-    if need > limit:
-        every = math.ceil(need / limit) * spec.record_every
+def _check_memory(n_members: int, spec: LoopSpec, engine: str) -> None:
+    need, limit = memory_estimate(n_members, spec, engine), memory_limit()
+    if need <= limit:
+        return
+    n = int(n_members)
+    # what record_every does not change: the members' own arrays, the C engine's every-step run
+    fixed = need - n * spec.n_records * BYTES_PER_SAMPLE
+    samples = (limit - fixed) // (n * BYTES_PER_SAMPLE)  # samples per member that fit
+    if samples >= 2:
+        every = max(spec.record_every + 1, math.ceil(spec.n_steps / (samples - 1)))
         raise ValueError(
             f"record_every = {spec.record_every} keeps {spec.n_records:.3g} samples x "
             f"{n_members} run(s), about {_size(need)}, more than the {_size(limit)} allowed "
             f"(half of this machine's memory): give record_every >= {every} or a shorter "
             "t_final"
-            if n_members * BYTES_PER_MEMBER <= limit // 2
-            else f"initial_state holds {n_members} runs, about {_size(need)}, more than the "
-            f"{_size(limit)} allowed (half of this machine's memory): run fewer at a time"
         )
+    raise ValueError(
+        f"initial_state holds {n_members} runs, about {_size(need)}, more than the "
+        f"{_size(limit)} allowed (half of this machine's memory): run fewer at a time or "
+        "give a shorter t_final"
+    )
 
 
 def _size(n: int) -> str:

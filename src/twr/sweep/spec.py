@@ -265,7 +265,8 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
     presets = lfb_law(plant).presets if choices["controller"] == "lfb" else {}
     if choices["controller"] == "lfb" and choices["gains"] not in presets:
         raise ValueError(
-            f"[sweep] gains must be one of {sorted(presets)} on the {plant} plant (its LFB law)"
+            f"[sweep] gains must be {' or '.join(map(repr, presets))} on the {plant} plant "
+            "(its LFB law)"
         )
     if choices["controller"] == "lqr" and "theta_tilde_deg" in grid:
         raise ValueError("[grid] theta_tilde_deg applies to controller = 'lfb' only")
