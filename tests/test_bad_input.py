@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 import twr
-from twr.cengine import rollout_final
 from twr.cli import main
 from twr.controllers import LFBController, LFBGains, LQRController
 from twr.design import design_lfb
-from twr.sensing import SensorModel
+from twr.hardware.sensing import SensorModel
+from twr.sim.c.binding import rollout_final
 
 SIM = ["simulate", "--controller", "lfb", "--pitch0", "5", "--t-final", "1"]
 LQR = ["simulate", "--controller", "lqr", "--pitch0", "5", "--t-final", "1"]

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 import twr
-import twr.gym
-from twr import mujoco_sim
+import twr.interop.gym
 from twr.design import design_lfb
-from twr.gym import BalanceEnv, BalanceVectorEnv
-from twr.sil_process import TimeLimits
+from twr.firmware.sil_process import TimeLimits
+from twr.interop.gym import BalanceEnv, BalanceVectorEnv
+from twr.sim import mujoco as mujoco_sim
 
 P = twr.preset("paper")
 LQR = twr.LQRController.lqr(P)
@@ -32,7 +32,7 @@ FUNCTIONS = {
                                 "initial_state": [0, 0, 0.1, 0], "t_final": 0.05}),
     "BalanceEnv": (BalanceEnv, {}),
     "BalanceVectorEnv": (BalanceVectorEnv, {"num_envs": 2}),
-    "SensorModel": (twr.sensing.SensorModel, {}),
+    "SensorModel": (twr.hardware.sensing.SensorModel, {}),
     "TimeLimits": (TimeLimits, {}),
     "LQRController.lqr": (twr.LQRController.lqr, {"params": P}),
     "design_lfb": (design_lfb, {"params": P, "theta_tilde": 1.0}),
@@ -43,9 +43,9 @@ if importlib.util.find_spec("mujoco") is not None:  # the mujoco extra
     FUNCTIONS["mujoco_sim.run"] = (mujoco_sim.run, MUJOCO)
 #: Numbers whose signature does not say so (Gymnasium's **kwargs of the environments).
 EXTRA = {
-    "BalanceEnv": inspect.signature(twr.gym.make_config).parameters,
+    "BalanceEnv": inspect.signature(twr.interop.gym.make_config).parameters,
     "BalanceVectorEnv": {
-        **inspect.signature(twr.gym.make_config).parameters,
+        **inspect.signature(twr.interop.gym.make_config).parameters,
         **inspect.signature(BalanceVectorEnv).parameters,
     },
 }

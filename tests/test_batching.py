@@ -8,7 +8,9 @@ import pytest
 
 from tolerances import EQUIVALENT_FORMULATIONS, SAME_FORMULA
 from twr import LFBController, LQRController, preset, simulate
-from twr.batching import (
+from twr.design import design_lfb, lqr_family
+from twr.plants.model import dynamics
+from twr.sim.batching import (
     BATCH_ENGINE,
     Group,
     LinearGainBatch,
@@ -17,8 +19,6 @@ from twr.batching import (
     RobotBatch,
     simulate_groups,
 )
-from twr.design import design_lfb, lqr_family
-from twr.model import dynamics
 
 PARAMS = preset("paper")
 RNG = np.random.default_rng(11)
@@ -90,11 +90,11 @@ def test_groups_with_motors_run_on_c_per_group_and_with_instruments_as_one_batch
     """The C engine has the motor model: groups with a motor run one C call each (no random
     draws to keep in place); with instruments and an estimator they stay one numpy batch, so
     member i keeps the draws of its index in the whole batch."""
-    import twr.batching as batching
-    from twr import cengine
-    from twr.estimators import KalmanFilter
-    from twr.instruments import INSTRUMENT_PRESETS
-    from twr.motor import PRESET_MOTORS
+    import twr.sim.batching as batching
+    from twr.hardware.estimators import KalmanFilter
+    from twr.hardware.instruments import INSTRUMENT_PRESETS
+    from twr.hardware.motor import PRESET_MOTORS
+    from twr.sim.c import binding as cengine
 
     hobby = preset("hobby")
     calls = []

@@ -34,7 +34,7 @@ def test_bench_roa_json_reports_rate_count_and_convergence(capsys):
 
 
 def test_ecosystem_section_reports_the_vector_env_and_the_sweep(monkeypatch):
-    from twr import bench_ecosystem
+    from twr.bench import ecosystem as bench_ecosystem
 
     fake = {"rows": 8, "member_steps_per_row": 500, "plain_c_rows_per_s": 100.0}
     for n, rate in ((1, 60.0), (2, 90.0)):

@@ -5,7 +5,7 @@ import re
 import shlex
 
 from tools import require_tool, run_cli
-from twr.motor import load_motor
+from twr.hardware.motor import load_motor
 from twr.params import load_params
 
 DOC = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "build-a-robot.md").read_text()

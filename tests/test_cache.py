@@ -9,19 +9,19 @@ import shutil
 
 import pytest
 
-import twr.codegen
 import twr.experiments as experiments
+import twr.firmware.export
 from twr.experiments import code_version, run_experiment
-from twr.provenance import git_commit
-from twr.serialise import jsonable
+from twr.util.provenance import git_commit
+from twr.util.serialise import jsonable
 
 
 @pytest.fixture
 def c_sources(tmp_path, monkeypatch):
     """A copy of libtwr's sources that the code version reads instead of the real ones."""
     copy = tmp_path / "csrc"
-    shutil.copytree(twr.codegen.csrc_dir(), copy)
-    monkeypatch.setattr(twr.codegen, "csrc_dir", lambda: copy)
+    shutil.copytree(twr.firmware.export.csrc_dir(), copy)
+    monkeypatch.setattr(twr.firmware.export, "csrc_dir", lambda: copy)
     return copy
 
 

@@ -14,7 +14,7 @@ import pytest
 
 from tolerances import CALLGRIND_RISE, FAST_KERNEL
 from tools import require_tool
-from twr.cbench import callgrind_per_state_step, rollout_states
+from twr.bench.kernels import callgrind_per_state_step, rollout_states
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 

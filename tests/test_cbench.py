@@ -7,8 +7,8 @@ from __future__ import annotations
 import pytest
 
 from tools import require_tool
-from twr.cbench import peak
-from twr.m4 import M4_LFB_TARGET, M4_LQR_TARGET, _cycles, m4_cycle_estimate
+from twr.bench.kernels import peak
+from twr.firmware.m4 import M4_LFB_TARGET, M4_LQR_TARGET, _cycles, m4_cycle_estimate
 
 
 @pytest.mark.parametrize(
@@ -63,7 +63,7 @@ def test_the_emulated_control_step_and_filters_fit_the_target():
     from twr import LFBController, LQRController, preset
     from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
     from twr.design import PAPER_THETA_TILDE_DEG, paper_scaling_gains
-    from twr.m4_trace import MEASURED_FUNCTIONS, m4_measure
+    from twr.firmware.m4_trace import MEASURED_FUNCTIONS, m4_measure
 
     m = m4_measure(pitch=0.0873)
     p, x = preset("paper"), [0.0, 0.0, 0.0873, 0.0]

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from tolerances import C_VS_PYTHON, FAST_KERNEL
-from twr import LFBController, LFBGains, LQRController, SimStatus, cengine, preset, simulate
+from twr import LFBController, LFBGains, LQRController, SimStatus, preset, simulate
 from twr.controllers import ControlOutput
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.design import paper_scaling_gains
+from twr.sim.c import binding as cengine
 
 P = preset("paper")
 LFB = LFBController(P, paper_scaling_gains(P, None))

@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from twr import LFBController, LQRController, cengine, preset
+from twr import LFBController, LQRController, preset
 from twr.design import paper_scaling_gains
+from twr.sim.c import binding as cengine
 
 pytestmark = pytest.mark.skipif(not cengine.available(), reason="the C extension is not built")
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from twr import cengine, creaction, preset
+from twr import preset
 from twr.controllers import lfb_reaction as lr
 from twr.controllers.base import ControlStatus
 from twr.controllers.lfb import LFBController, certified_tilt
@@ -20,7 +20,9 @@ from twr.controllers.lfb_reaction import (
     tilt_range,
 )
 from twr.design import design_lfb
-from twr.model import THETA, THETADOT, XDOT
+from twr.plants.model import THETA, THETADOT, XDOT
+from twr.sim.c import binding as cengine
+from twr.sim.c import reaction as creaction
 
 PAPER, HOBBY = preset("paper"), preset("hobby")
 #: Paper's law: its accepted theta_tilde start at 1.81 degrees (k1 > 1 + guard).

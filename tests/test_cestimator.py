@@ -11,11 +11,11 @@ import pytest
 
 from tolerances import ESTIMATOR_C_VS_PYTHON, ESTIMATOR_FLOAT
 from tools import require_tool
-from twr.cestimator import complementary_header, estimator_files
-from twr.ckalman import kalman_export
 from twr.cli import main
-from twr.estimators import ComplementaryFilter
-from twr.instruments import INSTRUMENT_PRESETS, Readings
+from twr.firmware.complementary import complementary_header, estimator_files
+from twr.firmware.kalman import kalman_export
+from twr.hardware.estimators import ComplementaryFilter
+from twr.hardware.instruments import INSTRUMENT_PRESETS, Readings
 from twr.params import preset
 
 PERIOD, HEIGHT = 0.005, 0.02

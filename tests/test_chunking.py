@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 import twr
-import twr.chunking as chunking
+import twr.sim.chunking as chunking
 from tolerances import CHUNKED_STEP_METRICS
-from twr import cengine
 from twr.design import design_lfb
-from twr.stepmetrics import C_FIELDS as FIELDS
+from twr.sim.c import binding as cengine
+from twr.sim.stepmetrics import C_FIELDS as FIELDS
 
 P = twr.preset("paper")
 LFB = twr.LFBController(P, design_lfb(P, math.radians(70)))

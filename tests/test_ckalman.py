@@ -11,9 +11,9 @@ from test_cestimator import PERIOD, _readings, run_harness
 from tolerances import KALMAN_C_VS_PYTHON, KALMAN_FLOAT
 from tools import run_cli
 from twr.cli import main
-from twr.estimators import KalmanFilter
-from twr.instruments import INSTRUMENT_PRESETS, Readings
-from twr.motor import PRESET_MOTORS
+from twr.hardware.estimators import KalmanFilter
+from twr.hardware.instruments import INSTRUMENT_PRESETS, Readings
+from twr.hardware.motor import PRESET_MOTORS
 from twr.params import preset
 
 HARNESS = r"""#include <stdio.h>

@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from twr import claims
-from twr.claims import CLAIM_SETTLING_S, FINAL_SPEED_TOL, ISE_MARGIN, judge_all
+from twr.analysis import claims
+from twr.analysis.claims import CLAIM_SETTLING_S, FINAL_SPEED_TOL, ISE_MARGIN, judge_all
 
 HOLDS, PARTLY, FAILS, NOT_TESTED = claims.VERDICTS
 

@@ -8,8 +8,8 @@ import pytest
 
 from tolerances import C_VS_PYTHON, ESTIMATED_C_VS_PYTHON
 from tools import run_cli
-from twr import cengine
-from twr.trajectory import load_npz
+from twr.sim.c import binding as cengine
+from twr.sim.trajectory import load_npz
 
 pytestmark = pytest.mark.skipif(not cengine.available(), reason="the C engine is not built")
 

@@ -49,13 +49,13 @@ def _bad_paths(tmp_path, kind):
 @pytest.fixture
 def no_computation(monkeypatch):
     """Every computation a writing command starts fails the test."""
-    import twr.animation
     import twr.cli.bench_cmd
     import twr.cli.export_cmd
     import twr.cli.region_cmd
     import twr.cli.simulate_cmd
-    import twr.compare
     import twr.experiments
+    import twr.figures.animation
+    import twr.figures.compare
 
     def computed(*args, **kwargs):
         raise AssertionError("computation started before the path was checked")
@@ -66,8 +66,8 @@ def no_computation(monkeypatch):
         (twr.cli.simulate_cmd, "simulate"),
         (twr.cli.export_cmd, "export_c"),
         (twr.cli.region_cmd, "levels"),
-        (twr.compare, "compare"),
-        (twr.animation, "load_run"),
+        (twr.figures.compare, "compare"),
+        (twr.figures.animation, "load_run"),
     ]:
         monkeypatch.setattr(module, name, computed)
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from tools import run_cli
-from twr.trajectory import load_npz
+from twr.sim.trajectory import load_npz
 
 
 def rows(path):

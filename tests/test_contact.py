@@ -9,11 +9,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from tolerances import BRUTE_FORCE_MU, EQUIVALENT_FORMULATIONS, JSON_DIGITS, MOMENTUM_RATE
-from twr import LFBController, model, preset
-from twr import contact as C
+from twr import LFBController, preset
 from twr.cli import main
 from twr.controllers import lfb_reaction as L
 from twr.design import design_lfb
+from twr.hardware import contact as C
+from twr.plants import model
 
 PARAMS = preset("paper")
 PLANTS = ("paper", "reaction")

@@ -12,17 +12,18 @@ import pytest
 
 from test_cengine import assert_same
 from tolerances import C_VS_PYTHON, ENCODER_C_VS_PYTHON, ESTIMATED_C_VS_PYTHON, ROLLOUT_GROWTH
-from twr import LFBController, LQRController, SimStatus, cengine, preset, simulate
-from twr.batching import RobotBatch
+from twr import LFBController, LQRController, SimStatus, preset, simulate
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.design import design_lfb
-from twr.engines import libtwr, libtwr_sensed
-from twr.engines.libtwr_sensed import run_sensed
-from twr.estimators import ComplementaryFilter, KalmanFilter
-from twr.instruments import INSTRUMENT_PRESETS
-from twr.loop import LoopSpec
-from twr.motor import PRESET_MOTORS
-from twr.sensing import SensorModel
+from twr.hardware.estimators import ComplementaryFilter, KalmanFilter
+from twr.hardware.instruments import INSTRUMENT_PRESETS
+from twr.hardware.motor import PRESET_MOTORS
+from twr.hardware.sensing import SensorModel
+from twr.sim.batching import RobotBatch
+from twr.sim.c import binding as cengine
+from twr.sim.engines import libtwr, libtwr_sensed
+from twr.sim.engines.libtwr_sensed import run_sensed
+from twr.sim.loop import LoopSpec
 
 pytestmark = pytest.mark.skipif(not cengine.available(), reason="the C engine is not built")
 

@@ -7,9 +7,10 @@ import pytest
 import sympy as sp
 
 from tolerances import EQUIVALENT_FORMULATIONS, FINITE_DIFFERENCE, SAME_FORMULA
-from twr import LFBController, LFBGains, model, preset
+from twr import LFBController, LFBGains, preset
 from twr.controllers import lfb
 from twr.design import lfb_characteristic_polynomial
+from twr.plants import model
 
 M, m, I, Ip, l, r, g = sp.symbols("M m I I_p l r g", positive=True)
 a, delta, b, k1, kd, kv, kw = sp.symbols("a delta b k_1 k_d k_v k_w", positive=True)

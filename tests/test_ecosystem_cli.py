@@ -11,11 +11,11 @@ from PIL import Image
 
 import twr
 from tools import run_cli
-from twr.animation import frame_times, load_run
+from twr.analysis.metrics import summary
 from twr.cli import main
-from twr.compare import compare
-from twr.drawing import RobotArtist, render_rgb
-from twr.metrics import summary
+from twr.figures.animation import frame_times, load_run
+from twr.figures.compare import compare
+from twr.figures.drawing import RobotArtist, render_rgb
 
 
 @pytest.fixture(scope="module")

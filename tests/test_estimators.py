@@ -1,4 +1,4 @@
-"""Complementary and Kalman filters (twr.estimators): the gain against python-control, and
+"""Complementary and Kalman filters (twr.hardware.estimators): the gain against python-control, and
 the closed loop sensor -> estimator -> controller on the hobby robot."""
 
 import math
@@ -11,11 +11,11 @@ import pytest
 from tolerances import KALMAN_FLOOR_DEG, RICCATI_RESIDUAL
 from twr import LFBController, SimStatus, preset, simulate
 from twr.design import design_lfb
-from twr.estimators import ComplementaryFilter, KalmanFilter, kalman_design
-from twr.instruments import INSTRUMENT_PRESETS, Instruments
-from twr.loop import LoopSpec
-from twr.motor import PRESET_MOTORS
-from twr.sensing import SensorModel
+from twr.hardware.estimators import ComplementaryFilter, KalmanFilter, kalman_design
+from twr.hardware.instruments import INSTRUMENT_PRESETS, Instruments
+from twr.hardware.motor import PRESET_MOTORS
+from twr.hardware.sensing import SensorModel
+from twr.sim.loop import LoopSpec
 
 HOBBY = preset("hobby")
 MOTOR = PRESET_MOTORS["hobby"]
@@ -48,7 +48,7 @@ def test_the_kalman_model_is_the_linearised_robot_held_over_a_period():
     np.testing.assert_array_equal(d["C"][0], [0, 0, 0, 1, 1])
     np.testing.assert_allclose(d["C"][2], [1 / HOBBY.r, 0, -1, 0, 0])
     # the accelerometer row: xddot + h thetaddot - g theta of the linearised model
-    from twr.model import linearise
+    from twr.plants.model import linearise
 
     a, b = linearise(HOBBY)
     np.testing.assert_allclose(d["C"][1, :4], a[1] + 0.1 * a[3] - [0, 0, HOBBY.g, 0])
@@ -143,8 +143,11 @@ def test_a_delay_applies_to_the_estimated_loop():
         (dict(instruments=None), "instruments and estimator go together"),
         (dict(control_period=None), "instruments need a sampled controller"),
         (dict(sensor=SensorModel(noise_std=(0, 0.1, 0, 0))), "sensor noise_std adds noise"),
-        (dict(estimator="kalman"), "estimator must be a twr.estimators.Estimator"),
-        (dict(instruments={"gyro": 1}), "instruments must be a twr.instruments.Instruments"),
+        (dict(estimator="kalman"), "estimator must be a twr.hardware.estimators.Estimator"),
+        (
+            dict(instruments={"gyro": 1}),
+            "instruments must be a twr.hardware.instruments.Instruments",
+        ),
     ],
 )
 def test_bad_feedback_paths_are_refused(change, words):

@@ -158,8 +158,8 @@ def test_f_paper_plant_never_turns_back_past_the_friction_bound(results):
 
 def test_f_bisection_and_the_bound_inverse():
     from twr import preset
-    from twr.contact import mu_lower_bound
     from twr.experiments.friction import bound_largest_start, largest_start
+    from twr.hardware.contact import mu_lower_bound
 
     assert largest_start(lambda d: d <= 37.3, 88.0, 20) == pytest.approx(37.3, abs=88 / 2**20)
     assert largest_start(lambda d: True, 88.0, 5) == 88.0

@@ -13,11 +13,11 @@ import pytest
 from tolerances import C_VS_PYTHON
 from tools import require_tool
 from twr.cli import main
-from twr.codegen import c_literal
 from twr.controllers import LFBController
-from twr.csources import controller_sources
 from twr.design import DEFAULT_GAIN_PRESET, DEFAULT_THETA_TILDE_DEG, lfb_gains
+from twr.firmware.export import c_literal
 from twr.params import preset
+from twr.sim.c.sources import controller_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 VECTORS = ROOT / "tests" / "vectors"

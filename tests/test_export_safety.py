@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from tools import require_tool, run_cli
-from twr.codegen import c_comment, real_literal
-from twr.codegen_config import FLOAT_MAX, FLOAT_MIN
+from twr.firmware.config import FLOAT_MAX, FLOAT_MIN
+from twr.firmware.export import c_comment, real_literal
 
 LFB = ["export-c", "--controller", "lfb"]
 

@@ -11,11 +11,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import twr
-import twr.gym
+import twr.interop.gym
 from tolerances import ENV_VS_SIMULATE
 from twr.design import design_lfb
-from twr.gym import ENV_ID, BalanceEnv, BalanceVectorEnv
-from twr.model import holding_torque
+from twr.interop.gym import ENV_ID, BalanceEnv, BalanceVectorEnv
+from twr.plants.model import holding_torque
 
 PAPER = twr.preset("paper")
 LFB = twr.LFBController(PAPER, design_lfb(PAPER, math.radians(60)))
@@ -75,7 +75,7 @@ def test_lfb_episode_through_the_env_equals_simulate(delay, limit):
         ENV_ID, start=None, torque_limit=limit, speed_ref=ref, control_rate=rate, delay=delay
     )
     states = _lfb_episode(env, x0, 200)
-    sensor = twr.sensing.SensorModel(delay_periods=delay) if delay else None
+    sensor = twr.hardware.sensing.SensorModel(delay_periods=delay) if delay else None
     traj = twr.simulate(
         params=PAPER,
         controller=LFB,
@@ -154,7 +154,7 @@ def test_bad_options_are_one_line_errors(options, message):
 
 
 def test_the_vector_env_benchmark_reports_consistent_rates():
-    from twr.bench_ecosystem import vector_env_throughput
+    from twr.bench.ecosystem import vector_env_throughput
 
     r = vector_env_throughput(num_envs=2, n_steps=3)
     assert r["speedup"] == pytest.approx(

@@ -5,8 +5,8 @@ import re
 import shlex
 
 from tools import run_cli
-from twr.instruments import load_instruments
-from twr.motor import load_motor
+from twr.hardware.instruments import load_instruments
+from twr.hardware.motor import load_motor
 from twr.params import load_params
 
 DOC = (pathlib.Path(__file__).resolve().parents[1] / "docs" / "hardware.md").read_text()

@@ -8,7 +8,7 @@ import pytest
 from tolerances import CONVERGED_PITCH_DEG, SAME_FORMULA
 from twr import LFBController, RobotParams, SimStatus, preset, simulate
 from twr.design import design_lfb
-from twr.motor import MOTOR_PRESETS, PRESET_MOTORS
+from twr.hardware.motor import MOTOR_PRESETS, PRESET_MOTORS
 
 HOBBY = preset("hobby")
 MOTOR = PRESET_MOTORS["hobby"]

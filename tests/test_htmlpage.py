@@ -4,7 +4,7 @@ figures embedded as data URIs survive."""
 
 import re
 
-from twr.htmlpage import table_cell, to_html
+from twr.report.html import table_cell, to_html
 
 
 def _rows(html: str) -> list[list[str]]:

@@ -1,4 +1,4 @@
-"""Gyro, accelerometer and encoders (twr.instruments) against hand formulas."""
+"""Gyro, accelerometer and encoders (twr.hardware.instruments) against hand formulas."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tolerances import FINITE_DIFFERENCE, SAME_FORMULA
-from twr.instruments import Accelerometer, Encoder, Gyro, Instruments
+from twr.hardware.instruments import Accelerometer, Encoder, Gyro, Instruments
 
 R, G, PERIOD = 0.045, 9.81, 0.005
 
@@ -110,7 +110,7 @@ def test_each_member_has_its_own_seeded_noise():
         (lambda: Accelerometer(height="0.1"), "height (accelerometer height above the axle, m)"),
         (lambda: Encoder(counts_per_rev=12.5), "counts_per_rev (encoder counts per wheel"),
         (lambda: Encoder(counts_per_rev=-1), "counts_per_rev (encoder counts per wheel"),
-        (lambda: Instruments(gyro=0.1), "gyro must be a twr.instruments.Gyro"),
+        (lambda: Instruments(gyro=0.1), "gyro must be a twr.hardware.instruments.Gyro"),
         (lambda: Instruments(seed=1.5), "seed must be an integer"),
     ],
 )
@@ -121,7 +121,7 @@ def test_bad_instrument_values_are_one_line_errors(make, words):
 
 
 def test_a_sensors_table_from_a_robot_file(tmp_path):
-    from twr.instruments import INSTRUMENT_PRESETS, load_instruments
+    from twr.hardware.instruments import INSTRUMENT_PRESETS, load_instruments
     from twr.params import load_params, preset
 
     path = tmp_path / "robot.toml"
@@ -150,7 +150,7 @@ def test_a_sensors_table_from_a_robot_file(tmp_path):
     ],
 )
 def test_bad_sensors_tables_are_one_line_errors(tmp_path, table, words):
-    from twr.instruments import load_instruments
+    from twr.hardware.instruments import load_instruments
 
     path = tmp_path / "robot.toml"
     path.write_text('base = "hobby"\n' + table)

@@ -24,7 +24,7 @@ from twr.interop.control import (
     lqr_loop_transfer,
     plant_system,
 )
-from twr.model import STATE_NAMES, linearise
+from twr.plants.model import STATE_NAMES, linearise
 
 PAPER = twr.preset("paper")
 LFB = twr.LFBController(PAPER, design_lfb(PAPER, math.radians(60)))

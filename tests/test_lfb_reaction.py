@@ -15,8 +15,9 @@ from tolerances import (
     V1_IDENTITY,
     V1_INCREASE,
 )
-from twr import LFBGains, model, preset
+from twr import LFBGains, preset
 from twr.controllers import lfb_reaction as L
+from twr.plants import model
 
 a, delta, b, rho, k1, kd, kv, kw = sp.symbols("a delta b rho k_1 k_d k_v k_w", positive=True)
 th, thp, qp, qpp, thpp, v, u, qref = sp.symbols("theta theta_p q_p q_pp theta_pp v u q_ref")

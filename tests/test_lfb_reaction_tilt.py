@@ -13,9 +13,10 @@ from scipy.integrate import cumulative_trapezoid, solve_ivp
 
 from test_lfb_reaction import D, P_expr, _zero, a, c, e, k1, n, rho, s, th
 from tolerances import SAME_FORMULA, V1_IDENTITY, V1_INCREASE
-from twr import model, preset
+from twr import preset
 from twr.controllers import lfb_reaction as L
 from twr.design import lfb_gains
+from twr.plants import model
 
 HOBBY = preset("hobby")
 BRACKET = 1 + a + 2 * rho * c + rho**2 * e  # the kinetic quadratic form [rho, 1] M [rho, 1]^T
@@ -120,7 +121,8 @@ def test_the_c_engine_runs_a_law_with_k1_below_one_like_numpy(name, deg):
     """libtwr's reaction law bounds k1 by P(0) > guard as Python does (k1 = 0.611 and 0.800
     here), so engine 'auto' can run these designs in C, member for member like numpy."""
     from test_cengine import assert_same
-    from twr import cengine, simulate
+    from twr import simulate
+    from twr.sim.c import binding as cengine
 
     if not cengine.available():
         pytest.skip("the C extension is not built (make venv builds it)")

@@ -6,8 +6,8 @@ import pytest
 
 from twr import LFBController, LFBGains, preset
 from twr.controllers.base import ControlStatus
-from twr.loop import LoopSpec, SimStatus, sim_status
-from twr.sensing import SensorModel
+from twr.hardware.sensing import SensorModel
+from twr.sim.loop import LoopSpec, SimStatus, sim_status
 
 PARAMS = preset("paper")
 LFB = LFBController(PARAMS, LFBGains(k1=30.0, kd=2.0, kv=0.5, kw=0.3))
@@ -45,7 +45,10 @@ def test_spec_is_frozen():
         (dict(fall_angle=-0.1), "fall_angle must be a finite number > 0 rad"),
         (dict(control_period=0.0015), "control_period must be a positive multiple of dt"),
         (dict(sensor=SensorModel()), "sensor needs a sampled controller"),
-        (dict(sensor="noisy", control_period=0.01), "sensor must be a twr.sensing.SensorModel"),
+        (
+            dict(sensor="noisy", control_period=0.01),
+            "sensor must be a twr.hardware.sensing.SensorModel",
+        ),
     ],
 )
 def test_bad_fields_are_named(changes, message):

@@ -11,10 +11,10 @@ from scipy.optimize import brentq, minimize_scalar
 
 from tolerances import FINITE_DIFFERENCE, MARGIN_RECOMPUTATION, THRESHOLD_RTOL
 from twr import LFBController, preset
+from twr.analysis.margins import bisect_threshold, loop_gain, loop_margins
 from twr.controllers.lqr import reduced_linearisation
 from twr.design import design_lfb, lqr_family
-from twr.margins import bisect_threshold, loop_gain, loop_margins
-from twr.matching import match_polynomial, numerical_closed_loop_polynomial
+from twr.design.matching import match_polynomial, numerical_closed_loop_polynomial
 
 PARAMS = preset("paper")
 
@@ -136,9 +136,9 @@ def test_margins_of_a_reaction_plant_law_use_that_plants_linearisation(capsys):
     # the re-derived law stabilises the reaction plant; on the paper plant's linearisation
     # the same gains would not (the margins must be taken on the plant the law is for)
     assert code == 0 and data["plant"] == "reaction" and data["closed_loop_stable"] is True
+    from twr.analysis.margins import controller_margins
     from twr.controllers.lfb_reaction import LFBReactionController
     from twr.design import lfb_gains
-    from twr.margins import controller_margins
     from twr.params import preset
 
     p = preset("paper")

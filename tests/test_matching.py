@@ -15,7 +15,7 @@ from tolerances import (
 from twr import LFBController, preset, simulate
 from twr.controllers.lqr import reduced_linearisation
 from twr.design import design_lfb, lfb_physical_polynomial, paper_scaling_gains
-from twr.matching import (
+from twr.design.matching import (
     loop_settling_time,
     match_initial_torque,
     match_polynomial,

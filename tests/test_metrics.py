@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tolerances import ISE_QUADRATURE, RMS_QUADRATURE, SAME_FORMULA, SETTLING_ON_FINE_GRID
-from twr import metrics
+from twr.analysis import metrics
 
 T = np.linspace(0.0, 10.0, 100001)
 

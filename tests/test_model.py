@@ -11,8 +11,9 @@ from tolerances import (
     FINITE_DIFFERENCE,
     ROUND_TRIP,
 )
-from twr import model, preset
-from twr.model import THETA, THETADOT, XDOT
+from twr import preset
+from twr.plants import model
+from twr.plants.model import THETA, THETADOT, XDOT
 
 PARAMS = preset("paper")
 OTHER = PARAMS.replace(M=80.0, Ip=0.2, l=0.9, r=0.3)

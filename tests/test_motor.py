@@ -1,4 +1,5 @@
-"""DC gear motors and their driver (twr.motor): hand formulas, the [motor] table, the loop."""
+"""DC gear motors and their driver (twr.hardware.motor): hand formulas, the [motor] table, the
+loop."""
 
 import math
 
@@ -8,9 +9,15 @@ import pytest
 from tolerances import EQUIVALENT_FORMULATIONS, INDUCTANCE_STEP_HOLD, SAME_FORMULA
 from twr import LFBController, SimStatus, preset, simulate
 from twr.design import design_lfb
-from twr.loop import LoopSpec
-from twr.motor import MOTOR_PRESETS, MotorModel, from_datasheet, load_motor, motor_from_table
+from twr.hardware.motor import (
+    MOTOR_PRESETS,
+    MotorModel,
+    from_datasheet,
+    load_motor,
+    motor_from_table,
+)
 from twr.params import load_params
+from twr.sim.loop import LoopSpec
 
 # Round numbers so that the hand formulas are plain arithmetic.
 MOTOR = MotorModel(
@@ -224,5 +231,5 @@ def test_the_reference_method_refuses_the_motor_with_a_reason():
     with pytest.raises(ValueError, match="motor and estimator run with method=.rk4. only"):
         simulate(**common, method="reference")
     assert simulate(**common).meta["engine"] == "c"  # auto: libtwr has the motors
-    with pytest.raises(ValueError, match="motor must be a twr.motor.MotorModel"):
+    with pytest.raises(ValueError, match="motor must be a twr.hardware.motor.MotorModel"):
         LoopSpec(params=PARAMS, controller=LFB, t_final=1.0, motor={"resistance": 1.0})

@@ -1,4 +1,4 @@
-"""The largest tilt recovered through the motors and its current (twr.motor_limits)."""
+"""The largest tilt recovered through the motors and its current (twr.analysis.motor_limits)."""
 
 import math
 
@@ -6,9 +6,9 @@ import pytest
 
 from tolerances import SAME_FORMULA
 from twr import LFBController, preset
+from twr.analysis.motor_limits import largest_recoverable_tilt, winding_current
 from twr.design import design_lfb
-from twr.motor import PRESET_MOTORS
-from twr.motor_limits import largest_recoverable_tilt, winding_current
+from twr.hardware.motor import PRESET_MOTORS
 
 HOBBY = preset("hobby")
 MOTOR = PRESET_MOTORS["hobby"]

@@ -1,6 +1,6 @@
 """MuJoCo as the independent physics: the generated model, agreement with twr's no-slip
 equations for both plants, open and closed loop, while the wheels stick, and divergence once
-the friction is below the bound of twr.contact."""
+the friction is below the bound of twr.hardware.contact."""
 
 import json
 import math
@@ -16,10 +16,11 @@ from tolerances import (
     SAME_FORMULA,
 )
 from tools import in_ci
-from twr import LFBController, LQRController, model, preset
-from twr import contact as C
+from twr import LFBController, LQRController, preset
 from twr.controllers import lfb_reaction as L
 from twr.design import design_lfb
+from twr.hardware import contact as C
+from twr.plants import model
 
 try:
     import mujoco
@@ -29,7 +30,7 @@ except ImportError:  # pragma: no cover - depends on the machine
         pytest.fail("mujoco not installed (install: pip install mujoco); CI=true requires it")
     pytest.skip("mujoco not installed (install: pip install mujoco)", allow_module_level=True)
 
-from twr import mujoco_sim as S  # noqa: E402
+from twr.sim import mujoco as S  # noqa: E402
 
 PARAMS = preset("paper")
 
@@ -142,7 +143,7 @@ def test_twr_slip_model_agrees_with_mujoco_past_the_bound(mu):
     """Reaction plant, LQR, 20 deg: the no-slip traction exceeds mu = 0.3 and 0.2, the wheels
     slip for a while in both simulators, by the same distance and with the same pitch."""
     from tolerances import SLIP_VS_MUJOCO
-    from twr.slip import run_slip
+    from twr.sim.slip import run_slip
 
     ctrl = LQRController.lqr(PARAMS, plant="reaction")
     state0 = [0.0, 0.0, math.radians(20.0), 0.0]

@@ -10,17 +10,17 @@ import pytest
 from tolerances import SAME_FORMULA
 from twr import preset
 from twr.design import lqr_family
-from twr.engines import libtwr, numpy_rk4
-from twr.loop import LoopSpec, SimStatus
-from twr.matching import loop_settling_time
-from twr.model import linearise
-from twr.numerics import (
+from twr.design.matching import loop_settling_time
+from twr.plants.model import linearise
+from twr.sim.engines import libtwr, numpy_rk4
+from twr.sim.loop import LoopSpec, SimStatus
+from twr.sim.numerics import (
     RK4_REAL_LIMIT,
     closed_loop_jacobian,
     rk4_amplification,
     rk4_unstable_modes,
 )
-from twr.simulate import simulate, simulate_substepped
+from twr.sim.simulate import simulate, simulate_substepped
 
 PAPER = preset("paper")
 #: A weight of PF's grid whose closed loop has a pole near -1840 /s: |lambda| dt = 3.7 at

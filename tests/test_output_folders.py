@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from tools import run_cli
-from twr.outputs import MARKER, UnsafeOutput, check_output_folder
+from twr.util.outputs import MARKER, UnsafeOutput, check_output_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ["simulate", "--controller", "lfb", "--pitch0", "5", "--t-final", "0.2"]
@@ -34,7 +34,7 @@ def _broken_figure(*args, **kwargs):
 
 @pytest.mark.parametrize(
     "argv, figure_png",
-    [(SIM, "twr.cli.simulate_cmd.figure_png"), (COMPARE, "twr.plotting.figure_png")],
+    [(SIM, "twr.cli.simulate_cmd.figure_png"), (COMPARE, "twr.figures.plotting.figure_png")],
 )
 def test_a_run_that_fails_while_writing_keeps_the_previous_set_whole(
     tmp_path, capsys, monkeypatch, argv, figure_png
@@ -112,7 +112,7 @@ def test_an_experiment_does_not_write_into_a_reproduce_folder(tmp_path, capsys):
 def test_an_experiment_waits_for_no_one_a_running_reproduce_holds_its_folder(tmp_path, capsys):
     out = tmp_path / "results"
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, twr.outputs as o\nwith o.locked(sys.argv[1]):\n"
+        [sys.executable, "-c", "import sys, twr.util.outputs as o\nwith o.locked(sys.argv[1]):\n"
          "    print('held', flush=True); sys.stdin.read()", str(out)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
@@ -151,7 +151,7 @@ def test_a_re_export_keeps_the_user_s_own_files(tmp_path, capsys):
 def test_a_re_export_without_the_estimator_removes_its_old_header(tmp_path, capsys):
     """A folder exported with --estimator, then without, kept twr_complementary.h: twr sil
     then ran that stale filter as the folder's own."""
-    from twr.sil_filters import folder_filter
+    from twr.firmware.sil_filters import folder_filter
 
     out = tmp_path / "fw"
     argv = [*EXPORT, "--preset", "hobby", "--control-period", "0.005"]

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from twr.cli import main
-from twr.outputs import STAGING_PREFIX, FolderBusy, locked, output_set, recover
+from twr.util.outputs import STAGING_PREFIX, FolderBusy, locked, output_set, recover
 
 
 def _old_set(out: Path) -> None:
@@ -66,7 +66,7 @@ SCRIPT = textwrap.dedent(
     """
     import os, signal, sys
     from pathlib import Path
-    import twr.outputs as outputs
+    import twr.util.outputs as outputs
     out, when = Path(sys.argv[1]), sys.argv[2]
     moves = []
     real = os.replace
@@ -108,7 +108,7 @@ def test_a_second_run_on_a_busy_folder_is_one_line(tmp_path, capsys):
         [
             sys.executable,
             "-c",
-            "import sys, twr.outputs as o\nwith o.locked(sys.argv[1]):\n"
+            "import sys, twr.util.outputs as o\nwith o.locked(sys.argv[1]):\n"
             "    print('held', flush=True); sys.stdin.read()",
             str(tmp_path),
         ],
@@ -165,7 +165,7 @@ def test_a_trajectory_file_appears_whole_or_not_at_all(tmp_path, monkeypatch):
     import math
 
     import twr
-    import twr.trajectory as trajectory
+    import twr.sim.trajectory as trajectory
     from twr.design import design_lfb
 
     p = twr.preset("paper")

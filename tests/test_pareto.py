@@ -6,9 +6,9 @@ import math
 import numpy as np
 
 from twr import preset
+from twr.analysis.judges import VERDICTS, verdict_over_families
 from twr.design import LQR_BASE_WEIGHTS
-from twr.judges import VERDICTS, verdict_over_families
-from twr.pareto import FAMILIES, front, lqr_grid, place_on_front
+from twr.design.pareto import FAMILIES, front, lqr_grid, place_on_front
 
 PARAMS = preset("paper")
 

@@ -11,11 +11,13 @@ import pytest
 
 from test_cli import run_cli
 from tolerances import JSON_DIGITS, MEASURABLE_CHANGE, RK4_VS_REFERENCE
-from twr import LQRController, cengine, model, plants, preset, simulate
-from twr.codegen_config import c_literal
+from twr import LQRController, plants, preset, simulate
+from twr.analysis.metrics import summary
 from twr.controllers import lfb_reaction as L
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, lfb_gains, lqr_default_weights
-from twr.metrics import summary
+from twr.firmware.config import c_literal
+from twr.plants import model
+from twr.sim.c import binding as cengine
 
 PARAMS = preset("paper")
 START = [0.0, 0.0, math.radians(30.0), 0.0]

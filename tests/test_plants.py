@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from tolerances import MEASURABLE_CHANGE, RK4_VS_REFERENCE, SAME_FORMULA
-from twr import LFBController, LFBGains, model, plants, preset, simulate
-from twr.plants import paper
+from twr import LFBController, LFBGains, plants, preset, simulate
+from twr.plants import model, paper
 
 PARAMS = preset("paper")
 LFB = LFBController(PARAMS, LFBGains(k1=30.0, kd=2.0, kv=0.5, kw=0.3))

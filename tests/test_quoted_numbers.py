@@ -19,8 +19,8 @@ from twr.controllers.lfb_reaction import (
     k1_for_theta_tilde,
 )
 from twr.design import design_lfb, slowest_rate_bound
-from twr.matching import loop_settling_time
-from twr.simulate import simulate
+from twr.design.matching import loop_settling_time
+from twr.sim.simulate import simulate
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PAPER = preset("paper")
@@ -84,7 +84,7 @@ def test_the_reaction_plant_figures_of_the_readme(m_laws):
 def test_the_speed_band_figures_of_the_readme():
     """E1's and C1's loop settling of the designed LFB (θ̃ = 86°) from rest at 85°, with the
     relative band and with the absolute 0.02 m/s band."""
-    from twr.stepmetrics import SPEED_BAND_M_S
+    from twr.sim.stepmetrics import SPEED_BAND_M_S
 
     ctrl = LFBController(PAPER, design_lfb(PAPER, math.radians(86.0)))
     x0 = [0.0, 0.0, math.radians(85.0), 0.0]

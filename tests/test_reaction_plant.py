@@ -7,8 +7,8 @@ import pytest
 import sympy as sp
 
 from tolerances import EQUIVALENT_FORMULATIONS, FINITE_DIFFERENCE
-from twr import model, preset
-from twr.plants import reaction
+from twr import preset
+from twr.plants import model, reaction
 
 M, m, I, Ip, l, r, g = sp.symbols("M m I I_p l r g", positive=True)
 t = sp.symbols("t")

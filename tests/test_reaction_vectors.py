@@ -12,8 +12,10 @@ import pytest
 
 from test_vectors import _generator, _setups, close
 from tolerances import C_VS_PYTHON, SAME_FORMULA
-from twr import LFBGains, cengine, creaction
+from twr import LFBGains
 from twr.controllers.lfb_reaction import LFBReactionController
+from twr.sim.c import binding as cengine
+from twr.sim.c import reaction as creaction
 
 pytestmark = pytest.mark.skipif(not cengine.available(), reason="the C extension is not built")
 

@@ -8,8 +8,7 @@ from scipy.stats import binomtest
 
 from tolerances import V1_INCREASE, WILSON_VS_SCIPY
 from twr import LFBController, preset, simulate
-from twr.design import design_lfb, paper_scaling_gains
-from twr.region import (
+from twr.analysis.region import (
     Outcome,
     classify,
     confusion_matrix,
@@ -18,7 +17,8 @@ from twr.region import (
     search_printed_counterexample,
     wilson_interval,
 )
-from twr.simulate import SimStatus
+from twr.design import design_lfb, paper_scaling_gains
+from twr.sim.simulate import SimStatus
 
 PARAMS = preset("paper")
 
@@ -118,7 +118,7 @@ def test_the_reaction_plants_region_is_sound_on_its_plant_and_drawn():
     and V1 never rises along a certified run; the same law on the paper's plant is another
     loop (a different outcome somewhere on the grid)."""
     from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
-    from twr.region_plot import region_figure
+    from twr.figures.region_plot import region_figure
 
     ctrl = LFBReactionController(PARAMS, design_lfb_reaction(PARAMS, math.radians(89.0)))
     grid = dict(t_final=4.0, dt=2e-3, record_every=10)

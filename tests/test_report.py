@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from twr.claims import CLAIMS, VERDICTS, judge_all
+from twr.analysis.claims import CLAIMS, VERDICTS, judge_all
 from twr.cli import main
 from twr.experiments import ORDER, get
 

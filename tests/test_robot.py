@@ -9,9 +9,10 @@ import json
 import pytest
 
 from test_cli import run_cli
-from twr import instruments, motor, params, plants, robot
-from twr.instruments import load_instruments
-from twr.motor import PRESET_MOTORS, load_motor
+from twr import params, plants, robot
+from twr.hardware import instruments, motor
+from twr.hardware.instruments import load_instruments
+from twr.hardware.motor import PRESET_MOTORS, load_motor
 from twr.params import load_params, preset
 from twr.plants import robot_file_plant
 

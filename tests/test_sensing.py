@@ -1,4 +1,4 @@
-"""Measurement noise and transport delay of a sampled loop (twr.sensing)."""
+"""Measurement noise and transport delay of a sampled loop (twr.hardware.sensing)."""
 
 import math
 
@@ -8,7 +8,7 @@ import pytest
 from tolerances import RK4_VS_REFERENCE, SAME_FORMULA
 from twr import LFBController, LQRController, SimStatus, preset, simulate
 from twr.design import design_lfb
-from twr.sensing import DelayLine, SensorModel
+from twr.hardware.sensing import DelayLine, SensorModel
 
 PARAMS = preset("paper")
 LFB = LFBController(PARAMS, design_lfb(PARAMS, math.radians(60.0)))

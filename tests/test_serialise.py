@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from twr.serialise import jsonable, nan_for_null, read_json, value_text, write_json
+from twr.util.serialise import jsonable, nan_for_null, read_json, value_text, write_json
 
 
 def test_values_become_strict_json():
@@ -30,7 +30,7 @@ def test_floats_are_written_without_representation_noise():
     import json as _json
 
     from tolerances import JSON_DIGITS
-    from twr.serialise import dumps
+    from twr.util.serialise import dumps
 
     values = [86 * 0.001, 40.0 - 1.4e-14, 0.1 + 0.2, 1.0 / 3.0, 6.02214076e23, -2.5e-300]
     text = dumps(values, indent=None)
@@ -45,7 +45,7 @@ def test_json_digits_is_the_rounding_of_fifteen_digits():
     import json as _json
 
     from tolerances import JSON_DIGITS
-    from twr.serialise import dumps
+    from twr.util.serialise import dumps
 
     values = np.random.default_rng(7).uniform(1.0, 2.0, 20000).tolist()
     back = _json.loads(dumps(values, indent=None))

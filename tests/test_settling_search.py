@@ -9,8 +9,8 @@ import pytest
 from twr import LFBController, preset, simulate
 from twr.controllers.lfb import LFBGains
 from twr.design import design_lfb
-from twr.matching import loop_settling_time
-from twr.settling_search import (
+from twr.design.matching import loop_settling_time
+from twr.design.settling_search import (
     HORIZON_HOLD,
     SearchSettings,
     search_fastest_settling,

@@ -12,11 +12,11 @@ import pytest
 
 from tolerances import SIL_ENCODER_COUNT, SIL_FLOAT
 from tools import require_tool, run_cli
-from twr.estimators import ComplementaryFilter, KalmanFilter
-from twr.instruments import INSTRUMENT_PRESETS, Encoder
-from twr.motor import PRESET_MOTORS
-from twr.sensing import SensorModel
-from twr.sil import Firmware, read_config, sil_simulate
+from twr.firmware.sil import Firmware, read_config, sil_simulate
+from twr.hardware.estimators import ComplementaryFilter, KalmanFilter
+from twr.hardware.instruments import INSTRUMENT_PRESETS, Encoder
+from twr.hardware.motor import PRESET_MOTORS
+from twr.hardware.sensing import SensorModel
 
 TILT = [0.0, 0.0, math.radians(10.0), 0.0]
 LAWS = {

@@ -17,7 +17,7 @@ import time
 import pytest
 
 from tools import require_tool, run_cli
-from twr.sil import FirmwareFault, TimeLimits, sil_simulate
+from twr.firmware.sil import FirmwareFault, TimeLimits, sil_simulate
 
 TILT = [0.0, 0.0, math.radians(5.0), 0.0]
 

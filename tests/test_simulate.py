@@ -8,8 +8,9 @@ import pytest
 
 from tolerances import MEASURABLE_CHANGE, RK4_VS_REFERENCE, SAME_FORMULA
 from tools import in_ci
-from twr import LFBController, LFBGains, LQRController, SimStatus, cengine, preset, simulate
-from twr.simulate import load_npz
+from twr import LFBController, LFBGains, LQRController, SimStatus, preset, simulate
+from twr.sim.c import binding as cengine
+from twr.sim.simulate import load_npz
 
 PARAMS = preset("paper")
 LFB = LFBController(PARAMS, LFBGains(k1=30.0, kd=2.0, kv=0.5, kw=0.3))

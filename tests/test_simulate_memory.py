@@ -14,10 +14,10 @@ import pytest
 import twr
 from twr.cli import main
 from twr.design import design_lfb
-from twr.loop import LoopSpec
-from twr.simulate import memory_estimate, simulate
+from twr.sim.loop import LoopSpec
+from twr.sim.simulate import memory_estimate, simulate
 
-simulate_module = importlib.import_module("twr.simulate")  # twr.simulate is also the function
+simulate_module = importlib.import_module("twr.sim.simulate")  # twr.simulate is also the function
 PARAMS = twr.preset("paper")
 LFB = twr.LFBController(PARAMS, design_lfb(PARAMS, math.radians(70)))
 

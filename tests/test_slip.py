@@ -8,10 +8,11 @@ import pytest
 from scipy.integrate import cumulative_trapezoid, solve_ivp
 
 from tolerances import SLIP_ENERGY, SLIP_VS_NO_SLIP
-from twr import LQRController, model, preset
-from twr import slip as S
+from twr import LQRController, preset
 from twr.controllers import lfb_reaction as L
-from twr.model import THETA, XDOT
+from twr.plants import model
+from twr.plants.model import THETA, XDOT
+from twr.sim import slip as S
 
 PARAMS = preset("paper")
 START = [0.0, 0.0, math.radians(20.0), 0.0]

@@ -1,10 +1,10 @@
-"""The SOS algebra of twr.sos: polynomial products, Gram maps and the exact checks."""
+"""The SOS algebra of twr.analysis.sos: polynomial products, Gram maps and the exact checks."""
 
 from fractions import Fraction
 
 import numpy as np
 
-from twr import sos
+from twr.analysis import sos
 
 
 def _x(n):

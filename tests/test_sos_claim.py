@@ -3,7 +3,7 @@ certificates of experiment S, plant by plant."""
 
 import pytest
 
-from twr.claims import VERDICTS, judge_all
+from twr.analysis.claims import VERDICTS, judge_all
 
 HOLDS, PARTLY, FAILS, NOT_TESTED = VERDICTS
 

@@ -1,6 +1,6 @@
-"""The SOS certificate of the LQR loop (twr.sos_region): its polynomials against the plants,
-the constraints that tie sin and cos to theta, and the certificate on the paper plant checked
-by sampling, with a level that is too large refused."""
+"""The SOS certificate of the LQR loop (twr.analysis.sos_region): its polynomials against the
+plants, the constraints that tie sin and cos to theta, and the certificate on the paper plant
+checked by sampling, with a level that is too large refused."""
 
 import math
 
@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from tolerances import SOS_POLYNOMIALS_VS_PLANT
-from twr import sos_region
+from twr.analysis import sos_region
 from twr.controllers import LQRController
 from twr.design import LQR_BASE_WEIGHTS, lqr_family
-from twr.model import THETA, THETADOT, XDOT
 from twr.params import preset
 from twr.plants import get_plant
-from twr.simulate import SimStatus, simulate
+from twr.plants.model import THETA, THETADOT, XDOT
+from twr.sim.simulate import SimStatus, simulate
 
 PARAMS = preset("paper")
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import twr
-from twr import cengine
 from twr.design import design_lfb
-from twr.loop import SimStatus
+from twr.sim.c import binding as cengine
+from twr.sim.loop import SimStatus
 
 P = twr.preset("paper")
 LQR = twr.LQRController.lqr(P)

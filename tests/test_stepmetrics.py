@@ -1,4 +1,4 @@
-"""Metrics accumulated at every integration step (twr.stepmetrics): independent of how often
+"""Metrics accumulated at every integration step (twr.sim.stepmetrics): independent of how often
 a run is recorded on every engine, equal to the trapezoids of the run recorded at every step,
 and, for a run that falls, taken over the span it lived."""
 
@@ -9,10 +9,10 @@ import pytest
 
 from tolerances import C_VS_PYTHON, STEP_METRICS_RECORD, STEP_METRICS_VS_SAMPLES
 from twr import LFBController, LQRController, preset, simulate
-from twr.cengine import available
+from twr.analysis.metrics import settling_time, summary
 from twr.design import design_lfb
-from twr.metrics import settling_time, summary
-from twr.stepmetrics import FIELDS, StepAccumulator, series_metrics
+from twr.sim.c.binding import available
+from twr.sim.stepmetrics import FIELDS, StepAccumulator, series_metrics
 
 P = preset("paper")
 ENGINES = [
@@ -63,7 +63,7 @@ def test_metrics_equal_the_trapezoids_of_every_step(method, engine):
 def test_motors_count_the_torque_they_apply_not_the_voltage():
     """The numpy engine's held command is then the driver's voltage; the samples show the
     motors' torque, and the step metrics must count the same torque."""
-    from twr.motor import PRESET_MOTORS
+    from twr.hardware.motor import PRESET_MOTORS
 
     hobby, motor = preset("hobby"), PRESET_MOTORS["hobby"]
     ctrl = LQRController.lqr(hobby)
@@ -131,7 +131,7 @@ def test_lyapunov_and_contact_extrema_are_those_of_every_step():
     """Issue 21: the paper's law on the reaction plant from 85 degrees. Its V1 rises to 107
     times its start value; the largest rise between 50 ms samples said 23. The accumulated
     extrema of a run recorded every 50 ms are those of the run recorded at every step."""
-    from twr.contact import contact_summary
+    from twr.hardware.contact import contact_summary
 
     lfb = LFBController(P, design_lfb(P, math.radians(87)))
     args = dict(params=P, controller=lfb, initial_state=[0, 0, math.radians(85), 0],
@@ -156,9 +156,9 @@ def test_lyapunov_and_contact_extrema_are_those_of_every_step():
 def test_the_absolute_speed_band_is_the_time_to_stay_within_it():
     """Beside the 2 % of the transient (0.88 m/s after C1's 44 m/s excursion from rest), the
     speed's settling in a 0.02 m/s band, accumulated at every step on both engines."""
-    from twr.matching import loop_settling_time
-    from twr.metrics import settling_time_speed
-    from twr.stepmetrics import SPEED_BAND_M_S
+    from twr.analysis.metrics import settling_time_speed
+    from twr.design.matching import loop_settling_time
+    from twr.sim.stepmetrics import SPEED_BAND_M_S
 
     lfb = LFBController(P, design_lfb(P, math.radians(60)))
     args = dict(controller=lfb, pitch=40.0, speed_ref=0.0, t_final=30.0)

@@ -16,10 +16,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from twr.region import Outcome
-from twr.sweep import COLUMNS, load_spec, parse_spec, run_rows, run_sweep
-from twr.sweep.run import FREE_LOOPBACK_PORT
-from twr.sweep.store import read_rows
+from twr.analysis.region import Outcome
+from twr.interop.sweep import COLUMNS, load_spec, parse_spec, run_rows, run_sweep
+from twr.interop.sweep.run import FREE_LOOPBACK_PORT
+from twr.interop.sweep.store import read_rows
 
 BIN = Path(sys.executable).parent
 
@@ -65,8 +65,9 @@ def test_rows_follow_the_grid_with_start_axes_innermost():
 
 
 def test_a_chunk_equals_the_plain_c_batch_of_its_design():
-    from twr import LFBController, cengine, preset
+    from twr import LFBController, preset
     from twr.design import design_lfb
+    from twr.sim.c import binding as cengine
 
     spec = parse_spec(SPEC.replace("chunk_size = 256", "chunk_size = 64"))
     cols = run_rows(spec, spec.chunk_rows(3))
@@ -270,7 +271,7 @@ def test_sweep_command_bad_options_are_one_line(tmp_path, capsys, extra, message
 
 
 def test_a_directory_of_another_spec_is_refused(tmp_path):
-    from twr.sweep import SweepStore
+    from twr.interop.sweep import SweepStore
 
     SweepStore(tmp_path, parse_spec("[grid]\npitch0_deg = [1.0]\n"), "v1")
     with pytest.raises(ValueError, match="another spec digest"):
@@ -282,7 +283,7 @@ def test_a_directory_of_another_spec_is_refused(tmp_path):
 def test_a_local_cluster_does_not_need_port_8787(tmp_path):
     """Another cluster (or test run) on the machine holds 8787: ours takes a free port
     instead of warning (the warning is an error under the test settings)."""
-    from twr.sweep.run import open_client
+    from twr.interop.sweep.run import open_client
 
     holder = socket.socket()
     try:

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import twr
-from twr import cengine
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
-from twr.sweep import SweepStore, load_spec, parse_spec, run_rows
-from twr.sweep.spec import MAX_CHUNKS, MAX_ROWS
-from twr.sweep.store import read_rows
+from twr.interop.sweep import SweepStore, load_spec, parse_spec, run_rows
+from twr.interop.sweep.spec import MAX_CHUNKS, MAX_ROWS
+from twr.interop.sweep.store import read_rows
+from twr.sim.c import binding as cengine
 
 
 @pytest.mark.parametrize(

@@ -19,30 +19,22 @@ from tolerances import (
     RK4_VS_REFERENCE,
     TOY_ENERGY_DRIFT,
 )
-from twr import (
-    contact,
-    design,
-    estimators,
-    margins,
-    model,
-    preset,
-    robot,
-    simulate,
-    slip,
-    sos_region,
-)
-from twr.cengine import rk4_batch, rollout_final
-from twr.cestimator import estimator_files
-from twr.ckalman import kalman_export
-from twr.codegen import export_c
-from twr.codegen_config import config_header
+from twr import design, preset, robot, simulate
+from twr.analysis import margins, sos_region
+from twr.analysis.region import empirical_roa
 from twr.controllers.lqr import LQRController, lqr_gain, reduced_linearisation
-from twr.creaction import rk4_step_of
-from twr.engines import libtwr
-from twr.instruments import Instruments
+from twr.firmware.complementary import estimator_files
+from twr.firmware.config import config_header
+from twr.firmware.export import export_c
+from twr.firmware.kalman import kalman_export
+from twr.hardware import contact, estimators
+from twr.hardware.instruments import Instruments
 from twr.interop import control as interop
-from twr.plants import Plant, get_plant
-from twr.region import empirical_roa
+from twr.plants import Plant, get_plant, model
+from twr.sim import slip
+from twr.sim.c.binding import rk4_batch, rollout_final
+from twr.sim.c.reaction import rk4_step_of
+from twr.sim.engines import libtwr
 
 PARAMS = preset("paper")
 
@@ -139,50 +131,56 @@ def test_the_other_functions_that_work_for_the_toy():
 INSTRUMENTS = Instruments()
 
 REFUSALS = {
-    "twr.model.linearise": lambda: model.linearise(PARAMS, TOY),
-    "twr.model.normalised_dynamics": lambda: model.normalised_dynamics(PARAMS, STATE, 0.1, TOY),
-    "twr.model.power": lambda: model.power(PARAMS, STATE, 1.0, TOY),
-    "twr.model.holding_torque": lambda: model.holding_torque(PARAMS, 0.3, TOY),
-    "twr.contact.mu_lower_bound": lambda: contact.mu_lower_bound(PARAMS, 0.3, TOY),
+    "twr.plants.model.linearise": lambda: model.linearise(PARAMS, TOY),
+    "twr.plants.model.normalised_dynamics": lambda: model.normalised_dynamics(
+        PARAMS, STATE, 0.1, TOY
+    ),
+    "twr.plants.model.power": lambda: model.power(PARAMS, STATE, 1.0, TOY),
+    "twr.plants.model.holding_torque": lambda: model.holding_torque(PARAMS, 0.3, TOY),
+    "twr.hardware.contact.mu_lower_bound": lambda: contact.mu_lower_bound(PARAMS, 0.3, TOY),
     "twr.controllers.lqr.reduced_linearisation": lambda: reduced_linearisation(PARAMS, False, TOY),
     "twr.controllers.lqr.lqr_gain": lambda: lqr_gain(PARAMS, (1, 1, 1), 1.0, False, TOY),
     "twr.controllers.lqr.LQRController.lqr": lambda: LQRController.lqr(PARAMS, plant=TOY),
     "twr.controllers.lqr.LQRController.__init__": lambda: LQRController(
         PARAMS, K_PAPER, plant=TOY
     ).closed_loop_eigenvalues(),
-    "twr.margins.loop_transfer": lambda: margins.loop_transfer(PARAMS, K_PAPER, TOY),
-    "twr.margins.loop_margins": lambda: margins.loop_margins(PARAMS, K_PAPER, TOY),
-    "twr.margins.controller_margins": lambda: margins.controller_margins(PARAMS, FREE, TOY),
+    "twr.analysis.margins.loop_transfer": lambda: margins.loop_transfer(PARAMS, K_PAPER, TOY),
+    "twr.analysis.margins.loop_margins": lambda: margins.loop_margins(PARAMS, K_PAPER, TOY),
+    "twr.analysis.margins.controller_margins": lambda: margins.controller_margins(
+        PARAMS, FREE, TOY
+    ),
     "twr.design.default_theta_tilde_deg": lambda: design.default_theta_tilde_deg(TOY),
     "twr.design.lfb_law": lambda: design.lfb_law(TOY),
     "twr.design.lfb_gains": lambda: design.lfb_gains(PARAMS, plant=TOY),
-    "twr.estimators.kalman_design": lambda: estimators.kalman_design(
+    "twr.hardware.estimators.kalman_design": lambda: estimators.kalman_design(
         PARAMS, 0.01, INSTRUMENTS, 0.1, None, TOY
     ),
-    "twr.estimators.KalmanFilter.start": lambda: estimators.KalmanFilter().start(
+    "twr.hardware.estimators.KalmanFilter.start": lambda: estimators.KalmanFilter().start(
         PARAMS, 0.01, INSTRUMENTS, 1, None, TOY
     ),
-    "twr.ckalman.kalman_export": lambda: kalman_export(
+    "twr.firmware.kalman.kalman_export": lambda: kalman_export(
         PARAMS, 0.01, INSTRUMENTS, None, "twr export-c", "imu", TOY
     ),
-    "twr.cestimator.estimator_files": lambda: estimator_files(
+    "twr.firmware.complementary.estimator_files": lambda: estimator_files(
         "kalman", PARAMS, 0.01, "twr export-c", instruments=INSTRUMENTS, sensors="imu", plant=TOY
     ),
     "twr.interop.control.linearised_plant": lambda: interop.linearised_plant(PARAMS, plant=TOY),
     "twr.design.lqr_family": lambda: design.lqr_family(PARAMS, plant=TOY),
-    "twr.creaction.rk4_step_of": lambda: rk4_step_of(TOY, "a test"),
-    "twr.sos_region.closed_loop_polynomials": lambda: sos_region.closed_loop_polynomials(
+    "twr.sim.c.reaction.rk4_step_of": lambda: rk4_step_of(TOY, "a test"),
+    "twr.analysis.sos_region.closed_loop_polynomials": lambda: sos_region.closed_loop_polynomials(
         PARAMS, K_PAPER, TOY
     ),
-    "twr.sos_region.certify_lqr": lambda: sos_region.certify_lqr(
+    "twr.analysis.sos_region.certify_lqr": lambda: sos_region.certify_lqr(
         PARAMS, LQRController.lqr(PARAMS), plant=TOY
     ),
-    "twr.slip.slip_accelerations": lambda: slip.slip_accelerations(PARAMS, [0] * 6, 1, 1, 1, TOY),
-    "twr.slip.run_slip": lambda: slip.run_slip(
+    "twr.sim.slip.slip_accelerations": lambda: slip.slip_accelerations(
+        PARAMS, [0] * 6, 1, 1, 1, TOY
+    ),
+    "twr.sim.slip.run_slip": lambda: slip.run_slip(
         PARAMS, FREE, plant=TOY, mu=1.0, initial_state=STATE, t_final=0.1
     ),
-    "twr.codegen_config.config_header": lambda: config_header(PARAMS, FREE, "x", plant=TOY),
-    "twr.cengine.rk4_batch": lambda: rk4_batch(
+    "twr.firmware.config.config_header": lambda: config_header(PARAMS, FREE, "x", plant=TOY),
+    "twr.sim.c.binding.rk4_batch": lambda: rk4_batch(
         STATE[None],
         1e-3,
         10,
@@ -195,7 +193,7 @@ REFUSALS = {
         hold_steps=None,
         fall_angle=1.5,
     ),
-    "twr.cengine.rollout_final": lambda: rollout_final(
+    "twr.sim.c.binding.rollout_final": lambda: rollout_final(
         STATE[None], params=PARAMS, controller=FREE, t_final=0.01, plant=TOY
     ),
     "twr.simulate.simulate": lambda: simulate(
@@ -206,12 +204,12 @@ REFUSALS = {
 
 def _mujoco_robot():
     pytest.importorskip("mujoco")
-    from twr.mujoco_sim import MujocoRobot
+    from twr.sim.mujoco import MujocoRobot
 
     MujocoRobot(PARAMS, TOY, 1.0)
 
 
-REFUSALS["twr.mujoco_sim.MujocoRobot.__init__"] = _mujoco_robot
+REFUSALS["twr.sim.mujoco.MujocoRobot.__init__"] = _mujoco_robot
 
 
 @pytest.mark.parametrize("name", sorted(REFUSALS))
@@ -230,20 +228,20 @@ def test_export_refuses_the_toy_before_writing(tmp_path):
 #: Functions with a ``plant`` parameter covered by the tests above, or why not here.
 COVERED = {
     *REFUSALS,
-    "twr.codegen.export_c",
-    "twr.model.dynamics",
+    "twr.firmware.export.export_c",
+    "twr.plants.model.dynamics",
     "twr.simulate.simulate",
-    "twr.loop.LoopSpec.__init__",
-    "twr.engines.libtwr.usable",
-    "twr.engines.libtwr.unsupported",
+    "twr.sim.loop.LoopSpec.__init__",
+    "twr.sim.engines.libtwr.usable",
+    "twr.sim.engines.libtwr.unsupported",
     "twr.plants.get_plant",
     "twr.robot.Robot.__init__",
     "twr.robot.Robot.on",
-    "twr.region.empirical_roa",
+    "twr.analysis.region.empirical_roa",
     "twr.interop.control.plant_system",
     "twr.interop.control.closed_loop",
     *(
-        f"twr.contact.{n}"
+        f"twr.hardware.contact.{n}"
         for n in (
             "accelerations_of",
             "contact_forces",
@@ -258,21 +256,21 @@ COVERED = {
 }
 ELSEWHERE = {
     # the estimators without a model of the robot never read it
-    "twr.estimators.Estimator.start": "a protocol",
-    "twr.estimators.ComplementaryFilter.start": "no plant model",
-    "twr.estimators.start_feedback": "passes it to Estimator.start (KalmanFilter above)",
+    "twr.hardware.estimators.Estimator.start": "a protocol",
+    "twr.hardware.estimators.ComplementaryFilter.start": "no plant model",
+    "twr.hardware.estimators.start_feedback": "passes it to Estimator.start (KalmanFilter above)",
     # firmware folders: their plant is the libtwr code in twr_config.h, refused at export
-    "twr.sil.FirmwareConfig.__init__": "read from twr_config.h",
-    "twr.sil.sil_simulate": "simulates through twr.simulate (above) on an exported folder",
-    "twr.sil_filters.FirmwareEstimator.start": "an exported folder's filter",
-    "twr.sil_filters.python_twin": "kalman_design (above) for an exported folder",
-    "twr.mujoco_sim.run": "builds MujocoRobot (above)",
+    "twr.firmware.sil.FirmwareConfig.__init__": "read from twr_config.h",
+    "twr.firmware.sil.sil_simulate": "simulates through twr.simulate (above) on an exported folder",
+    "twr.firmware.sil_filters.FirmwareEstimator.start": "an exported folder's filter",
+    "twr.firmware.sil_filters.python_twin": "kalman_design (above) for an exported folder",
+    "twr.sim.mujoco.run": "builds MujocoRobot (above)",
     # the Gymnasium environments take the paper's plant by name only
-    "twr.gym.config.BalanceConfig.__init__": "make_config checks it",
-    "twr.gym.config.make_config": "plant must be 'paper'",
+    "twr.interop.gym.config.BalanceConfig.__init__": "make_config checks it",
+    "twr.interop.gym.config.make_config": "plant must be 'paper'",
     "twr.experiments.friction.bound_largest_start": "mu_lower_bound (above)",
-    "twr.sos_region.SosCertificate.__init__": "the record certify_lqr (above) returns",
-    "twr.sweep.spec.SweepSpec.__init__": "a sweep names a plant of PLANT_NAMES, checked when read",
+    "twr.analysis.sos_region.SosCertificate.__init__": "the record certify_lqr (above) returns",
+    "twr.interop.sweep.spec.SweepSpec.__init__": "a plant of PLANT_NAMES, checked when read",
 }
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from twr import LQRController, preset, simulate
-from twr.trajectory import load_npz, select
+from twr.sim.trajectory import load_npz, select
 
 PARAMS = preset("paper")
 STARTS = [[0.0, 0.0, math.radians(d), 0.0] for d in (5.0, -10.0, 20.0)]

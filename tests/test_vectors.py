@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from tolerances import C_VS_PYTHON, SAME_FORMULA
-from twr import LFBController, LFBGains, LQRController, RobotParams, cengine
+from twr import LFBController, LFBGains, LQRController, RobotParams
+from twr.sim.c import binding as cengine
 
 ROOT = Path(__file__).resolve().parents[1]
 VECTORS = ROOT / "tests" / "vectors"

@@ -9,8 +9,8 @@ import urllib.request
 
 import pytest
 
-from twr import webserver as web_cmd
 from twr.cli import main
+from twr.util import webserver as web_cmd
 
 
 def test_unbuilt_page_is_a_one_line_error(tmp_path, capsys):

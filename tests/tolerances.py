@@ -92,8 +92,8 @@ FORWARD_DIFFERENCE = 1e-5
 #: rollout (or, with a delay, the numpy engine: C_VS_PYTHON per step). Ulp-level differences
 #: per step over 2 s of a converging loop (measured: 4e-16).
 ENV_VS_SIMULATE = 1e-12
-#: JSON output keeps 15 significant digits (twr.serialise.SIGNIFICANT_DIGITS): a value read back
-#: from a command's JSON is within half a unit of its 15th digit of the double that was
+#: JSON output keeps 15 significant digits (twr.util.serialise.SIGNIFICANT_DIGITS): a value read
+#: back from a command's JSON is within half a unit of its 15th digit of the double that was
 #: computed (5e-15 relative when its leading digit is 1) plus the parse's rounding to the
 #: nearest double (1.1e-16); a check at 1e-15 held only where the 16th and 17th digits happened
 #: to round that way (-217.480821761981 for -217.4808217619806 failed).

@@ -49,15 +49,15 @@ from twr.controllers.lfb import law_v
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.controllers.lfb_reaction import theta_tilde as reaction_theta_tilde
 from twr.design import PAPER_THETA_TILDE_DEG, design_lfb, paper_scaling_gains
-from twr.engines.libtwr_sensed import ESTIMATORS, complementary_constants, motor_constants
-from twr.estimators import ComplementaryFilter, KalmanFilter, kalman_design
-from twr.instruments import INSTRUMENT_PRESETS, Encoder
-from twr.model import THETA, XDOT, to_normalised_speed, to_normalised_state
-from twr.motor import PRESET_MOTORS
+from twr.hardware.estimators import ComplementaryFilter, KalmanFilter, kalman_design
+from twr.hardware.instruments import INSTRUMENT_PRESETS, Encoder
+from twr.hardware.motor import PRESET_MOTORS
+from twr.hardware.sensing import SensorModel
 from twr.params import RobotParams, preset
 from twr.plants import PLANT_CODES
-from twr.sensing import SensorModel
-from twr.simulate import simulate
+from twr.plants.model import THETA, XDOT, to_normalised_speed, to_normalised_state
+from twr.sim.engines.libtwr_sensed import ESTIMATORS, complementary_constants, motor_constants
+from twr.sim.simulate import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "tests" / "vectors"
@@ -258,7 +258,7 @@ class _HeldTorque:
 
 
 def plant_outputs(p: RobotParams, state, torque: float, dt: float, plant: str = "paper"):
-    from twr.model import dynamics
+    from twr.plants.model import dynamics
 
     state = np.asarray(state, dtype=float)
     with np.errstate(all="ignore"):

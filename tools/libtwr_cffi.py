@@ -21,8 +21,10 @@ HEADER = ROOT / "csrc" / "include" / "twr" / "twr.h"
 
 
 def _csources():
-    """twr.csources, loaded by path: the package is not installed while it is being built."""
-    spec = importlib.util.spec_from_file_location("_twr_csources", ROOT / "src/twr/csources.py")
+    """twr.sim.c.sources, loaded by path: the package is not installed while it is being built."""
+    spec = importlib.util.spec_from_file_location(
+        "_twr_csources", ROOT / "src/twr/sim/c/sources.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -37,7 +37,7 @@ typedef struct twr__trap {
     int has;
 } twr__trap;
 
-/** One signal's online 2 % settling time (the rule of twr.stepmetrics). */
+/** One signal's online 2 % settling time (the rule of twr.sim.stepmetrics). */
 typedef struct twr__settle {
     twr_real first, peak, when;
     int has;

@@ -1,7 +1,7 @@
 /*
  * twr_rollout_sensed(): the sampled loop with the hardware's feedback path (noise and delay,
  * or instruments and an estimator) and motors, one member at a time, in the order of
- * twr.engines.numpy_rk4.run:
+ * twr.sim.engines.numpy_rk4.run:
  *
  *   k = 0: a member whose initial state has fallen or is not finite ends at step 0.
  *   each step k: continuous control evaluates the law at x; sampled control, at k % hold == 0

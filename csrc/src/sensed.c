@@ -1,6 +1,6 @@
 /*
  * The motors, the instruments and the estimators of twr/twr_sensed.h, in the operation order
- * of twr.motor, twr.instruments and twr.estimators. The instruments and the complementary
+ * of twr.hardware.motor, twr.hardware.instruments and twr.hardware.estimators. The instruments and the complementary
  * filter take sin, cos, atan2 and floor from libm (as numpy's do; they may differ by an ulp:
  * tests/tolerances.py SENSED_C_VS_PYTHON).
  */
@@ -60,7 +60,7 @@ void twr_instruments_read(const twr_instruments *ins, const twr_params *p,
 }
 
 /* export-begin: twr export-c --estimator kalman copies the functions from here to export-end
- * into twr_kalman.h as static inline functions (twr.ckalman) */
+ * into twr_kalman.h as static inline functions (twr.firmware.kalman) */
 void twr_estimator_reset(twr_estimator_state *e) {
     int q;
     e->started = 0;

@@ -5,7 +5,7 @@
  * Everything here is branch-free arithmetic on twr_real (selections are ternaries that
  * compilers turn into blends) so that a loop over SIMD lanes calling it vectorises: no
  * libm call in the double build (sin/cos are the polynomial below), no integer division.
- * The operation order follows the Python reference (twr.model, twr.controllers); the only
+ * The operation order follows the Python reference (twr.plants.model, twr.controllers); the only
  * deviations are constant divisors replaced by precomputed reciprocals and one reciprocal
  * of the determinant, which move results by an ulp (tests/tolerances.py C_VS_PYTHON).
  */

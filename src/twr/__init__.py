@@ -1,9 +1,9 @@
 """twr: model, controllers, simulation and analysis of two-wheeled self-balancing robots."""
 
-from .controllers import ControlStatus, LFBController, LFBGains, LQRController
-from .loop import LoopSpec
-from .params import PRESETS, RobotParams, load_params, preset, save_params
-from .simulate import SimStatus, Trajectory, simulate
+from twr.controllers import ControlStatus, LFBController, LFBGains, LQRController
+from twr.params import PRESETS, RobotParams, load_params, preset, save_params
+from twr.sim.loop import LoopSpec
+from twr.sim.simulate import SimStatus, Trajectory, simulate
 
 __version__ = "0.1.0"
 

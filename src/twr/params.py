@@ -155,8 +155,8 @@ class RobotParams:
 
 
 #: ``paper``: Table I of the paper, with g = 9.81 m/s^2. ``hobby``: a 1.4 kg robot on two
-#: Pololu 37D 30:1 12 V gear motors (:data:`twr.motor.MOTOR_PRESETS` ``"pololu_37d_30"``) and
-#: 90 mm wheels; its ``I`` is the wheels' 8.1e-5 kg m^2 plus the motors' reflected rotor
+#: Pololu 37D 30:1 12 V gear motors (:data:`twr.hardware.motor.MOTOR_PRESETS` ``"pololu_37d_30"``)
+#: and 90 mm wheels; its ``I`` is the wheels' 8.1e-5 kg m^2 plus the motors' reflected rotor
 #: inertia 3.6e-3 kg m^2, its body a stated build (docs/hardware.md gives the parts).
 PRESETS: dict[str, RobotParams] = {
     "paper": RobotParams(M=43.0, m=2.80, I=0.09, Ip=1.30, l=0.19, r=0.20, g=9.81),
@@ -177,8 +177,8 @@ def preset(name: str) -> RobotParams:
 MAX_FILE_BYTES = 1 << 20
 
 #: Tables of a robot file that describe its hardware, read by their own modules
-#: (:func:`twr.motor.load_motor`, :func:`twr.instruments.load_instruments`), not robot
-#: parameters.
+#: (:func:`twr.hardware.motor.load_motor`, :func:`twr.hardware.instruments.load_instruments`), not
+#: robot parameters.
 HARDWARE_TABLES = ("motor", "sensors")
 
 #: Gravity a robot file may leave out, m/s^2 (the paper's value).

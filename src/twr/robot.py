@@ -2,8 +2,8 @@
 and instruments, read and validated once from a preset or a robot file and handed down.
 
 A robot file is a TOML file with the parameters at the top level or under ``[robot]`` (a
-``plant`` key beside them), and optionally ``[motor]`` (:mod:`twr.motor`) and ``[sensors]``
-(:mod:`twr.instruments`) tables.
+``plant`` key beside them), and optionally ``[motor]`` (:mod:`twr.hardware.motor`) and ``[sensors]``
+(:mod:`twr.hardware.instruments`) tables.
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .instruments import Instruments, instruments_from_table
-from .motor import PRESET_MOTORS, MotorModel, motor_from_table
-from .params import HARDWARE_TABLES, RobotParams, params_from_table, preset, read_toml
-from .plants import PAPER, ROBOT_FILE_PLANT, Plant, get_plant, plant_of_table
+from twr.hardware.instruments import Instruments, instruments_from_table
+from twr.hardware.motor import PRESET_MOTORS, MotorModel, motor_from_table
+from twr.params import HARDWARE_TABLES, RobotParams, params_from_table, preset, read_toml
+from twr.plants import PAPER, ROBOT_FILE_PLANT, Plant, get_plant, plant_of_table
 
 __all__ = ["Robot", "robot_preset", "load_robot"]
 
@@ -43,7 +43,7 @@ class Robot:
 
 def robot_preset(name: str = "paper") -> Robot:
     """The preset robot ``name`` (:data:`twr.params.PRESETS`) on the paper's plant, with the
-    motors of :data:`twr.motor.PRESET_MOTORS` where it has them."""
+    motors of :data:`twr.hardware.motor.PRESET_MOTORS` where it has them."""
     return Robot(preset(name), PAPER, PRESET_MOTORS.get(name), None, f"preset {name}")
 
 

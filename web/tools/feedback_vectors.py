@@ -1,13 +1,13 @@
 """The feedback path's part of the page's vectors (key ``feedback`` of web/test/vectors/web.json),
 from the Python library: short sampled runs of the numpy engine with a noisy, delayed state
-(:class:`twr.sensing.SensorModel`) or with the MPU-6050-class instruments read through the
-complementary or the Kalman filter (:mod:`twr.instruments`, :mod:`twr.estimators`), on both
-plants, with the LFB law and the LQR, together with the numbers their generators drew (the
-noise of ``SensorModel.noise``, the draws of ``InstrumentRun``), so that the page's loop can be
-fed the same numbers; the same through the hobby robot's motors (:mod:`twr.motor`, the preset
-and the preset with a winding inductance, with the exact state, noise or an estimator); and the
-Kalman gain of :func:`twr.estimators.kalman_design` on a few robots, periods and plants (with
-and without the motor). Imported by gen_web_vectors.py.
+(:class:`twr.hardware.sensing.SensorModel`) or with the MPU-6050-class instruments read through the
+complementary or the Kalman filter (:mod:`twr.hardware.instruments`,
+:mod:`twr.hardware.estimators`), on both plants, with the LFB law and the LQR, together with the
+numbers their generators drew (the noise of ``SensorModel.noise``, the draws of ``InstrumentRun``),
+so that the page's loop can be fed the same numbers; the same through the hobby robot's motors
+(:mod:`twr.hardware.motor`, the preset and the preset with a winding inductance, with the exact
+state, noise or an estimator); and the Kalman gain of :func:`twr.hardware.estimators.kalman_design`
+on a few robots, periods and plants (with and without the motor). Imported by gen_web_vectors.py.
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ from vector_io import floats, rows
 from twr.controllers import LFBController, LQRController
 from twr.controllers import lfb_reaction as lr
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, design_lfb, lqr_default_weights
-from twr.estimators import MIN_VARIANCE, ComplementaryFilter, KalmanFilter, kalman_design
-from twr.instruments import INSTRUMENT_PRESETS, Instruments
-from twr.motor import MOTOR_PRESETS, PRESET_MOTORS
+from twr.hardware.estimators import MIN_VARIANCE, ComplementaryFilter, KalmanFilter, kalman_design
+from twr.hardware.instruments import INSTRUMENT_PRESETS, Instruments
+from twr.hardware.motor import MOTOR_PRESETS, PRESET_MOTORS
+from twr.hardware.sensing import SensorModel
 from twr.params import PRESETS
-from twr.sensing import SensorModel
-from twr.simulate import simulate
+from twr.sim.simulate import simulate
 
 #: The page's instruments (twr simulate --sensors mpu6050).
 PAGE_INSTRUMENTS = "mpu6050"
@@ -34,7 +34,7 @@ PAGE_INSTRUMENTS = "mpu6050"
 PAPER_TILT_DEG = 70.0
 #: Kalman designs checked: periods (s) on each robot and plant.
 KALMAN_PERIODS = (1e-3, 5e-3, 2e-2)
-#: The page's motor: the hobby robot's (twr.motor.PRESET_MOTORS["hobby"]).
+#: The page's motor: the hobby robot's (twr.hardware.motor.PRESET_MOTORS["hobby"]).
 HOBBY_MOTOR = PRESET_MOTORS["hobby"]
 #: The same with a winding inductance (the datasheet gives none): L / R = 0.5 ms, half a step.
 INDUCTIVE_MOTOR = HOBBY_MOTOR.replace(inductance=0.5e-3 * HOBBY_MOTOR.resistance)
@@ -50,7 +50,7 @@ def page_settings() -> dict:
         "complementary": asdict(ComplementaryFilter()),
         "kalman": asdict(KalmanFilter()),
         "kalman_min_variance": MIN_VARIANCE,
-        # the page's motors (twr.motor.MOTOR_PRESETS)
+        # the page's motors (twr.hardware.motor.MOTOR_PRESETS)
         "motors": {name: m.to_dict() for name, m in MOTOR_PRESETS.items()},
     }
 

@@ -45,9 +45,9 @@ from twr.design import (
     lfb_poles,
     lqr_default_weights,
 )
-from twr.model import linearise
 from twr.params import PRESETS, RobotParams
-from twr.simulate import simulate
+from twr.plants.model import linearise
+from twr.sim.simulate import simulate
 
 WEB = Path(__file__).resolve().parent.parent
 

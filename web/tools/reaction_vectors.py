@@ -17,9 +17,9 @@ from twr.controllers import LQRController
 from twr.controllers import lfb_reaction as lr
 from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD, LFBGains
 from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG
-from twr.model import linearise
 from twr.params import RobotParams
-from twr.simulate import simulate
+from twr.plants.model import linearise
+from twr.sim.simulate import simulate
 
 #: Singularity angles of the designs, degrees: those inside the robot's range (tilt_range) are used.
 THETA_TILDES_DEG = (10.0, 30.0, 60.0, 80.0, 85.0, 89.0, 93.0, 95.0, 100.0, 120.0, 150.0)

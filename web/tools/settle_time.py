@@ -6,8 +6,8 @@ Input (argv[1], JSON): {"params": {M, m, I, Ip, l, r, g}, "lfb": {k1, kd, kv, kw
 "lqr": {"q": [Q1, Q2, Q3], "r": R}, "x0": [x, xdot, theta, thetadot], "t_final": s,
 "dt": s, "record_every": n, "band_deg": deg, "plant": "paper" or "reaction" (default paper),
 optionally "control_period": s (sampled control; default continuous) and "motor": the fields of
-a twr.motor.MotorModel (the wheels' motors; default none)}: on the reaction plant the LFB is
-the law re-derived for it and the LQR is designed on its linearisation. The LQR gain is solved
+a twr.hardware.motor.MotorModel (the wheels' motors; default none)}: on the reaction plant the LFB
+is the law re-derived for it and the LQR is designed on its linearisation. The LQR gain is solved
 here by python-control, independently of the page's own Riccati solver, and the trajectory by
 the numpy engine, the readable reference (not the C code that the page runs as WebAssembly).
 
@@ -25,9 +25,9 @@ import numpy as np
 
 from twr.controllers import LFBController, LFBGains, LQRController
 from twr.controllers.lfb_reaction import LFBReactionController
-from twr.motor import MotorModel
+from twr.hardware.motor import MotorModel
 from twr.params import RobotParams
-from twr.simulate import SimStatus, simulate
+from twr.sim.simulate import SimStatus, simulate
 
 
 def settle_time(t: np.ndarray, theta: np.ndarray, band: float) -> float | None:

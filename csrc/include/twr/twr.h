@@ -44,7 +44,7 @@ typedef double twr_real;
 
 /* cffi-begin (the declarations below are read by the Python binding) */
 
-/** Index of each state component (layout of twr.model). */
+/** Index of each state component (layout of twr.plants.model). */
 enum twr_state_index {
     TWR_X = 0,        /**< wheel travel x, m */
     TWR_XDOT = 1,     /**< wheel speed, m/s */
@@ -119,7 +119,7 @@ typedef struct twr_params {
     twr_real time_scale;   /**< sqrt(l/g), s per unit of normalised time */
     twr_real speed_scale;  /**< sqrt(g l), m/s per unit of q' */
     twr_real torque_scale; /**< M g r, N m per unit of u */
-    /* products of eqs. 1-2 in the operation order of twr.model.accelerations */
+    /* products of eqs. 1-2 in the operation order of twr.plants.model.accelerations */
     twr_real Ml;     /**< M l, kg m */
     twr_real Ml2_Ip; /**< M l l + Ip, kg m^2 */
     twr_real a21;    /**< r (M + m) + I / r, kg m */
@@ -214,7 +214,7 @@ typedef struct twr_rollout_config {
 } twr_rollout_config;
 
 /** Metrics accumulated at every RK4 step of a rollout member, whatever is recorded
- *  (= twr.stepmetrics.FIELDS, in this order): trapezoids over the step grid up to the
+ *  (= twr.sim.stepmetrics.FIELDS, in this order): trapezoids over the step grid up to the
  *  member's end, peaks, and 2 % settling times (NaN when the last state is outside the band;
  *  the band is 2 % of the initial error, or of the largest one when the signal starts on its
  *  target). Index of each in a member's row of twr_rollout_output.metrics. */

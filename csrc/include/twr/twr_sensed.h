@@ -1,9 +1,9 @@
 /*
  * libtwr, the hardware in the sampled loop: what the controller sees (a noisy, delayed
  * state, or the instruments read through an estimator) and what drives the wheels (DC
- * motors behind a voltage driver). Twins of twr.sensing, twr.instruments, twr.estimators and
- * twr.motor, run by twr_rollout_sensed() with the semantics of the numpy engine's loop
- * (twr.engines.numpy_rk4). Everything random is drawn by the caller (Python draws it exactly
+ * motors behind a voltage driver). Twins of twr.hardware.sensing, twr.hardware.instruments, twr.hardware.estimators and
+ * twr.hardware.motor, run by twr_rollout_sensed() with the semantics of the numpy engine's loop
+ * (twr.sim.engines.numpy_rk4). Everything random is drawn by the caller (Python draws it exactly
  * as the numpy engine does, so the same seed gives the same numbers) and passed in; nothing
  * here allocates. Units, state layout and status codes are those of twr/twr.h.
  */
@@ -25,7 +25,7 @@ typedef enum twr_estimator_kind {
     TWR_ESTIMATOR_KALMAN = 2         /**< ::twr_kalman_config */
 } twr_estimator_kind;
 
-/** The two DC gear motors and their driver (twr.motor.MotorModel's derived constants, for the
+/** The two DC gear motors and their driver (twr.hardware.motor.MotorModel's derived constants, for the
  *  whole robot: torques are totals of both wheels). */
 typedef struct twr_motor {
     twr_real torque_per_amp;  /**< 2 eta N Kt, N m per A of winding current */
@@ -38,8 +38,8 @@ typedef struct twr_motor {
 } twr_motor;
 
 /* export-begin: twr export-c --estimator kalman copies from here to export-end into
- * twr_kalman.h (twr.ckalman) */
-/** One reading of the instruments (twr.instruments.Readings). */
+ * twr_kalman.h (twr.firmware.kalman) */
+/** One reading of the instruments (twr.hardware.instruments.Readings). */
 typedef struct twr_readings {
     twr_real gyro;          /**< pitch rate + bias + noise, rad/s */
     twr_real accel_forward; /**< specific force along the body's forward axis, m/s^2 */
@@ -54,7 +54,7 @@ typedef struct twr_instruments {
     twr_real encoder_step;  /**< one encoder count, rad (0: the angle read exactly) */
 } twr_instruments;
 
-/** The complementary filter's constants (twr.estimators.ComplementaryFilter at a period). */
+/** The complementary filter's constants (twr.hardware.estimators.ComplementaryFilter at a period). */
 typedef struct twr_complementary_config {
     twr_real period;      /**< control period, s */
     twr_real radius;      /**< wheel radius, m */
@@ -65,7 +65,7 @@ typedef struct twr_complementary_config {
     int compensate;       /**< 1: the body's acceleration is taken out of the specific force */
 } twr_complementary_config;
 
-/** The steady-state Kalman filter designed by twr.estimators.kalman_design (state x, xdot,
+/** The steady-state Kalman filter designed by twr.hardware.estimators.kalman_design (state x, xdot,
  *  theta, thetadot, gyro bias; measurements gyro, forward specific force, wheel angle). */
 typedef struct twr_kalman_config {
     twr_real A[5][5]; /**< discrete state matrix */
@@ -116,7 +116,7 @@ twr_real twr_motor_torque_of_current(const twr_motor *m, twr_real current, int *
 /** The settled winding current at a voltage and relative wheel speed, (V - Ke N w) / R, A. */
 twr_real twr_motor_steady_current(const twr_motor *m, twr_real voltage, twr_real speed);
 
-/** The instruments' reading of a true state with its accelerations (twr.instruments).
+/** The instruments' reading of a true state with its accelerations (twr.hardware.instruments).
  *  @param ins settings @param p plant (r, g) @param state true state (SI)
  *  @param xddot m/s^2 @param thetaddot rad/s^2
  *  @param draw this sample's random numbers: bias, gyro noise, forward and up noise
@@ -141,7 +141,7 @@ void twr_kalman_update(const twr_kalman_config *k, twr_estimator_state *e,
 
 /** The sampled (or, with a motor only, continuous) loop with the feedback path and motors of
  *  ``sensed``, one member at a time, with the semantics and operation order of
- *  twr.engines.numpy_rk4.run: at each control instant the law sees the state plus its noise,
+ *  twr.sim.engines.numpy_rk4.run: at each control instant the law sees the state plus its noise,
  *  or the estimate from the instruments read at the true state (its accelerations from the
  *  command applied over the period that ends); its output reaches the wheels delay_periods
  *  later (zero until then); a status other than OK in the output applied ends the member.

@@ -8,7 +8,7 @@ import os
 import re
 import sys
 
-from .common import CliError, OneLineParser
+from twr.cli.common import CliError, OneLineParser
 
 __all__ = ["main", "COMMANDS"]
 
@@ -37,7 +37,7 @@ def build_parser() -> OneLineParser:
         description="Design, verify and simulate controllers for two-wheeled self-balancing "
         "robots (LFB and LQR).",
     )
-    from .. import __version__
+    from twr import __version__
 
     parser.add_argument("--version", action="version", version=f"twr {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = join_number_lists(list(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
-    args.argv = argv  # recorded in the metrics files (twr.provenance)
+    args.argv = argv  # recorded in the metrics files (twr.util.provenance)
     try:
         return int(args.run(args) or 0)
     except CliError as exc:

@@ -1,9 +1,9 @@
 """``twr animate RUN_DIR --out run.gif|run.mp4``: a run of ``twr simulate --out`` as an
-animation (the library is :mod:`twr.animation`)."""
+animation (the library is :mod:`twr.figures.animation`)."""
 
 from __future__ import annotations
 
-from .common import CliError, number, output_file
+from twr.cli.common import CliError, number, output_file
 
 
 def register(sub) -> None:
@@ -33,7 +33,7 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..animation import FPS_RANGE, SPEED_RANGE, check_output, load_run, save
+    from twr.figures.animation import FPS_RANGE, SPEED_RANGE, check_output, load_run, save
 
     for option, value, (low, high), unit in (
         ("--fps", args.fps, FPS_RANGE, "frames/s"),

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from ..bench import ENGINES, ToolMissing, bench_all, roa_states, run_roa
-from ..bench_ecosystem import ecosystem_section
-from ..serialise import write_atomic
-from .common import CliError, number, output_file, print_json
+from twr.bench import ENGINES, ToolMissing, bench_all, roa_states, run_roa
+from twr.bench.ecosystem import ecosystem_section
+from twr.cli.common import CliError, number, output_file, print_json
+from twr.util.serialise import write_atomic
 
 __all__ = ["register", "roa_states", "run_roa", "ENGINES"]
 

@@ -10,10 +10,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ..params import PRESETS
-from ..plants import PLANT_NAMES, ROBOT_FILE_PLANT
-from ..robot import Robot, load_robot, robot_preset
-from ..serialise import dumps
+from twr.params import PRESETS
+from twr.plants import PLANT_NAMES, ROBOT_FILE_PLANT
+from twr.robot import Robot, load_robot, robot_preset
+from twr.util.serialise import dumps
 
 __all__ = [
     "CliError",

@@ -1,14 +1,25 @@
 """``twr compare``: the LFB law and the LQR from the same start, one figure and one metrics
-table (the library is :mod:`twr.compare`)."""
+table (the library is :mod:`twr.figures.compare`)."""
 
 from __future__ import annotations
 
-from ..metrics import SUMMARY_LABELS
-from ..outputs import check_output_folder, command_output
-from ..serialise import write_json
-from .common import add_plant_option, add_robot_options, output_folder, print_json, robot_from_args
-from .controller_options import add_lfb_options, add_lqr_options, lfb_from_args, lqr_from_args
-from .run_options import add_run_options, run_inputs, run_kwargs, start_state
+from twr.analysis.metrics import SUMMARY_LABELS
+from twr.cli.common import (
+    add_plant_option,
+    add_robot_options,
+    output_folder,
+    print_json,
+    robot_from_args,
+)
+from twr.cli.controller_options import (
+    add_lfb_options,
+    add_lqr_options,
+    lfb_from_args,
+    lqr_from_args,
+)
+from twr.cli.run_options import add_run_options, run_inputs, run_kwargs, start_state
+from twr.util.outputs import check_output_folder, command_output
+from twr.util.serialise import write_json
 
 #: The files of --out (a folder holding these only is a previous output of the command).
 OUTPUT_FILES = ("figure.png", "metrics.json")
@@ -33,9 +44,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..compare import compare, metrics_table
-    from ..plotting import figure_png, plot_transient
-    from ..serialise import write_atomic
+    from twr.figures.compare import compare, metrics_table
+    from twr.figures.plotting import figure_png, plot_transient
+    from twr.util.serialise import write_atomic
 
     out = None if args.out is None else output_folder(args.out)
     if out is not None:  # before the runs: a folder it must not write into is refused at once

@@ -1,13 +1,13 @@
 """``twr contact``: the friction coefficient any controller needs to turn the robot back from a
-tilt at rest (twr.contact.mu_lower_bound), for the paper's plant or the reaction plant."""
+tilt at rest (twr.hardware.contact.mu_lower_bound), for the paper's plant or the reaction plant."""
 
 from __future__ import annotations
 
 import math
 
-from .. import model
-from ..contact import mu_lower_bound
-from .common import add_plant_option, add_robot_options, number, print_json, robot_from_args
+from twr.cli.common import add_plant_option, add_robot_options, number, print_json, robot_from_args
+from twr.hardware.contact import mu_lower_bound
+from twr.plants import model
 
 
 def register(sub) -> None:

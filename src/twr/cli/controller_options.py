@@ -7,9 +7,10 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..controllers import LFBGains, LQRController
-from ..controllers.lqr import NoLqrGain
-from ..design import (
+from twr.cli.common import CliError, number
+from twr.controllers import LFBGains, LQRController
+from twr.controllers.lqr import NoLqrGain
+from twr.design import (
     DEFAULT_GAIN_PRESET,
     DEFAULT_REACTION_THETA_TILDE_DEG,
     DEFAULT_THETA_TILDE_DEG,
@@ -18,9 +19,8 @@ from ..design import (
     lfb_law,
     lqr_default_weights,
 )
-from ..params import RobotParams
-from ..robot import Robot
-from .common import CliError, number
+from twr.params import RobotParams
+from twr.robot import Robot
 
 __all__ = [
     "add_controller_option",

@@ -7,7 +7,7 @@ import sys
 
 
 def register(sub) -> None:
-    from ..experiments import ORDER
+    from twr.experiments import ORDER
 
     p = sub.add_parser(
         "experiment",
@@ -56,8 +56,8 @@ OUTPUT_NAMES = ("cache", "figures")
 
 def _run(exp, args, out, robot):
     """The experiment's result (computed, or from the cache under ``out``)."""
-    from ..experiments import run_experiment
-    from .common import CliError
+    from twr.cli.common import CliError
+    from twr.experiments import run_experiment
 
     try:
         result = run_experiment(
@@ -71,12 +71,12 @@ def _run(exp, args, out, robot):
 
 
 def run(args) -> int:
-    from ..experiments import ORDER, get, load_scenario
-    from ..outputs import carry_over, check_output_folder, command_set, locked
-    from ..params import load_params
-    from ..plotting import figure_png
-    from ..serialise import write_atomic
-    from .common import CliError, output_folder, print_json
+    from twr.cli.common import CliError, output_folder, print_json
+    from twr.experiments import ORDER, get, load_scenario
+    from twr.figures.plotting import figure_png
+    from twr.params import load_params
+    from twr.util.outputs import carry_over, check_output_folder, command_set, locked
+    from twr.util.serialise import write_atomic
 
     if args.name.upper() not in ORDER:
         raise CliError(f"NAME must be one of {list(ORDER)}; got {args.name!r}")

@@ -8,17 +8,14 @@ import argparse
 import math
 import shlex
 
-from ..codegen import DEFAULT_TORQUE_LIMIT, EditedFiles, export_c
-from ..controllers import LQRController
-from ..design import DEFAULT_GAIN_PRESET
-from .common import (
+from twr.cli.common import (
     CliError,
     add_plant_option,
     add_robot_options,
     output_folder,
     robot_from_args,
 )
-from .controller_options import (
+from twr.cli.controller_options import (
     add_controller_option,
     add_lfb_options,
     add_lqr_options,
@@ -27,14 +24,17 @@ from .controller_options import (
     lqr_from_args,
     lqr_weights_from_args,
 )
-from .hardware_options import (
+from twr.cli.hardware_options import (
     add_firmware_estimator_options,
     add_motor_option,
     firmware_estimator_command,
     firmware_estimator_files,
     motor_from_args,
 )
-from .run_options import add_control_period, add_torque_limit
+from twr.cli.run_options import add_control_period, add_torque_limit
+from twr.controllers import LQRController
+from twr.design import DEFAULT_GAIN_PRESET
+from twr.firmware.export import DEFAULT_TORQUE_LIMIT, EditedFiles, export_c
 
 __all__ = ["register"]
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 from dataclasses import asdict, replace
 
-from ..cestimator import estimator_files
-from ..estimators import ComplementaryFilter, KalmanFilter
-from ..instruments import INSTRUMENT_PRESETS
-from ..motor import MOTOR_PRESETS, PRESET_MOTORS
-from .common import CliError, number
+from twr.cli.common import CliError, number
+from twr.firmware.complementary import estimator_files
+from twr.hardware.estimators import ComplementaryFilter, KalmanFilter
+from twr.hardware.instruments import INSTRUMENT_PRESETS
+from twr.hardware.motor import MOTOR_PRESETS, PRESET_MOTORS
 
 __all__ = [
     "add_hardware_options",
@@ -130,7 +130,8 @@ def firmware_estimator_command(args) -> list[str]:
 
 def firmware_estimator_files(args, robot, command: str) -> dict[str, str]:
     """The estimator header of --estimator for ``robot`` (file name -> text), or none: the
-    options checked here, the header written by :func:`twr.cestimator.estimator_files`."""
+    options checked here, the header written by
+    :func:`twr.firmware.complementary.estimator_files`."""
     if args.estimator is None:
         if args.sensors is not None:
             raise CliError("--sensors is for --estimator kalman: give it too (or drop --sensors)")

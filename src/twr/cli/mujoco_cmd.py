@@ -1,10 +1,10 @@
-"""``twr mujoco``: the closed loop in MuJoCo (twr.mujoco_sim), with wheel-floor friction."""
+"""``twr mujoco``: the closed loop in MuJoCo (twr.sim.mujoco), with wheel-floor friction."""
 
 from __future__ import annotations
 
 import math
 
-from .common import (
+from twr.cli.common import (
     CliError,
     add_plant_option,
     add_robot_options,
@@ -12,13 +12,13 @@ from .common import (
     print_json,
     robot_from_args,
 )
-from .controller_options import (
+from twr.cli.controller_options import (
     add_controller_option,
     add_lfb_options,
     add_lqr_options,
     controller_from_args,
 )
-from .run_options import add_start_options, add_t_final
+from twr.cli.run_options import add_start_options, add_t_final
 
 
 def register(sub) -> None:
@@ -54,7 +54,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     try:
-        from .. import mujoco_sim
+        from twr.sim import mujoco as mujoco_sim
     except ImportError:
         raise CliError("twr mujoco needs the mujoco package (pip install mujoco)") from None
     robot = robot_from_args(args)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from ..params import RobotParams
-from .common import add_robot_options, print_json, robot_from_args
+from twr.cli.common import add_robot_options, print_json, robot_from_args
+from twr.params import RobotParams
 
 
 def register(sub) -> None:

@@ -1,5 +1,5 @@
 """``twr region --controller lqr --certify sos``: the LQR's certified region by sums of squares
-(:mod:`twr.sos_region`) against its empirical region of attraction."""
+(:mod:`twr.analysis.sos_region`) against its empirical region of attraction."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 
-from ..region import empirical_roa
-from ..sos_region import SOS_SOLVERS, certified_mask, certify_lqr, compare_with_roa
-from .common import CliError, print_json, robot_from_args
-from .controller_options import add_controller_option, lqr_from_args
-from .run_options import add_torque_limit, start_state
+from twr.analysis.region import empirical_roa
+from twr.analysis.sos_region import SOS_SOLVERS, certified_mask, certify_lqr, compare_with_roa
+from twr.cli.common import CliError, print_json, robot_from_args
+from twr.cli.controller_options import add_controller_option, lqr_from_args
+from twr.cli.run_options import add_torque_limit, start_state
 
 __all__ = ["add_certify_options", "run_certify", "DEFAULT_ROA_HORIZON_S", "ROA_GRID_POINTS"]
 
@@ -159,9 +159,9 @@ def run_certify(args, plot_path=None) -> int:
 
 
 def _plot(cert, roa, path) -> str:
-    from ..plotting import figure_png
-    from ..serialise import write_atomic
-    from ..sos_region_plot import RegionPanel, certified_regions_figure
+    from twr.figures.plotting import figure_png
+    from twr.figures.sos_region_plot import RegionPanel, certified_regions_figure
+    from twr.util.serialise import write_atomic
 
     title = f"{cert.law} on the {cert.plant} plant"
     fig = certified_regions_figure([RegionPanel(title, roa, cert)])

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from ..design import lfb_law
-from ..margins import controller_margins
-from ..region import levels
-from .common import (
+from twr.analysis.margins import controller_margins
+from twr.analysis.region import levels
+from twr.cli.common import (
     CliError,
     add_plant_option,
     add_robot_options,
@@ -14,14 +13,15 @@ from .common import (
     print_json,
     robot_from_args,
 )
-from .controller_options import (
+from twr.cli.controller_options import (
     add_lfb_options,
     add_lqr_options,
     check_controller_options,
     lfb_from_args,
 )
-from .region_certify import add_certify_options, check_certify_options, run_certify
-from .run_options import add_start_options, start_state
+from twr.cli.region_certify import add_certify_options, check_certify_options, run_certify
+from twr.cli.run_options import add_start_options, start_state
+from twr.design import lfb_law
 
 
 def register(sub) -> None:
@@ -113,10 +113,10 @@ def run(args) -> int:
 
 
 def _plot(params, ctrl, args, plant: str) -> str:
-    from ..plotting import figure_png
-    from ..region import empirical_roa
-    from ..region_plot import plane_grid, region_figure
-    from ..serialise import write_atomic
+    from twr.analysis.region import empirical_roa
+    from twr.figures.plotting import figure_png
+    from twr.figures.region_plot import plane_grid, region_figure
+    from twr.util.serialise import write_atomic
 
     theta, rate = plane_grid(ctrl)
     roa = None

@@ -34,9 +34,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..experiments import ORDER
-    from ..report import reproduce
-    from .common import CliError, output_folder
+    from twr.cli.common import CliError, output_folder
+    from twr.experiments import ORDER
+    from twr.report import reproduce
 
     out = output_folder(args.out)
     names = ORDER

@@ -6,9 +6,9 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..provenance import provenance
-from ..sensing import SensorModel
-from .common import CliError, number
+from twr.cli.common import CliError, number
+from twr.hardware.sensing import SensorModel
+from twr.util.provenance import provenance
 
 __all__ = [
     "add_start_options",

@@ -6,12 +6,12 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..instruments import INSTRUMENT_PRESETS
-from ..loop import SimStatus
-from ..sil import CompilerMissing, FirmwareFault, TimeLimits, sil_simulate
-from .common import CliError, add_plant_option, number, print_json
-from .hardware_options import ESTIMATORS, add_estimator_option, add_sensors_option
-from .run_options import add_control_period, add_t_final
+from twr.cli.common import CliError, add_plant_option, number, print_json
+from twr.cli.hardware_options import ESTIMATORS, add_estimator_option, add_sensors_option
+from twr.cli.run_options import add_control_period, add_t_final
+from twr.firmware.sil import CompilerMissing, FirmwareFault, TimeLimits, sil_simulate
+from twr.hardware.instruments import INSTRUMENT_PRESETS
+from twr.sim.loop import SimStatus
 
 __all__ = ["register"]
 

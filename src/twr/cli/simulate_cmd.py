@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import math
 
-from ..margins import controller_margins
-from ..metrics import SUMMARY_LABELS, summary
-from ..outputs import check_output_folder, command_output
-from ..plotting import figure_png, plot_transient
-from ..serialise import write_atomic, write_json
-from ..simulate import ENGINES, simulate
-from .common import (
+from twr.analysis.margins import controller_margins
+from twr.analysis.metrics import SUMMARY_LABELS, summary
+from twr.cli.common import (
     CliError,
     add_plant_option,
     add_robot_options,
@@ -19,15 +15,19 @@ from .common import (
     print_json,
     robot_from_args,
 )
-from .controller_options import (
+from twr.cli.controller_options import (
     add_controller_option,
     add_lfb_options,
     add_lqr_options,
     controller_from_args,
     start_outside_certified_tilt,
 )
-from .hardware_options import add_hardware_options, hardware_inputs, hardware_kwargs
-from .run_options import add_run_options, run_inputs, run_kwargs, start_state
+from twr.cli.hardware_options import add_hardware_options, hardware_inputs, hardware_kwargs
+from twr.cli.run_options import add_run_options, run_inputs, run_kwargs, start_state
+from twr.figures.plotting import figure_png, plot_transient
+from twr.sim.simulate import ENGINES, simulate
+from twr.util.outputs import check_output_folder, command_output
+from twr.util.serialise import write_atomic, write_json
 
 #: The files of --out (a folder holding these only is a previous output of the command).
 OUTPUT_FILES = ("trajectory.csv", "trajectory.npz", "metrics.json", "figure.png")

@@ -1,11 +1,11 @@
 """``twr sweep SPEC.toml --out DIR``: a grid of scenarios on Dask, one Parquet file per chunk,
-resumable (the library is :mod:`twr.sweep`)."""
+resumable (the library is :mod:`twr.interop.sweep`)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from .common import CliError, number, output_folder, print_json
+from twr.cli.common import CliError, number, output_folder, print_json
 
 
 def register(sub) -> None:
@@ -40,17 +40,17 @@ def register(sub) -> None:
 def run(args) -> int:
     args.out = output_folder(args.out)
     try:
-        from ..sweep import load_spec, run_sweep, summary_figure
-        from ..sweep.plot import marginals
-        from ..sweep.store import read_rows
+        from twr.interop.sweep import load_spec, run_sweep, summary_figure
+        from twr.interop.sweep.plot import marginals
+        from twr.interop.sweep.store import read_rows
     except ImportError as exc:
         raise CliError(
             f"twr sweep needs Dask and pyarrow ({exc}): pip install 'twr[sweep]'"
         ) from None
 
-    from ..outputs import check_output_folder, locked
-    from ..plotting import figure_png
-    from ..serialise import write_atomic
+    from twr.figures.plotting import figure_png
+    from twr.util.outputs import check_output_folder, locked
+    from twr.util.serialise import write_atomic
 
     spec = load_spec(args.spec)
     # its own folder (a previous sweep's has its manifest), no symlink inside, one run at a time

@@ -1,13 +1,13 @@
 """``twr web``: serve the interactive balancing-robot page on 127.0.0.1 (the server is
-:mod:`twr.webserver`)."""
+:mod:`twr.util.webserver`)."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
-from ..webserver import REQUIRED, default_dist, make_server
-from .common import CliError, number
+from twr.cli.common import CliError, number
+from twr.util.webserver import REQUIRED, default_dist, make_server
 
 
 def register(sub) -> None:

@@ -1,8 +1,8 @@
 """Controllers: pure control laws plus thin classes holding their gains."""
 
-from .base import Controller, ControlOutput, ControlStatus
-from .lfb import LFBController, LFBGains
-from .lqr import LQRController
+from twr.controllers.base import Controller, ControlOutput, ControlStatus
+from twr.controllers.lfb import LFBController, LFBGains
+from twr.controllers.lqr import LQRController
 
 __all__ = [
     "ControlOutput",

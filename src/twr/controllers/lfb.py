@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import THETA, THETADOT, XDOT, pfl_input, to_normalised_speed
-from ..params import RobotParams
-from .base import ControlOutput, ControlStatus, nonfinite_guard
+from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
+from twr.params import RobotParams
+from twr.plants.model import THETA, THETADOT, XDOT, pfl_input, to_normalised_speed
 
 __all__ = [
     "LFBGains",

@@ -32,11 +32,11 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..model import THETA
-from ..params import RobotParams
-from ..plants import reaction
-from .base import ControlOutput, ControlStatus, nonfinite_guard
-from .lfb import DEFAULT_SINGULAR_GUARD, LFBController, LFBGains
+from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
+from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD, LFBController, LFBGains
+from twr.params import RobotParams
+from twr.plants import reaction
+from twr.plants.model import THETA
 
 __all__ = [
     "FALL_ANGLE",

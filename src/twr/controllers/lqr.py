@@ -15,10 +15,10 @@ import warnings
 
 import numpy as np
 
-from ..model import THETA, THETADOT, XDOT, X, linearise
-from ..params import RobotParams
-from ..plants import PAPER, Plant, get_plant
-from .base import ControlOutput, ControlStatus, nonfinite_guard
+from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
+from twr.params import RobotParams
+from twr.plants import PAPER, Plant, get_plant
+from twr.plants.model import THETA, THETADOT, XDOT, X, linearise
 
 __all__ = [
     "LQRController",

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params import read_toml
-from ..serialise import atomic_path, dumps, read_json, write_atomic
+from twr.params import read_toml
+from twr.util.serialise import atomic_path, dumps, read_json, write_atomic
 
 __all__ = [
     "ExperimentResult",
@@ -263,7 +263,7 @@ def _extension_file() -> Path | None:
 
 def _c_source_files() -> list[Path]:
     """libtwr's C sources and headers (source checkout or shipped copy), or [] without."""
-    from ..codegen import csrc_dir
+    from twr.firmware.export import csrc_dir
 
     try:
         root = csrc_dir()
@@ -288,7 +288,7 @@ def code_version() -> str:
     """Hash of everything the results depend on besides the scenario: the package's Python
     sources and data files, libtwr's C sources and the built extension (a rebuilt or edited
     C engine invalidates the cache), and the versions of numpy, scipy and python-control."""
-    from .. import __version__
+    from twr import __version__
 
     root = Path(__file__).resolve().parent.parent
     h = hashlib.sha256(__version__.encode())
@@ -370,7 +370,7 @@ def draw_figures(result: ExperimentResult) -> tuple[list[tuple[str, bytes, str]]
     """The figures of ``result`` as ``[(file name, PNG bytes, caption)]`` and None, or ``[]``
     and the error (``"Type: message"``) when its plot function fails: a figure that cannot be
     drawn (say after a failed matching) is reported like a failed computation."""
-    from ..plotting import figure_png
+    from twr.figures.plotting import figure_png
 
     try:
         return [

@@ -8,13 +8,13 @@ import math
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from ..controllers import LFBController
-from ..design import GAIN_PRESETS, lfb_gains, slowest_rate, slowest_rate_bound
-from ..metrics import summary
-from ..params import RobotParams, preset
-from ..plants import plant_of_table
-from ..simulate import Trajectory
-from ..stepmetrics import SPEED_BAND_M_S
+from twr.analysis.metrics import summary
+from twr.controllers import LFBController
+from twr.design import GAIN_PRESETS, lfb_gains, slowest_rate, slowest_rate_bound
+from twr.params import RobotParams, preset
+from twr.plants import plant_of_table
+from twr.sim.simulate import Trajectory
+from twr.sim.stepmetrics import SPEED_BAND_M_S
 
 __all__ = [
     "robot",
@@ -114,10 +114,10 @@ def oscillations(y, threshold: float) -> int:
 
 
 def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
-    """:func:`twr.metrics.summary` plus the peak speed, the total variation of the torque (N m,
-    a smoothness measure), the torque's and pitch's oscillation counts, and the loop settling
+    """:func:`twr.analysis.metrics.summary` plus the peak speed, the total variation of the torque
+    (N m, a smoothness measure), the torque's and pitch's oscillation counts, and the loop settling
     time (the later of pitch and speed)."""
-    from ..matching import loop_settling_time
+    from twr.design.matching import loop_settling_time
 
     m = {k: v for k, v in summary(traj).items() if k != "message"}
     torque = traj.torque[np.isfinite(traj.torque)]

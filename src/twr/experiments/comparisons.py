@@ -1,5 +1,5 @@
 """C1, C2, C3: the paper's three comparisons of the LFB law with a linear controller, each
-after an automated matching (:mod:`twr.matching`)."""
+after an automated matching (:mod:`twr.design.matching`)."""
 
 from __future__ import annotations
 
@@ -7,17 +7,24 @@ import math
 
 import numpy as np
 
-from ..batching import Group, simulate_groups
-from ..design import lqr_family
-from ..margins import controller_margins
-from ..matching import match_initial_torque, match_polynomial
-from ..plotting import subplots
-from ..region import CONVERGENCE_BALL, Outcome, classify
-from ..serialise import value_text
-from . import ExperimentResult, register
-from .common import gains_dict, lfb_controller, rest_state, robot, traj_arrays, traj_metrics
-from .families import c1_families, c1_match, c3_families
-from .figures import comparison_figure, info_panel, pair_rows
+from twr.analysis.margins import controller_margins
+from twr.analysis.region import CONVERGENCE_BALL, Outcome, classify
+from twr.design import lqr_family
+from twr.design.matching import match_initial_torque, match_polynomial
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import (
+    gains_dict,
+    lfb_controller,
+    rest_state,
+    robot,
+    traj_arrays,
+    traj_metrics,
+)
+from twr.experiments.families import c1_families, c1_match, c3_families
+from twr.experiments.figures import comparison_figure, info_panel, pair_rows
+from twr.figures.plotting import subplots
+from twr.sim.batching import Group, simulate_groups
+from twr.util.serialise import value_text
 
 # --- C1 -----------------------------------------------------------------------------------
 

@@ -6,14 +6,21 @@ import math
 
 import numpy as np
 
-from ..batching import Group, simulate_groups
-from ..claims import CLAIM_SETTLING_S, FINAL_PITCH_TOL_DEG, FINAL_SPEED_TOL
-from ..design import settling_lower_bound, slowest_rate_bound
-from ..model import holding_torque
-from ..serialise import value_text
-from . import ExperimentResult, register
-from .common import gains_dict, lfb_gain_sets, rest_state, robot, traj_arrays, traj_metrics
-from .figures import comparison_figure, filmstrip, info_panel
+from twr.analysis.claims import CLAIM_SETTLING_S, FINAL_PITCH_TOL_DEG, FINAL_SPEED_TOL
+from twr.design import settling_lower_bound, slowest_rate_bound
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import (
+    gains_dict,
+    lfb_gain_sets,
+    rest_state,
+    robot,
+    traj_arrays,
+    traj_metrics,
+)
+from twr.experiments.figures import comparison_figure, filmstrip, info_panel
+from twr.plants.model import holding_torque
+from twr.sim.batching import Group, simulate_groups
+from twr.util.serialise import value_text
 
 
 def plot(result: ExperimentResult):
@@ -94,7 +101,7 @@ def _long_run(params, ctrl, x0, ref, run_: dict, rate: float) -> dict:
     least ``convergence_min_horizon_s``), on the C engine: converged means inside
     |pitch| < FINAL_PITCH_TOL_DEG and |speed error| < FINAL_SPEED_TOL at the end;
     ``convergence_time_s`` is when it entered that box for good (NaN if it did not)."""
-    from ..simulate import simulate
+    from twr.sim.simulate import simulate
 
     n_tc = run_["convergence_time_constants"]
     least = run_["convergence_min_horizon_s"]

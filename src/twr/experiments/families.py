@@ -1,14 +1,14 @@
-"""C1 and C3 run against every LQR family of :data:`twr.pareto.FAMILIES`: the same protocol
+"""C1 and C3 run against every LQR family of :data:`twr.design.pareto.FAMILIES`: the same protocol
 (equal settling time, equal initial torque) with each family's weights, one table row each."""
 
 from __future__ import annotations
 
 import math
 
-from ..batching import Group, simulate_groups
-from ..matching import match_initial_torque, match_settling_time
-from ..pareto import FAMILIES
-from .common import rest_state, traj_metrics
+from twr.design.matching import match_initial_torque, match_settling_time
+from twr.design.pareto import FAMILIES
+from twr.experiments.common import rest_state, traj_metrics
+from twr.sim.batching import Group, simulate_groups
 
 __all__ = ["c1_match", "c1_families", "c3_families"]
 

@@ -1,6 +1,6 @@
 """N: beyond the paper, an imperfect feedback path. Both laws run as sampled controllers with
 a transport delay (the torque computed from a sample reaches the wheels some control periods
-later) and with white measurement noise (:mod:`twr.sensing`); how much delay each tolerates
+later) and with white measurement noise (:mod:`twr.hardware.sensing`); how much delay each tolerates
 from a small tilt, and what noise costs in pitch and in torque."""
 
 from __future__ import annotations
@@ -9,14 +9,14 @@ import math
 
 import numpy as np
 
-from ..design import lqr_family
-from ..plotting import subplots
-from ..region import Outcome, classify
-from ..sensing import SensorModel
-from ..simulate import SimStatus, simulate
-from . import ExperimentResult, register
-from .common import lfb_controller, rest_state, robot
-from .tradeoff import plot_tradeoff, tradeoff_conclusion, tradeoff_rows
+from twr.analysis.region import Outcome, classify
+from twr.design import lqr_family
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import lfb_controller, rest_state, robot
+from twr.experiments.tradeoff import plot_tradeoff, tradeoff_conclusion, tradeoff_rows
+from twr.figures.plotting import subplots
+from twr.hardware.sensing import SensorModel
+from twr.sim.simulate import SimStatus, simulate
 
 CONTROLLERS = ("lfb", "lqr")
 

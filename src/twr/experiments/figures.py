@@ -8,9 +8,9 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..drawing import draw_robot
-from ..plotting import subplots, use_symlog_if_wide
-from ..serialise import value_text
+from twr.figures.drawing import draw_robot
+from twr.figures.plotting import subplots, use_symlog_if_wide
+from twr.util.serialise import value_text
 
 __all__ = ["comparison_figure", "pair_rows", "info_panel", "filmstrip"]
 

@@ -1,6 +1,6 @@
 """F: the largest start from rest that each law turns back from, against the wheel-floor
 friction coefficient mu, on both plants, in twr's Coulomb slip model and in MuJoCo side by
-side, with the controller-independent bound of twr.contact. It says which of the paper's
+side, with the controller-independent bound of twr.hardware.contact. It says which of the paper's
 experiments (85°, 86°, 28° at rest) can happen on a floor, on which plant, with what mu."""
 
 from __future__ import annotations
@@ -12,14 +12,14 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from ..contact import mu_lower_bound
-from ..controllers import LFBController
-from ..controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
-from ..design import design_lfb
-from ..plotting import subplots
-from ..slip import run_slip
-from . import ExperimentResult, register
-from .common import rest_state, robot
+from twr.controllers import LFBController
+from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+from twr.design import design_lfb
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import rest_state, robot
+from twr.figures.plotting import subplots
+from twr.hardware.contact import mu_lower_bound
+from twr.sim.slip import run_slip
 
 #: (key, label, law, plant): the paper's law on both plants and the re-derived law on its own.
 COMBOS = (
@@ -38,7 +38,7 @@ TURNED_BACK_FRACTION = 0.75
 
 def _mujoco():
     try:
-        from .. import mujoco_sim
+        from twr.sim import mujoco as mujoco_sim
     except ImportError:  # the mujoco extra is not installed: F reports the slip model only
         return None
     return mujoco_sim
@@ -116,7 +116,8 @@ def _map(fn, tasks: list) -> list:
 
 def bound_largest_start(params, plant: str, mu: float) -> float:
     """Largest tilt (deg, below 90) from which the friction bound lets any law turn back:
-    the tilt where :func:`twr.contact.mu_lower_bound` reaches ``mu`` (it grows with tilt)."""
+    the tilt where :func:`twr.hardware.contact.mu_lower_bound` reaches ``mu`` (it grows with
+    tilt)."""
     low, high = 0.0, math.radians(89.999)
     if mu_lower_bound(params, high, plant) <= mu:
         return math.degrees(high)

@@ -3,10 +3,10 @@
 The motor view of the torque limit: for LFB designs at a few certified tilts and the robot's
 default LQR, the largest start from rest each brings upright with ideal torque and through
 the two gear motors at each supply voltage, and the worst winding current it takes
-(:mod:`twr.motor_limits`). Then the estimators: the Kalman filter and the complementary
+(:mod:`twr.analysis.motor_limits`). Then the estimators: the Kalman filter and the complementary
 filter on the scenario's IMU and encoders, through the motors, from a few starts: the largest
 |pitch| over the last part of each run and which starts recover. Each supply voltage is one
-batch of every law and start (:func:`twr.batching.simulate_groups`), each estimator one batch
+batch of every law and start (:func:`twr.sim.batching.simulate_groups`), each estimator one batch
 of its starts.
 """
 
@@ -17,18 +17,18 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..batching import Group, simulate_groups
-from ..controllers import LQRController
-from ..design import lfb_gains, lfb_law, lqr_default_weights
-from ..estimators import ComplementaryFilter, KalmanFilter
-from ..instruments import instruments_from_table
-from ..motor import motor_from_table
-from ..motor_limits import recovery, tilt_grid
-from ..plants import plant_of_table
-from ..plotting import subplots
-from ..simulate import SimStatus
-from . import ExperimentResult, register
-from .common import rest_state, robot
+from twr.analysis.motor_limits import recovery, tilt_grid
+from twr.controllers import LQRController
+from twr.design import lfb_gains, lfb_law, lqr_default_weights
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import rest_state, robot
+from twr.figures.plotting import subplots
+from twr.hardware.estimators import ComplementaryFilter, KalmanFilter
+from twr.hardware.instruments import instruments_from_table
+from twr.hardware.motor import motor_from_table
+from twr.plants import plant_of_table
+from twr.sim.batching import Group, simulate_groups
+from twr.sim.simulate import SimStatus
 
 #: The estimators compared, by key: the Kalman filter on the run's plant, the complementary
 #: filter that takes the body's acceleration out of the accelerometer, and the one that does

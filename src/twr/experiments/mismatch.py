@@ -9,14 +9,14 @@ import math
 
 import numpy as np
 
-from ..contact import mu_lower_bound
-from ..controllers import LFBController, LQRController
-from ..controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
-from ..design import LQR_BASE_WEIGHTS, design_lfb
-from ..plotting import subplots
-from ..simulate import simulate
-from . import ExperimentResult, register
-from .common import rest_state, robot, traj_metrics
+from twr.controllers import LFBController, LQRController
+from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+from twr.design import LQR_BASE_WEIGHTS, design_lfb
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import rest_state, robot, traj_metrics
+from twr.figures.plotting import subplots
+from twr.hardware.contact import mu_lower_bound
+from twr.sim.simulate import simulate
 
 #: (key, label, law, plant it runs on): the law designed for one plant, run on one plant.
 RUNS = (
@@ -51,7 +51,7 @@ def _one(params, ctrl, plant, pitch0, run_) -> tuple[dict, object]:
         dt=run_["dt_s"], record_every=run_["record_every"], plant=plant,
     )  # fmt: skip
     # the contact metrics (peak_friction_demand, min_normal_force_N, lifted_off,
-    # liftoff_time_s) and V's extrema come from every integration step (twr.stepmetrics)
+    # liftoff_time_s) and V's extrema come from every integration step (twr.sim.stepmetrics)
     m = traj_metrics(traj)
     m["recovered"] = bool(
         traj.status == 0 and abs(m["final_pitch_error_deg"]) < RECOVERED_PITCH_DEG

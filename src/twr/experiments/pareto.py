@@ -1,5 +1,5 @@
 """PF: the LQR Pareto front (settling time against peak torque, ∫T² and pitch ISE) from C1's
-start, with LFB designs placed on it (:mod:`twr.pareto`)."""
+start, with LFB designs placed on it (:mod:`twr.design.pareto`)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import math
 
 import numpy as np
 
-from ..pareto import FRONT_COSTS, front, lqr_grid, place_on_front, run_metrics
-from ..plotting import subplots
-from ..settling_search import SearchSettings, search_fastest_settling
-from ..simulate import SimStatus, simulate_substepped
-from . import ExperimentResult, register
-from .common import lfb_controller, rest_state, robot
+from twr.design.pareto import FRONT_COSTS, front, lqr_grid, place_on_front, run_metrics
+from twr.design.settling_search import SearchSettings, search_fastest_settling
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import lfb_controller, rest_state, robot
+from twr.figures.plotting import subplots
+from twr.sim.simulate import SimStatus, simulate_substepped
 
 
 def _plot(result: ExperimentResult):
@@ -68,7 +68,7 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     settings = SearchSettings(pitch0_deg=rn["pitch0_deg"], speed_ref_m_s=0.0, **scenario["search"])
     tt = lf["search_theta_tilde_deg"]
     found = search_fastest_settling(params, tt, settings, "loop")
-    from ..controllers.lfb import LFBController, LFBGains
+    from twr.controllers.lfb import LFBController, LFBGains
 
     gains = LFBGains(k1=found["k1"], kd=found["kd"], kv=1.0, kw=found["kw"])
     ctrls.append((f"LFB fastest found, θ̃ = {tt:g}°", LFBController(params, gains)))

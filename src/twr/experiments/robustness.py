@@ -8,13 +8,13 @@ import itertools
 import matplotlib.colors as mcolors
 import numpy as np
 
-from ..batching import Group, simulate_groups
-from ..margins import bisect_threshold
-from ..matching import numerical_closed_loop_polynomial
-from ..plotting import subplots
-from ..region import Outcome, classify
-from . import ExperimentResult, register
-from .common import lfb_controller, rest_state, robot
+from twr.analysis.margins import bisect_threshold
+from twr.analysis.region import Outcome, classify
+from twr.design.matching import numerical_closed_loop_polynomial
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import lfb_controller, rest_state, robot
+from twr.figures.plotting import subplots
+from twr.sim.batching import Group, simulate_groups
 
 #: Relative precision of the stability thresholds (bisection).
 THRESHOLD_RTOL = 1e-3

@@ -1,5 +1,6 @@
 """SS: the fastest certified settling from 85 degrees that a numerical search finds, for each
-certified tilt (:mod:`twr.settling_search`); beside it the slowest-rate bound on the modes."""
+certified tilt (:mod:`twr.design.settling_search`); beside it the slowest-rate bound on the
+modes."""
 
 from __future__ import annotations
 
@@ -7,12 +8,17 @@ import math
 
 import numpy as np
 
-from ..claims import CLAIM_SETTLING_S
-from ..design import settling_lower_bound, slowest_rate_bound
-from ..plotting import subplots
-from ..settling_search import QUANTITIES, SearchSettings, search_fastest_settling, settling_text
-from . import ExperimentResult, register
-from .common import robot
+from twr.analysis.claims import CLAIM_SETTLING_S
+from twr.design import settling_lower_bound, slowest_rate_bound
+from twr.design.settling_search import (
+    QUANTITIES,
+    SearchSettings,
+    search_fastest_settling,
+    settling_text,
+)
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import robot
+from twr.figures.plotting import subplots
 
 
 def _best(rows: list[dict], key: str) -> dict | None:
@@ -89,7 +95,7 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     best = {
         q: [search_fastest_settling(params, tt, settings, q) for tt in tilts] for q in QUANTITIES
     }
-    from ..controllers.lfb import k1_for_theta_tilde
+    from twr.controllers.lfb import k1_for_theta_tilde
 
     rates = [slowest_rate_bound(params, k1_for_theta_tilde(math.radians(t))) for t in tilts]
     metrics = {

@@ -1,5 +1,5 @@
 """Experiment S's certified regions of both laws on both plants: the baseline LQR's set
-certified by sums of squares (:mod:`twr.sos_region`) and the LFB's analytic Omega_1, each
+certified by sums of squares (:mod:`twr.analysis.sos_region`) and the LFB's analytic Omega_1, each
 against its own empirical region of attraction on the S grid."""
 
 from __future__ import annotations
@@ -8,17 +8,17 @@ import math
 
 import numpy as np
 
-from ..controllers.lfb_reaction import LFBReactionController
-from ..design import DEFAULT_REACTION_THETA_TILDE_DEG, lfb_gains, lqr_family
-from ..region import RoaResult, empirical_roa, wilson_interval
-from ..sos_region import (
+from twr.analysis.region import RoaResult, empirical_roa, wilson_interval
+from twr.analysis.sos_region import (
     SosCertificate,
     certify_lqr,
     compare_with_roa,
     lfb_compare_with_roa,
     lfb_rest_tilt_deg,
 )
-from ..sos_region_plot import RegionPanel, certified_regions_figure
+from twr.controllers.lfb_reaction import LFBReactionController
+from twr.design import DEFAULT_REACTION_THETA_TILDE_DEG, lfb_gains, lqr_family
+from twr.figures.sos_region_plot import RegionPanel, certified_regions_figure
 
 __all__ = ["certified_regions", "certified_regions_plot", "certified_regions_caption", "PLANTS"]
 

@@ -10,13 +10,23 @@ import matplotlib.lines as mlines
 import matplotlib.patches as mpatches
 import numpy as np
 
-from ..claims import CLAIM_SETTLING_S
-from ..design import lqr_family, tradeoff_curve
-from ..plotting import subplots
-from ..region import Outcome, empirical_roa, level_set_grid, levels, search_printed_counterexample
-from . import ExperimentResult, register
-from .common import lfb_controller, robot
-from .sos_comparison import certified_regions, certified_regions_caption, certified_regions_plot
+from twr.analysis.claims import CLAIM_SETTLING_S
+from twr.analysis.region import (
+    Outcome,
+    empirical_roa,
+    level_set_grid,
+    levels,
+    search_printed_counterexample,
+)
+from twr.design import lqr_family, tradeoff_curve
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import lfb_controller, robot
+from twr.experiments.sos_comparison import (
+    certified_regions,
+    certified_regions_caption,
+    certified_regions_plot,
+)
+from twr.figures.plotting import subplots
 
 #: The start of the trade-off's reference torque: the paper's second comparison (C2), deg.
 TRADEOFF_REFERENCE_PITCH_DEG = 28.0

@@ -8,15 +8,15 @@ import math
 
 import numpy as np
 
-from ..batching import Group, simulate_groups
-from ..design import lqr_family
-from ..model import holding_torque
-from ..plotting import subplots
-from ..region import Outcome, classify
-from . import ExperimentResult, register
-from .common import lfb_controller, rest_state, robot, traj_arrays, traj_metrics
-from .comparisons import _max_recovered
-from .figures import comparison_figure
+from twr.analysis.region import Outcome, classify
+from twr.design import lqr_family
+from twr.experiments import ExperimentResult, register
+from twr.experiments.common import lfb_controller, rest_state, robot, traj_arrays, traj_metrics
+from twr.experiments.comparisons import _max_recovered
+from twr.experiments.figures import comparison_figure
+from twr.figures.plotting import subplots
+from twr.plants.model import holding_torque
+from twr.sim.batching import Group, simulate_groups
 
 CONTROLLERS = ("lfb", "lqr")
 

@@ -1,5 +1,5 @@
 """N's trade-off curve: LQRs over a range of bandwidths, the LFB and the linear law with the
-LFB's linear poles, each with its delay margin (:mod:`twr.margins`) and the RMS pitch and
+LFB's linear poles, each with its delay margin (:mod:`twr.analysis.margins`) and the RMS pitch and
 torque that measurement noise causes, against the loop's gain crossover frequency."""
 
 from __future__ import annotations
@@ -8,12 +8,12 @@ import math
 
 import numpy as np
 
-from ..design import lqr_family
-from ..margins import controller_margins
-from ..matching import match_polynomial
-from ..plotting import subplots
-from ..sensing import SensorModel
-from ..simulate import SimStatus, simulate
+from twr.analysis.margins import controller_margins
+from twr.design import lqr_family
+from twr.design.matching import match_polynomial
+from twr.figures.plotting import subplots
+from twr.hardware.sensing import SensorModel
+from twr.sim.simulate import SimStatus, simulate
 
 __all__ = ["tradeoff_rows", "tradeoff_conclusion", "plot_tradeoff"]
 

@@ -4,7 +4,7 @@ Every system has named signals whose units are listed in :data:`SIGNAL_UNITS` (p
 keeps names, not units): the plant maps the wheel torque ``T`` (N m) to its state, a
 controller maps the state and the speed reference ``xdot_ref`` (m/s) to ``T``, and
 :func:`closed_loop` joins them with ``control.interconnect`` by signal name. The functions
-called are twr's own (:func:`twr.model.dynamics` and the controllers' laws), so a response of
+called are twr's own (:func:`twr.plants.model.dynamics` and the controllers' laws), so a response of
 these systems is a simulation of the same equations as :func:`twr.simulate`.
 
 Signals
@@ -12,7 +12,7 @@ Signals
 ==========  ======  ==============================================
 name        unit    meaning
 ==========  ======  ==============================================
-x           m       wheel travel (state 0, :mod:`twr.model`)
+x           m       wheel travel (state 0, :mod:`twr.plants.model`)
 xdot        m/s     wheel speed
 theta       rad     body pitch from the upright, + forward
 thetadot    rad/s   body pitch rate
@@ -26,11 +26,11 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from ..controllers.base import Controller
-from ..controllers.lqr import reduced_linearisation
-from ..model import STATE_NAMES, STATE_SIZE, STATE_UNITS, dynamics, linearise
-from ..params import RobotParams
-from ..plants import get_plant
+from twr.controllers.base import Controller
+from twr.controllers.lqr import reduced_linearisation
+from twr.params import RobotParams
+from twr.plants import get_plant
+from twr.plants.model import STATE_NAMES, STATE_SIZE, STATE_UNITS, dynamics, linearise
 
 __all__ = [
     "SIGNAL_UNITS",
@@ -126,7 +126,7 @@ def closed_loop(
 def linearised_plant(
     params: RobotParams, *, plant: str = "paper", name: str = "linearised_plant"
 ) -> control.StateSpace:
-    """The linearisation of ``plant`` at the upright (:func:`twr.model.linearise`) as a
+    """The linearisation of ``plant`` at the upright (:func:`twr.plants.model.linearise`) as a
     ``StateSpace``: input ``T`` (N m), the full state as states and outputs."""
     A, B = linearise(params, plant=plant)
     return control.ss(

@@ -1,6 +1,6 @@
 """Plant models: each is a :class:`Plant` (:mod:`.base`) that says everything the rest of twr
-needs of it (accelerations for the state layout of :mod:`twr.model`, and where it has them its
-linearisation, normalised form, PFL, power, holding torque, friction-bound pieces and libtwr
+needs of it (accelerations for the state layout of :mod:`twr.plants.model`, and where it has them
+its linearisation, normalised form, PFL, power, holding torque, friction-bound pieces and libtwr
 code); a piece it lacks is refused by name.
 
 A new plant is one module here with its ``PLANT`` plus one entry in :data:`PLANTS`; a simulation
@@ -13,9 +13,9 @@ picks it by name or takes the object (``LoopSpec.plant``, ``simulate(..., plant=
 
 from __future__ import annotations
 
-from ..params import read_toml
-from . import paper, reaction
-from .base import PIECES, Accelerations, Plant
+from twr.params import read_toml
+from twr.plants import paper, reaction
+from twr.plants.base import PIECES, Accelerations, Plant
 
 __all__ = [
     "PLANTS",

@@ -16,7 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .layout import INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS
+from twr.plants.layout import INPUT_NAMES, INPUT_UNITS, STATE_NAMES, STATE_UNITS
 
 __all__ = ["Accelerations", "Plant", "PIECES"]
 
@@ -55,7 +55,7 @@ class Plant:
     """A model of motion of the robot; the numbers it runs on are a ``RobotParams``.
 
     Each function takes the ``RobotParams`` first; angles in rad, rates in rad/s, torque the
-    total wheel torque T in N m, normalised quantities as in :mod:`twr.model`.
+    total wheel torque T in N m, normalised quantities as in :mod:`twr.plants.model`.
 
     Attributes
     ----------

@@ -1,5 +1,5 @@
 """The state and input layout of the planar plants, declared once (the table is in the
-docstring of :mod:`twr.model`, which re-exports these names)."""
+docstring of :mod:`twr.plants.model`, which re-exports these names)."""
 
 from __future__ import annotations
 

@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from ..params import RobotParams
-from .base import Plant
-from .layout import THETA, THETADOT, XDOT, X
+from twr.params import RobotParams
+from twr.plants.base import Plant
+from twr.plants.layout import THETA, THETADOT, XDOT, X
 
 __all__ = [
     "PLANT",

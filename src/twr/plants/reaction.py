@@ -1,7 +1,7 @@
 """The reaction plant: the motor's stator is fixed to the body, so the torque T that turns the
 wheels acts on the body as -T (docs/reaction-plant.md, section 1).
 
-Same units and signs as :mod:`twr.model`. With T the total torque of the motors
+Same units and signs as :mod:`twr.plants.model`. With T the total torque of the motors
 on the wheels, relative to the body, Lagrange's equations in (x, theta) read::
 
     M l c xddot + (M l^2 + Ip) thetaddot - M g l s = -T                      (1r)
@@ -14,7 +14,7 @@ rho = r/l::
     c q'' + (1 + a) theta'' - s = -rho u                                     (3r)
     (1 + delta + b) q'' + c theta'' - s theta'^2 = u                          (4)
 
-All functions are vectorised like those of :mod:`twr.model`, which gives the state-level
+All functions are vectorised like those of :mod:`twr.plants.model`, which gives the state-level
 functions of this plant through :data:`PLANT` (``dynamics``, ``normalised_dynamics``,
 ``linearise``, ``power``, ``holding_torque`` with ``plant="reaction"``).
 """
@@ -25,9 +25,9 @@ import math
 
 import numpy as np
 
-from ..params import RobotParams
-from . import paper
-from .base import Plant
+from twr.params import RobotParams
+from twr.plants import paper
+from twr.plants.base import Plant
 
 __all__ = [
     "PLANT",

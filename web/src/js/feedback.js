@@ -1,8 +1,8 @@
 // The feedback path of a sampled loop: what the law sees at each control instant. Exact state
 // (the library's rollout, engine.js), the state plus white noise with a transport delay
-// (twr.sensing.SensorModel), or an MPU-6050-class IMU and wheel encoders
-// (twr.instruments.INSTRUMENT_PRESETS["mpu6050"]) read by the complementary or the Kalman
-// filter of twr.estimators. The loop is the numpy engine's (src/twr/engines/numpy_rk4.py): the
+// (twr.hardware.sensing.SensorModel), or an MPU-6050-class IMU and wheel encoders
+// (twr.hardware.instruments.INSTRUMENT_PRESETS["mpu6050"]) read by the complementary or the Kalman
+// filter of twr.hardware.estimators. The loop is the numpy engine's (src/twr/sim/engines/numpy_rk4.py): the
 // law (web_control at the sensed state) and the plant (web_rk4_step with the held torque, on
 // the true state) stay the library's; only the noise, the instruments and the filters are
 // here. The noise comes from the page's own seeded generator (a link reproduces a run); the
@@ -92,9 +92,9 @@ function rotl(x, k) {
 }
 
 /** The draws of a run from the page's generator, in the library's order: for the noisy state
- * four numbers per control instant (twr.sensing.SensorModel.noise); for the instruments the
+ * four numbers per control instant (twr.hardware.sensing.SensorModel.noise); for the instruments the
  * initial-bias spread, then four per instant: gyro noise, bias step, accelerometer forward
- * and up (twr.instruments.InstrumentRun). */
+ * and up (twr.hardware.instruments.InstrumentRun). */
 export function seededDraws(seed) {
   const g = new Normal(seed);
   return {
@@ -120,7 +120,7 @@ export function givenDraws({ spread = 0, draws, scaled = false }) {
 
 // ------------------------------------------------------------------ instruments
 
-/** The instruments of one robot during a run (twr.instruments.InstrumentRun, one member). */
+/** The instruments of one robot during a run (twr.hardware.instruments.InstrumentRun, one member). */
 export class InstrumentRun {
   constructor(spec, period, radius, g, draws) {
     this.spec = spec;
@@ -161,7 +161,7 @@ export class InstrumentRun {
 
 // ------------------------------------------------------------------ estimators
 
-/** twr.estimators.ComplementaryFilter (the library's default settings) for one robot. */
+/** twr.hardware.estimators.ComplementaryFilter (the library's default settings) for one robot. */
 export class ComplementaryRun {
   constructor(spec, radius, period, height) {
     this.spec = spec;
@@ -265,10 +265,10 @@ export function dare(A, C, W, R) {
   return null;
 }
 
-/** Smallest measurement variance of the filter (twr.estimators.MIN_VARIANCE). */
+/** Smallest measurement variance of the filter (twr.hardware.estimators.MIN_VARIANCE). */
 export const MIN_VARIANCE = DEFAULTS.kalman_min_variance;
 
-/** twr.estimators.kalman_design: the filter's model (the plant's linearisation, zero-order
+/** twr.hardware.estimators.kalman_design: the filter's model (the plant's linearisation, zero-order
  * hold at the period, gyro bias as a fifth state), its noise and its steady-state gain. With a
  * motor (motor.js, MotorModel fields) the input is the driver's voltage: the torque is
  * 2 eta N Kt (V - Ke N w) / R, so the back-EMF damps the wheel speed w = xdot / r - thetadot.
@@ -325,7 +325,7 @@ export function kalmanDesign(p, period, inst, torqueStd, plant = 'paper', motor 
   return { A, B, G, Q, C, D, R, P, K };
 }
 
-/** twr.estimators.KalmanFilter's run for one robot, on a kalmanDesign. */
+/** twr.hardware.estimators.KalmanFilter's run for one robot, on a kalmanDesign. */
 export class KalmanRun {
   constructor(design, radius) {
     this.d = design;
@@ -406,7 +406,7 @@ export class FeedbackRobot {
     } else if (fb.mode !== 'noisy' && fb.mode !== 'exact') {
       throw new Error(`unknown feedback path ${fb.mode}`);
     }
-    // the delay line, primed with zero torque (or volts) (twr.sensing.DelayLine)
+    // the delay line, primed with zero torque (or volts) (twr.hardware.sensing.DelayLine)
     const idle = { command: 0, sat: 0, status: 0 };
     this.queue = new Array(fb.delay ?? 0).fill(idle);
     this.held = null;

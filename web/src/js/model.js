@@ -4,7 +4,7 @@
 // design.py) and docs/derivation; the unit tests check every function against the Python
 // library's vectors (test/vectors/web.json).
 //
-// State layout (physical, as in twr.model): index 0 x (m), 1 xdot (m/s), 2 theta (rad, 0 upright,
+// State layout (physical, as in twr.plants.model): index 0 x (m), 1 xdot (m/s), 2 theta (rad, 0 upright,
 // + leaning forward), 3 thetadot (rad/s).
 //
 // The region functions take the plant ('paper', the default, or 'reaction') whose LFB law they
@@ -32,7 +32,7 @@ export function derived(p) {
   };
 }
 
-/** Jacobians (A 4x4, B 4) of the dimensional dynamics at the upright (twr.model.linearise):
+/** Jacobians (A 4x4, B 4) of the dimensional dynamics at the upright (twr.plants.model.linearise):
  * A is the same on both plants; on the reaction plant B gains the column of the body's -T. */
 export function linearise(p, plant = 'paper') {
   const { M, m, I, Ip, l, r, g } = p;
@@ -272,7 +272,7 @@ export function cubicRoots([, b, c, d]) {
  * above the axle. The point's horizontal position is x + h sin(theta), so the generalised
  * impulse on (x, theta) is (J, J h cos(theta)); the jump solves
  * Mq [dxdot, dthetadot] = (J, J h cos(theta)) with the mass matrix of the kinetic energy of
- * twr.model.energy: Mq = [[M + m + I/r^2, M l cos], [M l cos, M l^2 + Ip]].
+ * twr.plants.model.energy: Mq = [[M + m + I/r^2, M l cos], [M l cos, M l^2 + Ip]].
  */
 export function pushJump(p, theta, J, h) {
   const { M, m, I, Ip, l, r } = p;
@@ -286,7 +286,7 @@ export function pushJump(p, theta, J, h) {
   return { dxdot: (m22 * f1 - m12 * f2) / det, dthetadot: (m11 * f2 - m12 * f1) / det };
 }
 
-/** Kinetic plus potential energy (J), as twr.model.energy. */
+/** Kinetic plus potential energy (J), as twr.plants.model.energy. */
 export function energy(p, state) {
   const { M, m, I, Ip, l, r, g } = p;
   const xd = state[XDOT];

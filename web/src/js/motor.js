@@ -1,17 +1,17 @@
-// The wheels' DC gear motors and their driver (twr.motor: MotorModel, MotorDrive), ported line
+// The wheels' DC gear motors and their driver (twr.hardware.motor: MotorModel, MotorDrive), ported line
 // by line. One motor per wheel turns the wheel relative to the body, at the relative wheel speed
 // w = xdot / r - thetadot; a torque request becomes the driver's voltage (the current it needs
 // times R plus the back-EMF at the speed the driver measures, clipped to the supply), and the
 // torque the wheels get follows from that voltage and the speed of each state (the back-EMF, the
 // current limit), or with inductance from the winding current, a state advanced once a step.
-// The motor's numbers come from the library (generated.js: twr.motor.MOTOR_PRESETS).
+// The motor's numbers come from the library (generated.js: twr.hardware.motor.MOTOR_PRESETS).
 
 import { DEFAULTS } from './generated.js';
 
-/** Motors per robot (one per wheel); the laws' torques are totals of both (twr.motor.N_MOTORS). */
+/** Motors per robot (one per wheel); the laws' torques are totals of both (twr.hardware.motor.N_MOTORS). */
 export const N_MOTORS = 2;
 
-/** The library's motor presets (twr.motor.MOTOR_PRESETS), SI fields of MotorModel. */
+/** The library's motor presets (twr.hardware.motor.MOTOR_PRESETS), SI fields of MotorModel. */
 export const MOTOR_PRESETS = DEFAULTS.motors;
 
 /** Total wheel torque per ampere of winding current, 2 eta N Kt (N m/A). */
@@ -75,7 +75,7 @@ export function currentAfter(m, current, volts, speed, dt) {
   return target + (current - target) * decay;
 }
 
-/** twr.motor.MotorDrive for one robot: the driver's voltage at a control instant, the torque at
+/** twr.hardware.motor.MotorDrive for one robot: the driver's voltage at a control instant, the torque at
  * a state, the winding current (inductance only). */
 export class MotorDrive {
   constructor(motor, radius) {

@@ -34,7 +34,7 @@ export const FEEDBACK_HELP =
 export const PLAY_SPEEDS = ['0.1', '0.25', '0.5', '1', '2', '4', '8'];
 
 /** The motors of the page: none (the law's torque reaches the wheels) or a preset of
- * twr.motor.MOTOR_PRESETS (motor.js), and where their numbers come from. */
+ * twr.hardware.motor.MOTOR_PRESETS (motor.js), and where their numbers come from. */
 export const MOTORS = ['none', 'pololu_37d_30'];
 export const MOTOR_HELP =
   'none: the wheels get the law\'s torque. pololu_37d_30: the hobby robot\'s two Pololu 37D 30:1 metal gearmotors ' +

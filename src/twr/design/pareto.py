@@ -1,0 +1,135 @@
+"""LQR baseline families and the LQR Pareto front of settling time against control demand.
+
+A comparison with one LQR says something about that LQR. Here the baselines are families:
+each is a set of base weights (Q = diag(q_speed, q_pitch, q_rate) on (xdot - xdot_ref,
+theta, thetadot), R = r, units as in :data:`twr.design.LQR_BASE_WEIGHTS`) and the weight that
+a protocol tunes. And the front: over a grid of weights, every LQR run from the same start,
+its loop settling time against its peak torque, its integral of T^2 and its pitch ISE; a
+design that lies *beyond* the front (less of a cost at the same settling time than any LQR of
+the grid) demands less than every LQR, one *inside* it is beaten by some LQR.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from twr.design import LQR_BASE_WEIGHTS, lqr_family
+from twr.params import RobotParams
+
+__all__ = [
+    "LQRFamily",
+    "FAMILIES",
+    "FRONT_COSTS",
+    "lqr_grid",
+    "run_metrics",
+    "front",
+    "place_on_front",
+]
+
+
+@dataclass(frozen=True)
+class LQRFamily:
+    """A family of LQR baselines: base weights over :data:`LQR_BASE_WEIGHTS`, the weight the
+    equal-settling-time protocol tunes (with its bracket) and the one the equal-initial-torque
+    protocol tunes."""
+
+    name: str
+    description: str
+    weights: dict
+    settling_parameter: str = "q_speed"
+    settling_bounds: tuple[float, float] = (0.3, 30.0)
+    torque_parameter: str = "r"
+    torque_bounds: tuple[float, float] = (1e-10, 1e4)
+
+    def base(self) -> dict:
+        """The family's base weights (the baseline's, overridden)."""
+        return {**LQR_BASE_WEIGHTS, **self.weights}
+
+
+#: The baseline families of the comparisons.
+FAMILIES: tuple[LQRFamily, ...] = (
+    LQRFamily("bryson", "Bryson's rule (the baseline): 1 m/s, 0.01 rad, 1 rad/s, 10 N m", {}),
+    LQRFamily(
+        "rate_weighted", "pitch rate weighted as 0.03 rad/s (q_rate = 1000)", {"q_rate": 1e3}
+    ),
+    LQRFamily(
+        "cheap_control",
+        "cheap control: torque weighted as 300 N m (r = 1e-5)",
+        {"r": 1e-5},
+        torque_parameter="q_pitch",
+        torque_bounds=(1e-2, 1e12),
+    ),
+    LQRFamily(
+        "speed_weighted",
+        "speed weighted as 0.3 m/s (q_speed = 10); the settling protocol tunes r "
+        "(heavier speed weights fall from 85 degrees for every r)",
+        {"q_speed": 10.0},
+        settling_parameter="r",
+        settling_bounds=(1e-4, 1.0),
+    ),
+)
+
+#: The costs of the front: metric key of :func:`run_metrics`, label, unit.
+FRONT_COSTS = (
+    ("peak_torque_Nm", "peak |T|", "N m"),
+    ("torque_energy_N2m2s", "∫T² dt", "N² m² s"),
+    ("ise_pitch_rad2s", "pitch ISE", "rad² s"),
+)
+
+
+def lqr_grid(params: RobotParams, q_speed, q_rate, r) -> list:
+    """One LQR per combination of the given weights (q_pitch at the baseline's: only ratios
+    of Q to R matter), each with ``weights`` set."""
+    return [
+        lqr_family(params, q_speed=float(a), q_rate=float(b), r=float(c))
+        for a, b, c in itertools.product(q_speed, q_rate, r)
+    ]
+
+
+def run_metrics(traj) -> dict:
+    """Loop settling time (s, NaN if not settled), peak |T| (N m), ∫T² dt (N² m² s) and pitch
+    ISE (rad² s) of one run (:func:`twr.analysis.metrics.summary`: accumulated at every step)."""
+    from twr.analysis.metrics import summary
+    from twr.design.matching import loop_settling_time
+
+    m = summary(traj)
+    return {
+        "loop_settling_s": loop_settling_time(traj),
+        **{k: m[k] for k in ("peak_torque_Nm", "torque_energy_N2m2s", "ise_pitch_rad2s")},
+    }
+
+
+def front(settling, cost) -> np.ndarray:
+    """Indices of the non-dominated points (no other point settles as fast or faster with a
+    smaller cost), sorted by settling time; NaN points are left out."""
+    s, c = np.asarray(settling, dtype=float), np.asarray(cost, dtype=float)
+    ok = np.nonzero(np.isfinite(s) & np.isfinite(c))[0]
+    order = ok[np.lexsort((c[ok], s[ok]))]
+    keep, best = [], math.inf
+    for i in order:
+        if c[i] < best:
+            keep.append(int(i))
+            best = c[i]
+    return np.array(keep, dtype=int)
+
+
+def place_on_front(settling, cost, point_settling: float, point_cost: float) -> dict:
+    """Where a point lies against the front: ``front_cost`` = the least cost of a grid point
+    settling no later than it (NaN if none does), ``ratio`` = its cost over that, and
+    ``position`` = ``beyond`` (ratio < 1: no LQR of the grid settling as fast costs as
+    little), ``inside`` (ratio > 1: some LQR settles as fast for less) or ``on`` (within 1 %),
+    ``no LQR as fast`` when none settles by then, ``not settled`` for a point that did not."""
+    s, c = np.asarray(settling, dtype=float), np.asarray(cost, dtype=float)
+    if not math.isfinite(point_settling):
+        return {"front_cost": math.nan, "ratio": math.nan, "position": "not settled"}
+    ok = np.isfinite(s) & np.isfinite(c) & (s <= point_settling)
+    if not ok.any():
+        return {"front_cost": math.nan, "ratio": math.nan, "position": "no LQR as fast"}
+    f = float(np.min(c[ok]))
+    ratio = point_cost / f
+    position = "on" if abs(ratio - 1) <= 0.01 else ("beyond" if ratio < 1 else "inside")
+    return {"front_cost": f, "ratio": float(ratio), "position": position}

@@ -1,0 +1,303 @@
+"""The closed loop as data: :class:`LoopSpec` (what to simulate) and the simulation statuses.
+
+A :class:`LoopSpec` holds everything an engine needs besides the initial states: plant
+parameters and plant model, controller, speed reference, torque limit, sampling, feedback
+path, fall angle and the integration grid. It is validated once, on construction, so every
+engine of :mod:`twr.sim.engines` reads plain, checked fields. The map from the controller's
+:class:`~twr.controllers.base.ControlStatus` to the :class:`SimStatus` of a member is
+:func:`sim_status`, here and nowhere else.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+
+from twr.controllers.base import Controller, ControlStatus
+from twr.hardware.estimators import Estimator
+from twr.hardware.instruments import Instruments
+from twr.hardware.motor import MotorModel
+from twr.hardware.sensing import SensorModel
+from twr.params import RobotParams
+from twr.plants import Plant, get_plant
+from twr.plants.model import THETA
+
+__all__ = [
+    "SimStatus",
+    "STATUS_MESSAGES",
+    "sim_status",
+    "LoopSpec",
+    "EngineResult",
+    "saturate",
+    "terminal_status",
+]
+
+
+class SimStatus(IntEnum):
+    """How a simulated member ended (same codes as the C library)."""
+
+    COMPLETED = 0
+    FELL = 1
+    SINGULAR = 2
+    NONFINITE = 3
+    NUMERICAL = 4
+
+
+STATUS_MESSAGES = {
+    SimStatus.COMPLETED: "completed: reached t_final",
+    SimStatus.FELL: "fell: |theta| reached the fall angle",
+    SimStatus.SINGULAR: "singular: the control law reached its singularity guard",
+    SimStatus.NONFINITE: "non-finite: state or torque became NaN or infinite",
+    SimStatus.NUMERICAL: "numerical: the integration was unstable at this step (not a fall)",
+}
+
+# Index: ControlStatus code; value: the SimStatus of a member whose law reports it.
+_SIM_OF_CONTROL = np.zeros(max(ControlStatus) + 1, dtype=np.int8)
+_SIM_OF_CONTROL[ControlStatus.OK] = SimStatus.COMPLETED
+_SIM_OF_CONTROL[ControlStatus.SINGULAR] = SimStatus.SINGULAR
+_SIM_OF_CONTROL[ControlStatus.NONFINITE] = SimStatus.NONFINITE
+
+
+def sim_status(control_status):
+    """The :class:`SimStatus` code(s) of members whose law returned ``control_status``
+    (OK -> COMPLETED, i.e. still running; SINGULAR -> SINGULAR; NONFINITE -> NONFINITE)."""
+    codes = _SIM_OF_CONTROL[np.asarray(control_status, dtype=np.intp)]
+    return int(codes) if codes.ndim == 0 else codes
+
+
+#: Most integration steps of one run (t_final / dt): beyond it a run takes days.
+MAX_STEPS = 10**12
+
+
+def _positive(name: str, value, unit: str) -> float:
+    # a number only: True is not 1 and "1" is not 1
+    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    number = float(value) if real else math.nan
+    if not (math.isfinite(number) and number > 0):
+        raise ValueError(f"{name} must be a finite number > 0 {unit}; got {value!r}")
+    return number
+
+
+#: Tolerances of the adaptive reference (DOP853): rtol in [RTOL_RANGE] (below about 100
+#: machine epsilons scipy raises it itself; 0 or NaN never finish), atol in [ATOL_RANGE].
+RTOL_RANGE = (1e-13, 0.1)
+ATOL_RANGE = (0.0, 1.0)
+
+
+def _in_range(name: str, value, low: float, high: float) -> float:
+    number = math.nan
+    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
+        number = float(value)
+    if not (math.isfinite(number) and low <= number <= high):
+        raise ValueError(f"{name} must be a finite number in [{low:g}, {high:g}]; got {value!r}")
+    return number
+
+
+@dataclass(frozen=True)
+class LoopSpec:
+    """One closed loop to simulate, validated on construction (SI units).
+
+    Parameters
+    ----------
+    params : RobotParams
+        The robot simulated (it may differ from the robot the controller was designed
+        for; :class:`twr.sim.batching.RobotBatch` gives one robot per member).
+    controller : Controller
+        Any controller of :mod:`twr.controllers`.
+    t_final : float
+        Horizon, s.
+    dt : float
+        RK4 step and output sampling interval (times ``record_every``), s.
+    plant : Plant or str
+        Plant model (:class:`twr.plants.Plant`) or its name in :data:`twr.plants.PLANTS`;
+        the spec holds the object.
+    speed_ref : float
+        Desired forward speed, m/s.
+    torque_limit : float or None
+        Symmetric wheel-torque limit, N m; None for unlimited.
+    control_period : float or None
+        Period of a sampled controller with zero-order hold, s, a multiple of ``dt``; None
+        evaluates the law at every RK4 stage.
+    sensor : SensorModel or None
+        Noise and delay of the feedback path; needs ``control_period``.
+    record_every : int
+        Keep every ``record_every``-th step in the output.
+    fall_angle : float
+        |theta| at which the robot has fallen, rad.
+    rtol, atol : float
+        Tolerances of the adaptive reference integrator (relative; state units).
+    threads : int
+        Threads of the C engine (results do not depend on it).
+    motor : MotorModel or None
+        The wheels' DC motors and driver (:mod:`twr.hardware.motor`): the law's torque (after
+        ``torque_limit``) is a request the driver turns into a voltage; None applies it as is.
+    instruments : Instruments or None
+        Gyro, accelerometer and encoders (:mod:`twr.hardware.instruments`) read at each control
+        instant; needs ``control_period`` and an ``estimator``.
+    estimator : Estimator or None
+        Turns the readings into the state the controller sees (:mod:`twr.hardware.estimators`).
+    """
+
+    params: RobotParams
+    controller: Controller
+    t_final: float
+    dt: float = 1e-3
+    plant: Plant | str = "paper"
+    speed_ref: float = 0.0
+    torque_limit: float | None = None
+    control_period: float | None = None
+    sensor: SensorModel | None = None
+    record_every: int = 1
+    fall_angle: float = math.pi / 2
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    threads: int = 1
+    motor: MotorModel | None = None
+    instruments: Instruments | None = None
+    estimator: Estimator | None = None
+
+    def __post_init__(self) -> None:
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        put("t_final", _positive("t_final", self.t_final, "s"))
+        put("dt", _positive("dt", self.dt, "s"))
+        if self.dt > self.t_final:
+            raise ValueError(f"dt must be at most t_final = {self.t_final} s; got {self.dt}")
+        steps = self.t_final / self.dt
+        if not steps <= MAX_STEPS:
+            raise ValueError(
+                f"dt = {self.dt:g} s makes t_final / dt = {steps:.3g} steps, more than "
+                f"{MAX_STEPS:.0e}: give a larger dt or a shorter t_final"
+            )
+        if not math.isclose(round(steps) * self.dt, self.t_final, rel_tol=1e-9):
+            raise ValueError(
+                f"t_final must be a whole multiple of dt = {self.dt:g} s (it would end at "
+                f"{round(steps) * self.dt:.6g} s); got {self.t_final:g}"
+            )
+        put("plant", get_plant(self.plant))
+        if self.torque_limit is not None:
+            put("torque_limit", _positive("torque_limit", self.torque_limit, "N m"))
+        value = self.speed_ref
+        real = isinstance(value, int | float | np.integer | np.floating)
+        speed = float(value) if real and not isinstance(value, bool) else math.nan
+        if not math.isfinite(speed):
+            raise ValueError(f"speed_ref must be a finite number (m/s); got {value!r}")
+        put("speed_ref", speed)
+        every = self.record_every
+        if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
+            raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
+        put("fall_angle", _positive("fall_angle", self.fall_angle, "rad"))
+        put("rtol", _in_range("rtol", self.rtol, *RTOL_RANGE))
+        put("atol", _in_range("atol", self.atol, *ATOL_RANGE))
+        if self.control_period is not None:
+            period = _positive("control_period", self.control_period, "s")
+            if period > self.t_final:
+                raise ValueError(
+                    f"control_period must be at most t_final = {self.t_final:g} s; got {period:g}"
+                )
+            hold = int(round(period / self.dt))
+            if hold < 1 or not math.isclose(hold * self.dt, period, rel_tol=1e-9):
+                raise ValueError(
+                    f"control_period must be a positive multiple of dt = {self.dt} s; got {period}"
+                )
+            put("control_period", period)
+        if self.sensor is not None and self.control_period is None:
+            raise ValueError("sensor needs a sampled controller: give control_period (s)")
+        if self.sensor is not None and not isinstance(self.sensor, SensorModel):
+            raise ValueError(
+                f"sensor must be a twr.hardware.sensing.SensorModel; got {self.sensor!r}"
+            )
+        if self.motor is not None and not isinstance(self.motor, MotorModel):
+            raise ValueError(f"motor must be a twr.hardware.motor.MotorModel; got {self.motor!r}")
+        if self.motor is not None:
+            self.motor.check_robot(self.params)
+        self._check_feedback()
+
+    def _check_feedback(self) -> None:
+        instruments, estimator = self.instruments, self.estimator
+        if instruments is None and estimator is None:
+            return
+        if instruments is not None and not isinstance(instruments, Instruments):
+            raise ValueError(
+                f"instruments must be a twr.hardware.instruments.Instruments; got {instruments!r}"
+            )
+        if estimator is not None and not isinstance(estimator, Estimator):
+            raise ValueError(
+                f"estimator must be a twr.hardware.estimators.Estimator; got {estimator!r}"
+            )
+        if instruments is None or estimator is None:
+            raise ValueError("instruments and estimator go together: give both (or neither)")
+        if self.control_period is None:
+            raise ValueError("instruments need a sampled controller: give control_period (s)")
+        if self.sensor is not None and any(self.sensor.noise_std):
+            raise ValueError(
+                "sensor noise_std adds noise to the state, instruments have their own: give "
+                "SensorModel(delay_periods=...) only"
+            )
+        if not isinstance(self.params, RobotParams):
+            raise ValueError("an estimator needs one robot (RobotParams), not a batch of plants")
+
+    @property
+    def n_steps(self) -> int:
+        """Integration steps from 0 to ``t_final``."""
+        return int(round(self.t_final / self.dt))
+
+    @property
+    def hold_steps(self) -> int | None:
+        """Integration steps per control period (None for a continuous law)."""
+        if self.control_period is None:
+            return None
+        return int(round(self.control_period / self.dt))
+
+    @property
+    def n_records(self) -> int:
+        """Samples of the output (the initial one included)."""
+        return self.n_steps // self.record_every + 1
+
+    @property
+    def record_times(self) -> np.ndarray:
+        """Times of the output samples, s."""
+        return np.arange(self.n_records) * (self.dt * self.record_every)
+
+    def saturate(self, torque):
+        """(applied torque N m, whether the limit was active) for the law's torque."""
+        return saturate(torque, self.torque_limit)
+
+
+class EngineResult(NamedTuple):
+    """What an engine returns for a batch of N members and K samples."""
+
+    #: Sample times (K,), s.
+    t: np.ndarray
+    #: Physical states (N, K, 4); NaN after a member's end.
+    states: np.ndarray
+    #: Applied torques (N, K), N m.
+    torques: np.ndarray
+    #: Whether the torque limit was active (N, K).
+    saturated: np.ndarray
+    #: :class:`SimStatus` code of each member (N,).
+    status: np.ndarray
+    #: Time of each member's last valid sample (N,), s.
+    end_time: np.ndarray
+    #: Metrics accumulated at every step (:data:`twr.sim.stepmetrics.FIELDS` -> (N,) arrays).
+    metrics: dict | None = None
+
+
+def saturate(torque, torque_limit: float | None):
+    """Clip ``torque`` (N m) to +-``torque_limit``; also return where the limit was active."""
+    if torque_limit is None:
+        return torque, np.zeros(np.shape(torque), dtype=bool)
+    return np.clip(torque, -torque_limit, torque_limit), np.abs(torque) > torque_limit
+
+
+def terminal_status(state, fall_angle: float):
+    """Status code of each member of a (N, 4) batch of states (COMPLETED: still running)."""
+    status = np.full(state.shape[0], SimStatus.COMPLETED, dtype=np.int8)
+    status[np.abs(state[:, THETA]) >= fall_angle] = SimStatus.FELL
+    status[~np.all(np.isfinite(state), axis=1)] = SimStatus.NONFINITE
+    return status
