@@ -196,7 +196,7 @@ REFUSALS = {
     "twr.sim.c.binding.rollout_final": lambda: rollout_final(
         STATE[None], params=PARAMS, controller=FREE, t_final=0.01, plant=TOY
     ),
-    "twr.simulate.simulate": lambda: simulate(
+    "twr.sim.simulate.simulate": lambda: simulate(
         params=PARAMS, controller=FREE, initial_state=STATE, t_final=0.1, plant=TOY, engine="c"
     ),
 }
@@ -230,7 +230,7 @@ COVERED = {
     *REFUSALS,
     "twr.firmware.export.export_c",
     "twr.plants.model.dynamics",
-    "twr.simulate.simulate",
+    "twr.sim.simulate.simulate",
     "twr.sim.loop.LoopSpec.__init__",
     "twr.sim.engines.libtwr.usable",
     "twr.sim.engines.libtwr.unsupported",

@@ -34,7 +34,7 @@ class ControlOutput:
 
 @runtime_checkable
 class Controller(Protocol):
-    """What :func:`twr.simulate.simulate` needs of a controller."""
+    """What :func:`twr.sim.simulate.simulate` needs of a controller."""
 
     name: str
 

@@ -282,7 +282,7 @@ class Firmware:
 
 
 class FirmwareController:
-    """The firmware as a controller of :func:`twr.simulate.simulate` (one step per member
+    """The firmware as a controller of :func:`twr.sim.simulate.simulate` (one step per member
     and control instant); ``reference`` gives the name and the Lyapunov function."""
 
     def __init__(self, firmware: Firmware, reference) -> None:
@@ -328,7 +328,7 @@ def sil_simulate(
     Python law of its ``twr_config.h`` in the same loop (numpy engine, same torque limit,
     plant, sensors and seeds). ``control_period`` and ``plant`` default to the ones the folder
     records;
-    ``feedback`` are the hardware keywords of :func:`twr.simulate.simulate` (``sensor``,
+    ``feedback`` are the hardware keywords of :func:`twr.sim.simulate.simulate` (``sensor``,
     ``instruments``, ``estimator``, ``motor``; ``motor`` defaults to the recorded one).
     With ``firmware_estimator`` the firmware's readings go through the folder's C filter
     (``twr export-c --estimator complementary|kalman``), the Python loop's through the

@@ -1,4 +1,4 @@
-"""Batch many variations into one :func:`twr.simulate.simulate` call.
+"""Batch many variations into one :func:`twr.sim.simulate.simulate` call.
 
 The numpy engine costs about the same per step for one member as for a thousand, so sweeps
 (plants, gains, torque limits, controllers) run fastest as a single batch whose members

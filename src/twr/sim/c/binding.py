@@ -338,7 +338,7 @@ def rollout_final(
     plant: str = "paper",
 ):
     """End of every member only (no samples): ``(status, end_time, final_state)``, the
-    fast path of region-of-attraction grids. Arguments as :func:`twr.simulate.simulate`,
+    fast path of region-of-attraction grids. Arguments as :func:`twr.sim.simulate.simulate`,
     ``threads``, ``scalar``, ``kernel`` and ``plant`` as :func:`rk4_batch`; run in chunks like
     it."""
     x0 = c_states(x0, "initial_state")

@@ -6,5 +6,5 @@
 
 ``initial_states`` is an (N, 4) array of physical states and ``spec`` a validated
 :class:`twr.sim.loop.LoopSpec`. A new engine is one module here plus one entry in
-:func:`twr.simulate.simulate`'s dispatch.
+:func:`twr.sim.simulate.simulate`'s dispatch.
 """
