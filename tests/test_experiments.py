@@ -120,8 +120,23 @@ def test_rerun_reuses_the_cache_and_a_changed_scenario_does_not(results):
 
 
 def test_unknown_experiment_is_a_value_error():
-    with pytest.raises(ValueError, match="experiment must be one of"):
+    with pytest.raises(ValueError, match=r"experiment must be one of E1 \(upright-and-speed"):
         get("Z9")
+
+
+def test_each_experiment_is_listed_once_and_found_by_id_or_name():
+    """One catalogue: ids and names unique, each registered, each found by its id in any case
+    and by its name, and the command line runs one by its name."""
+    from twr.experiments import CATALOGUE, EXPERIMENTS, NAMES, ORDER, experiment_id
+
+    ids = [i for i, _, _ in CATALOGUE]
+    names = [n for _, n, _ in CATALOGUE]
+    assert len(set(ids)) == len(ids) == len(set(names)) == len(EXPERIMENTS) == len(ORDER)
+    for ident, name in NAMES.items():
+        assert experiment_id(ident.lower()) == experiment_id(name) == ident
+        assert get(name) is EXPERIMENTS[ident]
+    with pytest.raises(ValueError, match="model-mismatch"):
+        experiment_id("model mismatch")
 
 
 def test_m_the_papers_certificate_breaks_on_the_reaction_plant(results):

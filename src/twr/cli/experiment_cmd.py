@@ -7,7 +7,7 @@ import sys
 
 
 def register(sub) -> None:
-    from twr.experiments import ORDER
+    from twr.experiments import NAMES
 
     p = sub.add_parser(
         "experiment",
@@ -16,7 +16,12 @@ def register(sub) -> None:
         "twr/experiments/scenarios/) and print its metrics as JSON; with --out, "
         "also cache the result and write its figures there.",
     )
-    p.add_argument("name", metavar="NAME", help=f"one of {', '.join(ORDER)} (case-insensitive)")
+    p.add_argument(
+        "name",
+        metavar="NAME",
+        help="an id (case-insensitive) or its name: "
+        + ", ".join(f"{i} ({n})" for i, n in NAMES.items()),
+    )
     p.add_argument("--quick", action="store_true", help="shrunk grids and horizons")
     p.add_argument("--out", metavar="DIR", default=None, help="cache and figures directory")
     p.add_argument("--show-scenario", action="store_true", help="print the scenario and exit")
@@ -72,16 +77,17 @@ def _run(exp, args, out, robot):
 
 def run(args) -> int:
     from twr.cli.common import CliError, output_folder, print_json
-    from twr.experiments import ORDER, get, load_scenario
+    from twr.experiments import get, load_scenario
     from twr.figures.plotting import figure_png
     from twr.params import load_params
     from twr.util.outputs import carry_over, check_output_folder, command_set, locked
     from twr.util.serialise import write_atomic
 
-    if args.name.upper() not in ORDER:
-        raise CliError(f"NAME must be one of {list(ORDER)}; got {args.name!r}")
+    try:
+        exp = get(args.name)
+    except ValueError as exc:
+        raise CliError(f"NAME: {exc}") from None
     out = None if args.out is None else output_folder(args.out)
-    exp = get(args.name)
     robot = load_params(args.robot) if args.robot else None
     if args.show_scenario:
         print_json(load_scenario(exp.name, args.quick, path=args.scenario, robot=robot))

@@ -27,7 +27,8 @@ def register(sub) -> None:
         metavar="NAME",
         action="append",
         default=None,
-        help="run only this experiment (repeatable), e.g. --only E1",
+        help="run only this experiment, by id or name (repeatable), e.g. --only E1 or --only "
+        "model-mismatch",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(run=run)
@@ -35,16 +36,17 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from twr.cli.common import CliError, output_folder
-    from twr.experiments import ORDER
+    from twr.experiments import ORDER, experiment_id
     from twr.report import reproduce
 
     out = output_folder(args.out)
     names = ORDER
     if args.only:
-        names = tuple(n.upper() for n in args.only)
-        unknown = sorted(set(names) - set(ORDER))
-        if unknown:
-            raise CliError(f"--only must name experiments of {list(ORDER)}; got {unknown}")
+        try:
+            chosen = {experiment_id(n) for n in args.only}
+        except ValueError as exc:
+            raise CliError(f"--only: {exc}") from None
+        names = tuple(n for n in ORDER if n in chosen)  # in report order
     start = time.perf_counter()
     doc = reproduce(
         out,

@@ -38,6 +38,9 @@ __all__ = [
     "Experiment",
     "EXPERIMENTS",
     "ORDER",
+    "CATALOGUE",
+    "NAMES",
+    "experiment_id",
     "register",
     "load_scenario",
     "code_version",
@@ -47,23 +50,41 @@ __all__ = [
     "load_result",
 ]
 
-#: Experiment names in report order (paper figure order).
-ORDER = ("E1", "SS", "C1", "C2", "C3", "PF", "R", "T", "S", "N", "M", "F", "H")
-_MODULES = {
-    "E1": "e1",
-    "SS": "settling",
-    "PF": "pareto",
-    "C1": "comparisons",
-    "C2": "comparisons",
-    "C3": "comparisons",
-    "R": "robustness",
-    "T": "torque",
-    "S": "stability",
-    "N": "feedback",
-    "M": "mismatch",
-    "F": "friction",
-    "H": "hobby",
-}
+#: Every experiment once, in report order (the paper's figure order): its short id (the one
+#: the report, the scenario file and the cache use), the name that says what it does (either
+#: picks it on the command line), and the module that registers it.
+CATALOGUE = (
+    ("E1", "upright-and-speed-tracking", "e1"),
+    ("SS", "fastest-certified-settling", "settling"),
+    ("C1", "equal-settling-time", "comparisons"),
+    ("C2", "equal-closed-loop-polynomial", "comparisons"),
+    ("C3", "equal-initial-torque", "comparisons"),
+    ("PF", "lqr-pareto-front", "pareto"),
+    ("R", "robustness-to-mass-inertia-height", "robustness"),
+    ("T", "torque-limits", "torque"),
+    ("S", "stability-region", "stability"),
+    ("N", "delay-and-noise", "feedback"),
+    ("M", "model-mismatch", "mismatch"),
+    ("F", "friction-and-slip", "friction"),
+    ("H", "hobby-robot-hardware", "hobby"),
+)
+#: Experiment ids in report order.
+ORDER = tuple(ident for ident, _, _ in CATALOGUE)
+#: The name of each experiment id.
+NAMES = {ident: name for ident, name, _ in CATALOGUE}
+_MODULES = {ident: module for ident, _, module in CATALOGUE}
+
+
+def experiment_id(name: str) -> str:
+    """The id of the experiment ``name`` (its id in any case, or its name); a ``ValueError``
+    listing both otherwise."""
+    key = str(name).strip()
+    by_name = {n: ident for ident, n in NAMES.items()}
+    ident = key.upper() if key.upper() in NAMES else by_name.get(key.lower())
+    if ident is None:
+        known = ", ".join(f"{i} ({n})" for i, n in NAMES.items())
+        raise ValueError(f"experiment must be one of {known}; got {name!r}")
+    return ident
 
 
 @dataclass
@@ -151,10 +172,7 @@ def _ensure_loaded() -> None:
 
 def get(name: str) -> Experiment:
     _ensure_loaded()
-    key = name.upper()
-    if key not in EXPERIMENTS:
-        raise ValueError(f"experiment must be one of {list(ORDER)}; got {name!r}")
-    return EXPERIMENTS[key]
+    return EXPERIMENTS[experiment_id(name)]
 
 
 def _merge(base: dict, over: dict) -> dict:

@@ -17,7 +17,15 @@ from pathlib import Path
 
 from twr.analysis.claims import CLAIMS, DEPENDS_ON, judge_all
 from twr.design import DEFAULT_THETA_TILDE_DEG, LQR_BASE_WEIGHTS, lfb_gains
-from twr.experiments import ORDER, ExperimentResult, code_version, draw_figures, get, run_experiment
+from twr.experiments import (
+    NAMES,
+    ORDER,
+    ExperimentResult,
+    code_version,
+    draw_figures,
+    get,
+    run_experiment,
+)
 from twr.params import preset
 from twr.plants import PAPER, get_plant
 from twr.report.html import CSS, table_cell, to_html
@@ -336,7 +344,7 @@ def _experiment_section(name, r, figures, figure_errors, figdir) -> tuple[list, 
     for report.html (figures embedded)."""
     exp = get(name)
     where = exp.paper if exp.paper.startswith("beyond") else f"paper: {exp.paper}"
-    section = [f"## {name}: {exp.title} ({where})", ""]
+    section = [f"## {name} ({NAMES[name]}): {exp.title} ({where})", ""]
     md_sec, html_sec = list(section), list(section)
     if name in figure_errors:
         md_sec += [f"Its figures could not be drawn: `{figure_errors[name]}`.", ""]

@@ -40,6 +40,9 @@ from twr.design import lfb_law
 from twr.params import RobotParams, load_params, preset, read_text
 from twr.plants import PLANT_NAMES, robot_file_plant
 
+#: The plant of a sweep that names none: the paper's, as every sweep before plants had.
+DEFAULT_PLANT = PLANT_NAMES[0]
+
 __all__ = [
     "DESIGN_AXES",
     "START_AXES",
@@ -118,7 +121,7 @@ class SweepSpec:
     controller: str = "lfb"
     gains: str = "designed"
     design: str = "nominal"
-    plant: str = "paper"
+    plant: str = DEFAULT_PLANT
     lqr_q: tuple[float, float, float] = (1.0, 1.0e4, 1.0)
     lqr_r: float = 1.0e-2
     t_final: float = 10.0
@@ -173,7 +176,7 @@ class SweepSpec:
             "dt": self.dt,
             "chunk_size": self.chunk_size,
         }
-        if self.plant != "paper":  # the digests of the paper plant's sweeps stay as they were
+        if self.plant != DEFAULT_PLANT:  # the digests of the sweeps made before plants stay
             data["plant"] = self.plant
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -239,7 +242,7 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
     robot = dict(data.get("robot", {}))
     if "file" in robot and "preset" in robot:
         raise ValueError("[robot]: give preset or file, not both")
-    plant = "paper"
+    plant = DEFAULT_PLANT
     if "file" in robot:
         name = robot.pop("file")
         if not isinstance(name, str):
