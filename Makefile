@@ -25,7 +25,7 @@ endif
 # AVX-512 loops move the last digits of every LAPACK and BLAS result (see tests/tolerances.py).
 OTHER_CPU := OPENBLAS_CORETYPE=Sandybridge NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
 
-.PHONY: all reproduce test test-other-cpu test-python test-c test-web bench lint format web \
+.PHONY: all reproduce test test-other-cpu test-rounding test-python test-c test-web bench lint format web \
 	clean venv lock lock-check
 
 all: test
@@ -76,6 +76,18 @@ test: $(STAMP)
 # does here, for a contributor who has no such tool).
 test-other-cpu: $(STAMP)
 	$(OTHER_CPU) $(MAKE) --no-print-directory test
+
+# What of the suite depends on the processor's BLAS and numpy kernels, with the other kernels:
+# pytest and the page's regeneration check. libtwr's own tests and the page's unit tests
+# compute in C and JavaScript on the committed vectors, which no BLAS kernel touches.
+test-rounding: $(STAMP)
+	@failed=0; summary=""; \
+	if $(OTHER_CPU) $(MAKE) --no-print-directory test-python; then summary="$$summary\n  test-python (other kernels): passed"; \
+	else summary="$$summary\n  test-python (other kernels): FAILED"; failed=1; fi; \
+	if $(OTHER_CPU) $(MAKE) --no-print-directory -C web check-vectors PYTHON=$(abspath $(BIN)/python); then \
+	  summary="$$summary\n  web check-vectors (other kernels): passed"; \
+	else summary="$$summary\n  web check-vectors (other kernels): FAILED"; failed=1; fi; \
+	printf "make test-rounding:$$summary\n"; exit $$failed
 
 test-python: $(STAMP)
 	$(BIN)/python -m pytest
