@@ -8,7 +8,7 @@ import pytest
 
 from twr.analysis.claims import CLAIMS, VERDICTS, judge_all
 from twr.cli import main
-from twr.experiments import ORDER, get
+from twr.experiments import NAMES, ORDER, get
 
 REQUIRED_CLAIMS = {
     "e1_stabilises_from_85deg",
@@ -55,8 +55,8 @@ def test_report_has_every_section_and_opens_offline(report):
     page = (report / "report.html").read_text()
     for heading in ["Claims", "Verdict rules", "Errata", "Choices where the paper is vague"]:
         assert f">{heading}</h" in page
-    for name in ORDER:
-        assert f"{name}: {get(name).title}" in page
+    for name in ORDER:  # each section named by its id and by what it does
+        assert f"{name} ({NAMES[name]}): {get(name).title}" in page
     # self-contained: no external scripts, styles or images; figures are data URIs
     assert not re.search(r"""<(script|link|img)[^>]+(src|href)=['"]?https?:""", page)
     assert "<script" not in page
