@@ -207,6 +207,33 @@ def test_a_diverged_run_is_reported_as_such_not_recovered(tmp_path, monkeypatch)
     assert healthy.status != "diverged" and "message" not in healthy.summary
 
 
+@pytest.mark.parametrize("json_out", [False, True])
+def test_twr_mujoco_exits_1_with_one_line_when_the_integration_diverged(
+    tmp_path, monkeypatch, capsys, json_out
+):
+    """A diverged MuJoCo run is not a result: the command prints what it has, says so in one
+    line on stderr and exits 1 (a fall or a recovery exits 0)."""
+    from twr.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    real = S.run
+
+    def blowing_up(params, **kw):  # the law replaced by a torque MuJoCo cannot integrate
+        kw.pop("controller")
+        return real(params, **kw, torque_fn=lambda t: 1e12)
+
+    monkeypatch.setattr(S, "run", blowing_up)
+    args = ["mujoco", "--plant", "reaction", "--controller", "lfb", "--mu", "1", "--pitch0", "5"]
+    args += ["--t-final", "0.2"]
+    assert main(args + (["--json"] if json_out else [])) == 1
+    out, err = capsys.readouterr()
+    assert len(err.strip().splitlines()) == 1
+    assert err.startswith("twr mujoco: MuJoCo's integration diverged") and "unstable" in err
+    assert ("diverged" in json.loads(out)["status"]) if json_out else "diverged" in out
+    monkeypatch.setattr(S, "run", real)
+    assert main([*args, "--json"]) == 0
+
+
 @pytest.mark.parametrize(
     "options",
     [["--controller", "lqr", "--theta-tilde", "60"], ["--controller", "lfb", "--q", "1,2,3"]],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 
 from twr.cli.common import (
     CliError,
@@ -72,9 +73,10 @@ def run(args) -> int:
         speed_from=args.speed_from,
     )
     out = {"plant": plant.name, "controller": ctrl.name, "mu": args.mu, **result.summary}
+    code = _exit_code(out)
     if args.json:
         print_json(out)
-        return 0
+        return code
     print(
         f"{ctrl.name} on the {plant.name} plant in MuJoCo, mu = {args.mu:g}, from "
         f"{args.pitch0:g} deg: {out['status']}, recovered: {out['recovered']}, "
@@ -82,4 +84,17 @@ def run(args) -> int:
         f"peak friction demand {out['peak_friction_demand']:.3g}"
         + (f" ({out['message']})" if "message" in out else "")
     )
-    return 0
+    return code
+
+
+def _exit_code(out: dict) -> int:
+    """1 when MuJoCo's integration diverged (it reset its state: what was simulated is not a
+    run of the robot, neither a fall nor a recovery), with one line saying so; else 0."""
+    if out["status"] != "diverged":
+        return 0
+    print(
+        f"twr mujoco: MuJoCo's integration diverged, so this is not a result: "
+        f"{out.get('message', 'MuJoCo reset the state')}",
+        file=sys.stderr,
+    )
+    return 1
