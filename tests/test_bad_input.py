@@ -80,6 +80,8 @@ ROBOT_FILES = [
     (b"\xff\xfe[robot]\n", "not UTF-8"),
     ('[robot]\nbase = "paper"\nplant = ["reaction"]\n', "plant must be one of"),
     ('plant = 3\nbase = "paper"\n', "plant must be one of"),
+    ('plant = "reaction"\n[robot]\nbase = "paper"\n', "'plant' at the top level beside a [robot]"),
+    ('M = 80.0\n[robot]\nbase = "paper"\n', "'M' at the top level beside a [robot]"),
 ]
 
 P = twr.preset("paper")

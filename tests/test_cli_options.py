@@ -54,3 +54,37 @@ def test_contact_takes_the_robots_plant_by_default(capsys, tmp_path):
     assert runs["preset"] == runs["paper"] and runs["preset"]["plant"] == "paper"
     assert runs["file"] == runs["reaction"] and runs["file"]["plant"] == "reaction"
     assert runs["paper"]["mu_lower_bound"] > runs["reaction"]["mu_lower_bound"]
+
+
+def test_the_delay_option_takes_what_the_sensor_model_takes(capsys):
+    """--delay's range is SensorModel's (one bound, not two that drift apart): its largest
+    delay runs, one more is refused by the option with the library's bound in the line."""
+    from twr.cli import main
+    from twr.hardware.sensing import MAX_DELAY_PERIODS
+
+    base = ["simulate", "--controller", "lfb", "--pitch0", "5", "--t-final", "0.01"]
+    base += ["--control-period", "0.001"]
+    base += ["--dt", "0.001", "--json"]
+    assert main([*base, "--delay", str(MAX_DELAY_PERIODS)]) == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as refused:
+        main([*base, "--delay", str(MAX_DELAY_PERIODS + 1)])
+    assert refused.value.code == 2
+    err = capsys.readouterr().err
+    assert "--delay" in err and f"{MAX_DELAY_PERIODS}" in err and len(err.splitlines()) == 1
+
+
+def test_an_experiment_refuses_a_robot_file_that_names_another_plant(capsys, tmp_path):
+    """`twr experiment --robot` takes the file's parameters and runs the scenario's plant; a
+    file that names another plant was silently run on the scenario's: now one line, exit 2."""
+    from twr.cli import main
+
+    robot = tmp_path / "robot.toml"
+    robot.write_text('[robot]\nbase = "paper"\nplant = "reaction"\nM = 70.0\n')
+    assert main(["experiment", "E1", "--quick", "--robot", str(robot), "--show-scenario"]) == 2
+    err = capsys.readouterr().err
+    assert "names plant = 'reaction'" in err and "'paper' plant" in err
+    assert len(err.splitlines()) == 1
+    robot.write_text(robot.read_text().replace('plant = "reaction"', 'plant = "paper"'))
+    assert main(["experiment", "E1", "--quick", "--robot", str(robot), "--show-scenario"]) == 0
+    assert json.loads(capsys.readouterr().out)["robot"]["M"] == 70.0

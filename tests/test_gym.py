@@ -189,7 +189,10 @@ def test_the_robot_file_s_plant_is_the_plant_simulated(tmp_path):
     takes the file's plant (an explicit plant still wins) and follows twr.simulate on it."""
     path = tmp_path / "robot.toml"
     twr.save_params(PAPER, path)
-    path.write_text('plant = "reaction"\n' + path.read_text())
+    text = path.read_text()
+    path.write_text(text.replace("[robot]\n", '[robot]\nplant = "paper"\n', 1))
+    assert BalanceEnv(robot=str(path)).config.plant == "paper"  # not the files' default
+    path.write_text(text.replace("[robot]\n", '[robot]\nplant = "reaction"\n', 1))
     env = gymnasium.make(ENV_ID, robot=str(path), start=None)
     assert env.unwrapped.config.plant == "reaction"
     assert BalanceEnv(robot=str(path), plant="paper").config.plant == "paper"

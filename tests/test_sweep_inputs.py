@@ -114,12 +114,16 @@ def test_a_robot_file_with_the_reaction_plant_sweeps_that_plant(tmp_path):
     params = twr.preset("hobby")
     robot = tmp_path / "robot.toml"
     twr.save_params(params, robot)
-    robot.write_text('plant = "reaction"\n' + robot.read_text())
+    robot.write_text(robot.read_text().replace("[robot]\n", '[robot]\nplant = "reaction"\n', 1))
     spec_file = tmp_path / "spec.toml"
     spec_file.write_text(
         '[sweep]\nt_final_s = 2.0\ndt_s = 0.001\n[robot]\nfile = "robot.toml"\n'
         "[grid]\ntheta_tilde_deg = [60.0]\npitch0_deg = [5.0, 20.0, 40.0]\n"
     )
+    text = robot.read_text()
+    robot.write_text(text.replace('plant = "reaction"', 'plant = "paper"'))
+    assert load_spec(spec_file).plant == "paper"  # the file's plant, not robot files' default
+    robot.write_text(text)
     spec = load_spec(spec_file)
     assert spec.plant == "reaction"
     assert spec.digest() != replace(spec, plant="paper").digest()

@@ -272,9 +272,24 @@ def load_params(path: str | Path) -> RobotParams:
     (default 9.81 m/s^2) must be given, unless ``base = "paper"`` names a preset whose values
     the file then changes; missing and unknown keys raise ``ValueError``.
     """
-    data = read_toml(path, "robot file")
-    table = data.get("robot", {k: v for k, v in data.items() if k not in HARDWARE_TABLES})
-    return params_from_table(table, f"robot file {path}")
+    where = f"robot file {path}"
+    return params_from_table(robot_table(read_toml(path, "robot file"), where), where)
+
+
+def robot_table(data: dict, where: str) -> dict:
+    """The robot's keys of a parsed robot file: its ``[robot]`` table, or the top level but
+    the hardware tables. A key beside a ``[robot]`` table (which would be ignored) is a
+    ``ValueError`` naming it."""
+    if "robot" not in data:
+        return {k: v for k, v in data.items() if k not in HARDWARE_TABLES}
+    stray = sorted(k for k in data if k not in ("robot", *HARDWARE_TABLES))
+    if stray:
+        raise ValueError(
+            f"{where}: {', '.join(repr(k) for k in stray)} at the top level beside a "
+            f"[robot] table: put the robot's keys inside [robot] (the other tables "
+            f"allowed are {', '.join(f'[{t}]' for t in HARDWARE_TABLES)})"
+        )
+    return data["robot"]
 
 
 def save_params(params: RobotParams, path: str | Path) -> None:

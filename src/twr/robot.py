@@ -13,7 +13,7 @@ from pathlib import Path
 
 from twr.hardware.instruments import Instruments, instruments_from_table
 from twr.hardware.motor import PRESET_MOTORS, MotorModel, motor_from_table
-from twr.params import HARDWARE_TABLES, RobotParams, params_from_table, preset, read_toml
+from twr.params import RobotParams, params_from_table, preset, read_toml, robot_table
 from twr.plants import PAPER, ROBOT_FILE_PLANT, Plant, get_plant, plant_of_table
 
 __all__ = ["Robot", "robot_preset", "load_robot"]
@@ -53,7 +53,7 @@ def load_robot(path: str | Path) -> Robot:
     problem is a ``ValueError`` naming the file and the field."""
     data = read_toml(path, "robot file")
     where = f"robot file {path}"
-    table = data.get("robot", {k: v for k, v in data.items() if k not in HARDWARE_TABLES})
+    table = robot_table(data, where)
     params = params_from_table(table, where)
     plant = plant_of_table(data.get("robot", data), where, ROBOT_FILE_PLANT)
     motor = motor_from_table(data["motor"], where) if "motor" in data else None

@@ -75,11 +75,32 @@ def _run(exp, args, out, robot):
     return result
 
 
+def _robot_params(path, name: str, quick: bool, scenario_path):
+    """The parameters of ``--robot`` (None without it). The experiment runs on its scenario's
+    plant: a robot file that names another plant is refused, not silently run on that one."""
+    if not path:
+        return None
+    from twr.cli.common import CliError
+    from twr.experiments import load_scenario
+    from twr.params import read_toml, robot_table
+    from twr.robot import load_robot
+
+    robot = load_robot(path)
+    asked = robot_table(read_toml(path, "robot file"), f"robot file {path}").get("plant")
+    plant = load_scenario(name, quick, path=scenario_path).get("robot", {}).get("plant", "paper")
+    if asked is not None and asked != plant:
+        raise CliError(
+            f"--robot: {path} names plant = {asked!r} but experiment {name} runs on the "
+            f"{plant!r} plant (its scenario's [robot] plant): give a scenario file with "
+            f'[robot] plant = "{asked}", or remove the plant key from the robot file'
+        )
+    return robot.params
+
+
 def run(args) -> int:
     from twr.cli.common import CliError, output_folder, print_json
     from twr.experiments import get, load_scenario
     from twr.figures.plotting import figure_png
-    from twr.params import load_params
     from twr.util.outputs import carry_over, check_output_folder, command_set, locked
     from twr.util.serialise import write_atomic
 
@@ -88,7 +109,7 @@ def run(args) -> int:
     except ValueError as exc:
         raise CliError(f"NAME: {exc}") from None
     out = None if args.out is None else output_folder(args.out)
-    robot = load_params(args.robot) if args.robot else None
+    robot = _robot_params(args.robot, exp.name, args.quick, args.scenario)
     if args.show_scenario:
         print_json(load_scenario(exp.name, args.quick, path=args.scenario, robot=robot))
         return 0

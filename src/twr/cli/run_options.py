@@ -7,7 +7,7 @@ import argparse
 import math
 
 from twr.cli.common import CliError, number
-from twr.hardware.sensing import SensorModel
+from twr.hardware.sensing import MAX_DELAY_PERIODS, SensorModel
 from twr.util.provenance import provenance
 
 __all__ = [
@@ -94,7 +94,14 @@ def add_run_options(p) -> None:
     )
     g.add_argument(
         "--delay",
-        type=number(0, 1000, unit="control periods", low_open=False, integer=True),
+        type=number(
+            0,
+            MAX_DELAY_PERIODS,
+            unit="control periods",
+            low_open=False,
+            high_open=False,
+            integer=True,
+        ),
         default=0,
         metavar="N",
         help="transport delay from measurement to torque, in control periods (default 0)",

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.params import RobotParams, load_params, preset
-from twr.plants import robot_file_plant
+from twr.params import RobotParams, preset
 from twr.plants.model import STATE_SIZE, STATE_UNITS, holding_torque
+from twr.robot import load_robot
 
 __all__ = [
     "PLANTS",
@@ -167,8 +167,9 @@ def make_config(
     elif isinstance(robot, RobotParams):
         params = robot
     else:
-        params = load_params(robot)
-        plant = robot_file_plant(robot) if plant is None else plant
+        loaded = load_robot(robot)  # read and validated once
+        params = loaded.params
+        plant = loaded.plant.name if plant is None else plant
     plant = "paper" if plant is None else plant
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {PLANTS}; got {plant!r}")

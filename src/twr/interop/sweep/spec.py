@@ -37,8 +37,9 @@ from pathlib import Path
 import numpy as np
 
 from twr.design import lfb_law
-from twr.params import RobotParams, load_params, preset, read_text
-from twr.plants import PLANT_NAMES, robot_file_plant
+from twr.params import RobotParams, preset, read_text
+from twr.plants import PLANT_NAMES
+from twr.robot import load_robot
 
 #: The plant of a sweep that names none: the paper's, as every sweep before plants had.
 DEFAULT_PLANT = PLANT_NAMES[0]
@@ -249,7 +250,8 @@ def parse_spec(text: str, *, base_dir: Path | None = None) -> SweepSpec:
             raise ValueError(f"[robot] file must be a path (a string); got {name!r}")
         path = Path(name)
         path = path if path.is_absolute() or base_dir is None else base_dir / path
-        base, plant = load_params(path), robot_file_plant(path)
+        loaded = load_robot(path)  # read and validated once
+        base, plant = loaded.params, loaded.plant.name
     else:
         base = preset(robot.pop("preset", "paper"))
     if "plant" in sweep:  # given beside the grid, it wins over the robot file's
