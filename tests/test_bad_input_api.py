@@ -7,20 +7,27 @@ added to these functions is probed the day it is added."""
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import inspect
 import math
 import re
+import tempfile
 
 import numpy as np
 import pytest
 
 import twr
 import twr.interop.gym
+from tools import require_tool
+from twr.analysis.region import empirical_roa, level_set_grid
 from twr.design import design_lfb
+from twr.firmware.sil import sil_simulate
 from twr.firmware.sil_process import TimeLimits
 from twr.interop.gym import BalanceEnv, BalanceVectorEnv
+from twr.interop.sweep import parse_spec, run_rows, run_sweep
 from twr.sim import mujoco as mujoco_sim
+from twr.sim.c import binding
 
 P = twr.preset("paper")
 LQR = twr.LQRController.lqr(P)
@@ -37,6 +44,33 @@ FUNCTIONS = {
     "LQRController.lqr": (twr.LQRController.lqr, {"params": P}),
     "design_lfb": (design_lfb, {"params": P, "theta_tilde": 1.0}),
 }  # fmt: skip
+START = np.array([[0.0, 0.0, 0.1, 0.0]])
+LFB = twr.LFBController(P, design_lfb(P, math.radians(70)))
+SPEC = parse_spec(
+    "[sweep]\nt_final_s = 0.05\ndt_s = 0.001\n[grid]\ntheta_tilde_deg = [60.0]\n"
+    "pitch0_deg = [5.0]\n"
+)
+FUNCTIONS.update({
+    "empirical_roa": (empirical_roa, {"params": P, "controller": LQR, "theta_deg": [5.0],
+                                      "rate_deg_s": [0.0], "t_final": 0.05, "dt": 0.001}),
+    "level_set_grid": (level_set_grid, {"params": P, "lfb": LFB, "theta_deg": [5.0],
+                                        "rate_deg_s": [0.0]}),
+    "rollout_final": (binding.rollout_final, {"x0": START, "params": P, "controller": LQR,
+                                              "t_final": 0.05}),
+    "rk4_batch": (binding.rk4_batch, {"x0": START, "dt": 0.001, "n_steps": 10,
+                                      "record_every": 1, "params": P, "controller": LQR,
+                                      "speed_ref": 0.0, "torque_limit": None,
+                                      "hold_steps": 1, "fall_angle": math.pi / 2}),
+    "run_rows": (run_rows, {"spec": SPEC, "rows": np.arange(1)}),
+    "run_sweep": (run_sweep, {"spec": SPEC, "progress": False}),
+    "sil_simulate": (sil_simulate, {"initial_state": [0, 0, 0.1, 0], "t_final": 0.02,
+                                    "control_period": 0.005}),
+})  # fmt: skip
+#: The numbers of functions whose signature does not annotate them (libtwr's binding).
+UNANNOTATED = {
+    "rk4_batch": ("dt", "n_steps", "record_every", "speed_ref", "torque_limit", "hold_steps",
+                  "fall_angle"),
+}  # fmt: skip
 if importlib.util.find_spec("mujoco") is not None:  # the mujoco extra
     MUJOCO = {"params": P, "plant": "reaction", "mu": 1.0, "initial_state": [0, 0, 0.1, 0],
               "t_final": 0.02, "controller": LQR}  # fmt: skip
@@ -52,6 +86,7 @@ EXTRA = {
 
 
 def _numbers(name, function):
+    yield from UNANNOTATED.get(name, ())
     params = dict(EXTRA.get(name, {})) or dict(inspect.signature(function).parameters)
     for key, p in params.items():
         annotation = str(p.annotation)
@@ -71,10 +106,32 @@ def test_the_corpus_reaches_the_parameters():
     probed = {(n, k) for n, k, _ in CASES}
     assert {("simulate", "rtol"), ("simulate", "dt"), ("BalanceEnv", "control_rate")} <= probed
     assert ("BalanceVectorEnv", "num_envs") in probed and ("SensorModel", "delay_periods") in probed
+    newer = {("rk4_batch", "hold_steps"), ("rollout_final", "control_period"),
+             ("empirical_roa", "t_final"), ("level_set_grid", "speed_ref"),
+             ("sil_simulate", "dt"), ("run_sweep", "workers"), ("run_rows", "threads")}  # fmt: skip
+    assert newer <= probed
+
+
+@functools.cache
+def _sil_folder() -> str:
+    """An export of the LQR at 200 Hz, for sil_simulate's probes (built once)."""
+    require_tool("cc", "apt-get install gcc")
+    from twr.cli import main
+
+    folder = tempfile.mkdtemp(prefix="twr-sil-probe-") + "/export"
+    argv = ["export-c", "--controller", "lqr", "--control-period", "0.005", "--out", folder]
+    assert main(argv) == 0
+    return folder
 
 
 def _call(name, key, value):
     function, base = FUNCTIONS[name]
+    if name == "sil_simulate":
+        base = {**base, "folder": _sil_folder()}
+    if name == "run_sweep":  # a call that is taken writes its folder: a fresh one each time
+        with tempfile.TemporaryDirectory() as out:
+            function(**{**base, "out": f"{out}/sweep", key: value})
+        return
     result = function(**{**base, key: value})
     if isinstance(result, BalanceEnv | BalanceVectorEnv):  # an environment steps too
         result.reset(seed=0)

@@ -48,7 +48,7 @@ FREE_LOOPBACK_PORT = "127.0.0.1:0"
 
 def check_scheduler(scheduler: str, workers: int) -> None:
     """Raise a one-line ``ValueError`` unless ``scheduler`` and ``workers`` are usable."""
-    if not (isinstance(workers, int) and 1 <= workers <= 256):
+    if isinstance(workers, bool) or not (isinstance(workers, int) and 1 <= workers <= 256):
         raise ValueError(f"workers must be an integer in [1, 256]; got {workers!r}")
     if scheduler not in SCHEDULERS and "://" not in str(scheduler):
         raise ValueError(

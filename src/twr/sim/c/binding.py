@@ -155,6 +155,11 @@ def c_controller(controller):
     return out
 
 
+#: Longest RK4 step the binding takes, s (a step of hours is no integration of this robot;
+#: the bound keeps the record's times finite).
+MAX_DT = 1.0
+
+
 def _config(
     dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant="paper"
 ):
@@ -162,7 +167,9 @@ def _config(
     cfg = ffi.new("twr_rollout_config *")
     cfg.plant = code
     cfg.dt = c_scalar(dt, "dt", "s", positive=True)
-    cfg.n_steps = _count(n_steps, "n_steps", 0)
+    if cfg.dt > MAX_DT:
+        raise ValueError(f"dt must be at most {MAX_DT:g} s; got {dt!r}")
+    cfg.n_steps = _count(n_steps, "n_steps", 1)
     cfg.speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
     cfg.torque_limit = (
         0.0
@@ -343,14 +350,25 @@ def rollout_final(
     it."""
     x0 = c_states(x0, "initial_state")
     dt = c_scalar(dt, "dt", "s", positive=True)
+    if dt > MAX_DT:
+        raise ValueError(f"dt must be at most {MAX_DT:g} s; got {dt!r}")
     steps = c_scalar(t_final, "t_final", "s", positive=True) / dt
     if not steps <= 2**62:
         raise ValueError(f"t_final / dt must be at most 2^62 steps; got {steps:.3g}")
     n_steps = int(round(steps))
+    if n_steps < 1:
+        raise ValueError(f"t_final must be at least dt = {dt:g} s; got {t_final!r}")
     hold = None
     if control_period is not None:
-        hold = int(round(c_scalar(control_period, "control_period", "s", positive=True) / dt))
-    cfg = _config(dt, n_steps, float(speed_ref), torque_limit, hold, 1, fall_angle, plant)
+        period = c_scalar(control_period, "control_period", "s", positive=True)
+        hold = round(period / dt) if period / dt <= 2**62 else 0
+        if hold < 1 or not math.isclose(hold * dt, period, rel_tol=1e-9):
+            raise ValueError(
+                f"control_period must be a positive multiple of dt = {dt:g} s, at most "
+                f"2^62 steps; got {control_period!r}"
+            )
+    speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
+    cfg = _config(dt, n_steps, speed_ref, torque_limit, hold, 1, fall_angle, plant)
     structs = _structs(params, controller)
 
     def chunk(x, m, _every):
@@ -360,7 +378,7 @@ def rollout_final(
             "end_step": _long_array(len(x)),
             "final_state": np.empty((len(x), 4)),
         }
-        _run(x, chunk_cfg, params, controller, float(speed_ref), threads, scalar, arrays, kernel,
+        _run(x, chunk_cfg, params, controller, speed_ref, threads, scalar, arrays, kernel,
              structs)  # fmt: skip
         return arrays
 

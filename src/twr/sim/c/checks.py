@@ -5,6 +5,7 @@ and :mod:`twr.sim.c.reaction` pass every array and scalar through here."""
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -46,7 +47,7 @@ def c_scalar(value, name: str, unit: str = "", *, positive: bool = False) -> flo
         Naming ``name``, for a bool, a non-number, NaN, inf (or a value <= 0 when positive).
     """
     number = math.nan
-    if not isinstance(value, bool | np.bool_):
+    if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
         try:
             number = float(value)
         except (TypeError, ValueError, OverflowError):
