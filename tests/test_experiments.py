@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from matplotlib.text import Text
 
+import twr
 from tolerances import SAME_FORMULA, TRIPLE_ROOT
 from twr.experiments import ORDER, cache_key, get, load_scenario, run_experiment
 
@@ -224,3 +225,20 @@ def test_the_hobby_robot_recovers_more_with_more_volts_within_its_current(result
             certified = m["gains"][key]["theta_tilde_deg"]
             assert max(tilts) <= row["ideal_largest_tilt_deg"] < certified, key
     assert all(m["estimators"]["kalman"]["recovered"])
+
+
+def test_oscillation_counts_read_every_step_or_refuse():
+    """The counts come from a record of every integration step: a record every 10 steps is
+    refused by name, and an every-step record is counted whole."""
+    from twr.experiments.common import oscillations, traj_metrics
+
+    params = twr.preset("paper")
+    run = dict(params=params, controller=twr.LQRController.lqr(params),
+               initial_state=[0, 0, math.radians(20), 0], t_final=4.0, dt=0.002)  # fmt: skip
+    with pytest.raises(ValueError, match="every integration step; this run was recorded every 10"):
+        traj_metrics(twr.simulate(**run, record_every=10))
+    fine = twr.simulate(**run, record_every=1)
+    m = traj_metrics(fine)
+    torque = fine.torque[np.isfinite(fine.torque)]
+    assert m["torque_oscillations"] == oscillations(torque, 0.02 * np.max(np.abs(torque)))
+    assert m["pitch_oscillations"] == oscillations(np.degrees(fine.theta), 0.5)

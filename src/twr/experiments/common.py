@@ -113,6 +113,22 @@ def oscillations(y, threshold: float) -> int:
     return count
 
 
+def _oscillation_counts(traj: Trajectory, torque: np.ndarray, peak_t: float) -> dict:
+    """The torque's (hysteresis 2 % of its peak) and the pitch's (0.5 deg) oscillation counts,
+    from a record of every integration step: a coarser record misses the sign changes between
+    its samples (a torque that chatters from step to step), so it is refused."""
+    every = traj.meta.get("record_every", 1)
+    if every != 1:
+        raise ValueError(
+            f"the oscillation counts need a record of every integration step; this run was "
+            f"recorded every {every} steps (give record_every = 1)"
+        )
+    return {
+        "torque_oscillations": oscillations(torque, 0.02 * peak_t) if torque.size else 0,
+        "pitch_oscillations": oscillations(np.degrees(traj.theta), 0.5),
+    }
+
+
 def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
     """:func:`twr.analysis.metrics.summary` plus the peak speed, the total variation of the torque
     (N m, a smoothness measure), the torque's and pitch's oscillation counts, and the loop settling
@@ -134,8 +150,7 @@ def traj_metrics(traj: Trajectory, speed_ref: float = 0.0) -> dict:
             "torque_total_variation_Nm": float(np.sum(np.abs(np.diff(torque))))
             if sm is None or "torque_total_variation_Nm" not in sm
             else float(sm["torque_total_variation_Nm"]),
-            "torque_oscillations": oscillations(torque, 0.02 * peak_t) if torque.size else 0,
-            "pitch_oscillations": oscillations(np.degrees(traj.theta), 0.5),
+            **_oscillation_counts(traj, torque, peak_t),
             "loop_settling_time_s": loop_settling_time(traj),
             # the same with the speed's band 0.02 m/s wide instead of 2 % of its transient
             "loop_settling_time_abs_band_s": loop_settling_time(

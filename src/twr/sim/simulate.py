@@ -301,6 +301,7 @@ def _trajectory(result, spec: LoopSpec, method: str, engine: str, check=None) ->
         engine=engine,
         plant=spec.plant.name,
         dt=spec.dt,
+        record_every=spec.record_every,
         t_final=spec.t_final,
         speed_ref=spec.speed_ref,
         torque_limit=spec.torque_limit,
