@@ -55,6 +55,26 @@ def test_energy_balance_while_slipping_and_friction_dissipates(plant):
     assert run.summary["peak_friction_demand"] == pytest.approx(0.2, rel=1e-12)
 
 
+@pytest.mark.parametrize("plant", ["reaction", "paper"])
+def test_the_summary_is_taken_at_every_integration_step_not_from_the_samples(plant):
+    """The slip, friction demand and slip time do not depend on the sampling interval (the
+    integrator takes the same steps: t_eval only reads its dense output), and the slip time
+    is the slipping phases' length, not a sum over samples."""
+    ctrl = LQRController.lqr(PARAMS, plant=plant)
+    run = dict(plant=plant, mu=0.2, initial_state=START, t_final=1.0)
+    fine = S.run_slip(PARAMS, ctrl, **run, sample_dt=1e-3)
+    coarse = S.run_slip(PARAMS, ctrl, **run, sample_dt=0.1)
+    assert len(coarse.t) < len(fine.t) / 50
+    for key in ("max_slip_m", "peak_friction_demand", "slip_time_s"):
+        assert coarse.summary[key] == fine.summary[key], key
+    # the samples' count of it is off by at most a sampling interval per switch
+    slipping = ~fine.sticking[:-1]
+    switches = int(np.sum(np.diff(fine.sticking.astype(int)) != 0))
+    by_samples = float(np.sum(np.diff(fine.t)[slipping]))
+    assert fine.summary["slip_time_s"] > 0.05
+    assert abs(fine.summary["slip_time_s"] - by_samples) <= 1e-3 * (switches + 1)
+
+
 def test_reaction_lqr_recovers_past_the_bound_but_the_paper_plant_falls():
     """At 20 deg the reaction plant needs mu >= 0.16 and the paper plant mu >= tan 20 = 0.36;
     with mu = 0.2 the reaction plant's LQR slips 28 cm and recovers, the paper's falls."""

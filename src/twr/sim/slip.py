@@ -131,7 +131,9 @@ def run_slip(
     t_all, y_all, stick_all = (np.concatenate(c, axis=-1) for c in phases.samples)
     y_all = y_all.T
     torque, f_t, f_n = _forces(loop, y_all, stick_all, phases.sign)
-    summary = _summary(params, phases.status, t_all, y_all, stick_all, f_t, f_n)
+    _, step_y, step_stick = (np.concatenate(c, axis=-1) for c in phases.steps)
+    _, step_f_t, step_f_n = _forces(loop, step_y.T, step_stick, phases.sign)
+    summary = _summary(params, phases, y_all, step_y.T, step_f_t, step_f_n)
     return SlipRun(t_all, y_all, torque, stick_all, f_t, f_n, phases.status, summary)
 
 
@@ -214,6 +216,10 @@ class _Phases:
     samples: tuple
     status: str
     sign: float
+    #: (t, 6-states, sticking flags) at every step the integrator took (its step nodes), and
+    #: the time spent slipping (s, from the phases' exact ends)
+    steps: tuple = ()
+    slip_time: float = 0.0
 
 
 def _phases(loop: _SlipLoop, initial_state, t_final, sample_dt, solver, max_switches):
@@ -228,6 +234,8 @@ def _phases(loop: _SlipLoop, initial_state, t_final, sample_dt, solver, max_swit
     if not sticking:  # the first torque already asks for more than the cone: slip at once
         sign = -math.copysign(1.0, f_t)
     ts, ys, modes = [np.array([0.0])], [y[:, None]], [np.array([sticking])]
+    steps: tuple[list, list, list] = ([], [], [])
+    slip_time = 0.0
     for _ in range(max_switches):
         fun, events = loop.sticking_phase() if sticking else loop.slipping_phase(sign)
         grid = np.arange(t, t_final, sample_dt)[1:]
@@ -241,6 +249,12 @@ def _phases(loop: _SlipLoop, initial_state, t_final, sample_dt, solver, max_swit
         ts.append(sol_t[keep])
         ys.append(sol_y[:, keep])
         modes.append(np.full(int(keep.sum()), sticking))
+        nodes = np.asarray(sol.sol.ts, dtype=float)  # where each accepted step began or ended
+        nodes = nodes[(nodes >= t) & (nodes < t_end)]
+        steps[0].append(nodes)
+        steps[1].append(np.asarray(sol.sol(nodes), dtype=float).reshape(len(y), nodes.size))
+        steps[2].append(np.full(nodes.size, sticking))
+        slip_time += 0.0 if sticking else t_end - t
         y = np.array(sol.sol(t_end))
         t = t_end
         hit = [e.size > 0 and e[0] == t_end for e in sol.t_events]
@@ -255,10 +269,9 @@ def _phases(loop: _SlipLoop, initial_state, t_final, sample_dt, solver, max_swit
         sticking, sign = _switch(loop, y, sticking)
     else:
         status = "chattering"
-    ts.append(np.array([t]))
-    ys.append(y[:, None])
-    modes.append(np.array([sticking]))
-    return _Phases((ts, ys, modes), status, sign)
+    for kept, last in zip((ts, ys, modes, *steps), ([t], y[:, None], [sticking]) * 2, strict=True):
+        kept.append(np.asarray(last))
+    return _Phases((ts, ys, modes), status, sign, steps, slip_time)
 
 
 def _switch(loop: _SlipLoop, y, sticking: bool) -> tuple[bool, float]:
@@ -287,19 +300,20 @@ def _forces(loop: _SlipLoop, y_all, stick_all, sign: float):
     return torque, f_t, f_n
 
 
-def _summary(params: RobotParams, status, t_all, y_all, stick_all, f_t, f_n) -> dict:
-    """The summary keys of :class:`SlipRun`."""
+def _summary(params: RobotParams, phases: _Phases, y_all, step_y, step_f_t, step_f_n) -> dict:
+    """The summary keys of :class:`SlipRun`: the slip and the friction demand at every step
+    the integrator took (its step nodes; the samples lie between them), the time spent
+    slipping from the phases' exact ends."""
     r = params.r
-    slip = y_all[:, X] - r * y_all[:, PHI] - (y_all[0, X] - r * y_all[0, PHI])
+    slip = step_y[:, X] - r * step_y[:, PHI] - (y_all[0, X] - r * y_all[0, PHI])
     with np.errstate(divide="ignore", invalid="ignore"):
-        demand = np.where(f_n > 0, np.abs(f_t) / f_n, np.inf)
-    dt = np.diff(t_all)
+        demand = np.where(step_f_n > 0, np.abs(step_f_t) / step_f_n, np.inf)
     final_pitch = math.degrees(y_all[-1, THETA])
     return {
-        "status": status,
-        "recovered": status == "completed" and abs(final_pitch) < _RECOVERED_PITCH_DEG,
+        "status": phases.status,
+        "recovered": phases.status == "completed" and abs(final_pitch) < _RECOVERED_PITCH_DEG,
         "max_slip_m": float(np.max(np.abs(slip))),
         "peak_friction_demand": float(np.max(demand)),
-        "slip_time_s": float(np.sum(dt[~stick_all[:-1]])),
+        "slip_time_s": phases.slip_time,
         "final_pitch_deg": final_pitch,
     }
