@@ -41,3 +41,13 @@ def test_a_weaker_battery_recovers_less_and_the_current_stays_in_the_limit():
 def test_the_grid_is_validated():
     with pytest.raises(ValueError, match="0 < step_deg <= max_deg < 90"):
         _limit(MOTOR, max_deg=95.0)
+
+
+def test_the_saturated_fraction_counts_every_step_or_is_not_given():
+    """The fraction of steps at the supply or current limit needs a record of every step;
+    from a coarser record it is NaN, not a fraction of the samples."""
+    every = _limit(MOTOR.replace(supply_voltage=7.4))
+    coarse = _limit(MOTOR.replace(supply_voltage=7.4), record_every=10)
+    assert 0 < every.saturated_fraction < 1
+    assert math.isnan(coarse.saturated_fraction)
+    assert coarse.tilt_deg == every.tilt_deg and coarse.worst_torque_Nm == every.worst_torque_Nm

@@ -38,7 +38,8 @@ class RecoveryResult(NamedTuple):
     worst_current_A: float
     #: Largest |wheel torque| of both motors over the recovering starts, N m.
     worst_torque_Nm: float
-    #: Fraction of the recovering runs' samples at the supply or current limit.
+    #: Fraction of the recovering runs' integration steps at the supply or current limit
+    #: (NaN for a run not recorded at every step: samples would skip the steps between).
     saturated_fraction: float
 
 
@@ -64,13 +65,14 @@ def recovery(traj, tilts, motor: MotorModel | None, upright_deg: float = 1.0) ->
     if count == 0:
         return RecoveryResult(0.0, step, math.nan, math.nan, math.nan)
     torque = traj.torque[:count]
-    sm = traj.step_metrics  # the peak over every step, not over the samples
-    if sm is not None:
-        worst_torque = float(np.nanmax(np.atleast_1d(sm["peak_torque_Nm"])[:count]))
-    else:
-        worst_torque = float(np.nanmax(np.abs(torque)))
+    if traj.step_metrics is None:
+        raise ValueError("recovery needs the runs' step metrics (a trajectory of twr.simulate)")
+    # the peak over every step, not over the samples
+    worst_torque = float(np.nanmax(np.atleast_1d(traj.step_metrics["peak_torque_Nm"])[:count]))
     current = math.nan if motor is None else worst_torque / motor.wheel_torque_per_amp
-    saturated = float(np.mean(traj.saturated[:count][np.isfinite(torque)]))
+    saturated = math.nan
+    if traj.meta.get("record_every") == 1:
+        saturated = float(np.mean(traj.saturated[:count][np.isfinite(torque)]))
     return RecoveryResult(float(tilts[count - 1]), step, current, worst_torque, saturated)
 
 
