@@ -59,13 +59,23 @@ def test_the_tilt_must_certify_the_start():
 
 def test_a_result_says_how_hard_it_searched_and_is_re_evaluated_at_the_reporting_step():
     settings = SearchSettings(
-        t_final_pitch_s=30.0, dt_s=4e-3, popsize=3, maxiter=2, seeds=(7,), report_dt_s=1e-3
+        t_final_pitch_s=30.0,
+        dt_s=4e-3,
+        popsize=3,
+        maxiter=2,
+        seeds=(7,),
+        report_dt_s=1e-3,
+        budgets=[(2, 1)],
     )
     found = search_fastest_settling(PARAMS, 86.0, settings, "pitch")
-    assert [r["seed"] for r in found["per_seed"]] == [settings.seed, 7]
+    searches = [(r["popsize"], r["maxiter"], r["seed"]) for r in found["per_seed"]]
+    assert searches == [(3, 2, settings.seed), (3, 2, 7), (2, 1, settings.seed), (2, 1, 7)]
     assert found["runs"] == sum(r["runs"] for r in found["per_seed"])
+    runs = [r["runs"] for r in found["per_seed"]]
+    assert runs[0] == runs[1] > runs[2] == runs[3] > 0  # the smaller budget ran fewer
     assert found["score_s"] == min(r["score_s"] for r in found["per_seed"])
-    assert f"the best found with {found['runs']} runs (2 seed(s)" in found["evidence"]
+    assert f"the best found with {found['runs']} runs (2 seed(s) x 2 budget(s)" in found["evidence"]
+    assert "popsize/generations 3/2, 2/1" in found["evidence"]
     # the reported number is the optimum run again at 1 ms over twice the horizon
     gains = LFBGains(k1=found["k1"], kd=found["kd"], kv=1.0, kw=found["kw"])
     tr = simulate(

@@ -25,6 +25,7 @@ is flagged as cut by the horizon (it may leave the band after it), to be read "m
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -75,6 +76,9 @@ class SearchSettings:
     seeds : tuple of int
         More seeds, each a search of its own; the best of all is kept, the best of each
         reported.
+    budgets : tuple of (int, int)
+        More budgets (popsize, maxiter), each searched with every seed: whether a larger or
+        smaller budget finds the same optimum is the evidence of how hard the search looked.
     report_dt_s : float
         RK4 step at which the optimum is re-evaluated for the report, s.
     report_horizon_factor : float
@@ -92,6 +96,7 @@ class SearchSettings:
     maxiter: int = 12
     seed: int = 2026
     seeds: tuple[int, ...] = ()
+    budgets: tuple[tuple[int, int], ...] = ()
     report_dt_s: float = 1e-3
     report_horizon_factor: float = 2.0
 
@@ -101,8 +106,13 @@ class SearchSettings:
         for name in ("t_final_pitch_s", "t_final_loop_s", "dt_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0 s; got {getattr(self, name)}")
-        if self.popsize < 2 or self.maxiter < 1:
-            raise ValueError("popsize must be >= 2 and maxiter >= 1")
+        object.__setattr__(self, "budgets", tuple(tuple(b) for b in self.budgets))
+        for popsize, maxiter in ((self.popsize, self.maxiter), *self.budgets):
+            if popsize < 2 or maxiter < 1:
+                raise ValueError(
+                    f"popsize must be >= 2 and maxiter >= 1 (each of budgets too); got "
+                    f"{popsize}, {maxiter}"
+                )
         if not self.report_dt_s > 0:
             raise ValueError(f"report_dt_s must be > 0 s; got {self.report_dt_s}")
         if not self.report_horizon_factor >= 1:
@@ -205,13 +215,14 @@ def search_fastest_settling(
         return s if math.isfinite(s) else 1e6
 
     per_seed = []
-    for seed in (settings.seed, *settings.seeds):
+    budgets = ((settings.popsize, settings.maxiter), *settings.budgets)
+    for (popsize, maxiter), seed in itertools.product(budgets, (settings.seed, *settings.seeds)):
         before = runs
         found = differential_evolution(
             score,
             bounds=[settings.log10_kd, settings.log10_kw],
-            popsize=settings.popsize,
-            maxiter=settings.maxiter,
+            popsize=popsize,
+            maxiter=maxiter,
             seed=seed,
             polish=False,
             tol=0.0,
@@ -222,6 +233,8 @@ def search_fastest_settling(
         per_seed.append(
             {
                 "seed": seed,
+                "popsize": popsize,
+                "maxiter": maxiter,
                 "score_s": float(found.fun),
                 "kd": g.kd,
                 "kw": g.kw,
@@ -241,7 +254,8 @@ def search_fastest_settling(
         dt=settings.report_dt_s,
         horizon_factor=settings.report_horizon_factor,
     )
-    n_seeds = len(per_seed)
+    n_seeds = 1 + len(settings.seeds)
+    tried = ", ".join(f"{p}/{g}" for p, g in budgets)
     return {
         "score_s": score_s,
         "theta_tilde_deg": float(theta_tilde_deg),
@@ -265,9 +279,11 @@ def search_fastest_settling(
         "search_loop_settling_cut": info.get("loop_cut", False),
         "runs": runs,
         "per_seed": per_seed,
-        "evidence": f"the best found with {runs} runs ({n_seeds} seed(s) of differential "
-        f"evolution, popsize {settings.popsize}, {settings.maxiter} generations, at "
-        f"dt = {settings.dt_s:g} s), re-evaluated at dt = {settings.report_dt_s:g} s over "
+        "evidence": f"the best found with {runs} runs ({n_seeds} seed(s) x {len(budgets)} "
+        f"budget(s) of differential evolution, popsize/generations {tried}, at "
+        f"dt = {settings.dt_s:g} s; best of each: "
+        + ", ".join(f"{r['score_s']:.1f} s" for r in per_seed)
+        + f"), re-evaluated at dt = {settings.report_dt_s:g} s over "
         f"{report.get('t_final_s', math.nan):g} s",
     }
 
