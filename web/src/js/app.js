@@ -3,7 +3,7 @@
 import { FIELDS, PLANT_THETA_TILDE, PRESETS, ROBOT_FIELDS, PLAY_SPEEDS, formatValue, rangeText, thetaTildeRange, thetaTildeRangeText, toQuery, validateField } from './spec.js';
 import { buildScenario, resolveLink } from './scenario.js';
 import { createEngine, SIM } from './engine.js';
-import { OUT_OF_RANGE, Simulation } from './sim.js';
+import { NUMERICAL, OUT_OF_RANGE, Simulation } from './sim.js';
 import { derived } from './model.js';
 import { groups as reactionGroups } from './reaction.js';
 import { COMPLEMENTARY, INSTRUMENTS, KALMAN } from './feedback.js';
@@ -328,6 +328,7 @@ export function badgeOf(run) {
   if (run.status === SIM.SINGULAR) return ['singular', 'singular: γ = 0 at |θ| = θ̃'];
   if (run.status === SIM.NONFINITE) return ['nonfinite', 'numerical failure'];
   if (run.status === OUT_OF_RANGE) return ['out-of-range', 'stopped: left the physical range'];
+  if (run.status === NUMERICAL) return ['numerical', 'not integrated: step too coarse for this loop'];
   if (run.name === 'lqr') return ['no-certificate', 'no certificate'];
   return run.certified ? ['certified', 'certified (in Ω1)'] : ['not-certified', 'not certified'];
 }
@@ -340,6 +341,7 @@ function updateCards() {
     if (c.badge.dataset.status !== status) {
       c.badge.dataset.status = status;
       c.badge.textContent = text;
+      c.badge.title = run.message ?? ''; // what failed and what step it would need
     }
     c.chip.dataset.on = run.saturatedNow ? '1' : '0';
     const st = run.settleTime;

@@ -5,9 +5,10 @@
 
 import { DEFAULTS } from './generated.js';
 import { FIELDS, PRESETS, GRAVITY, ROBOT_FIELDS, defaults, inRange, parseQuery, rangeText, shortNumber, thetaTildeProblem } from './spec.js';
-import { designLfb, derived, k1ForThetaTilde, lawShape, omega1LevelOf, slowestRateBound, thetaTilde } from './model.js';
+import { cubicRoots, designLfb, derived, k1ForThetaTilde, lawShape, lfbPhysicalPolynomial, omega1LevelOf, slowestRateBound, thetaTilde } from './model.js';
 import * as reaction from './reaction.js';
-import { defaultLqrWeights, lqrGain } from './lqr.js';
+import { defaultLqrWeights, eig3, lqrGain, reducedLinearisation } from './lqr.js';
+import { rk4Check } from './numerics.js';
 import { INSTRUMENTS, KALMAN, kalmanDesign } from './feedback.js';
 import { MOTOR_PRESETS, robotProblem } from './motor.js';
 
@@ -111,9 +112,20 @@ export function buildScenario(v) {
     const design = kalmanDesign(params, holdSteps * DT, INSTRUMENTS, KALMAN.torque_std, plant, motor);
     if (!design) errors.feedback = 'the Kalman filter has no steady-state gain for this robot and control rate: choose another rate or the complementary filter';
   }
+  // RK4 at DT against each loop's linearised modes: the closed loop's when the law acts at
+  // every stage, the plant's own when its torque is held over the step (sampled)
+  const sampledModes = badGroups ? [] : eig3(reducedLinearisation(params, plant).A);
+  const lfbModes = badGroups || !(Number.isFinite(k1) && k1 > 0)
+    ? []
+    : cubicRoots(onReaction ? reaction.physicalPolynomial(params, gains) : lfbPhysicalPolynomial(params, gains));
+  const integration = {
+    lfb: rk4Check(holdSteps ? sampledModes : lfbModes, DT),
+    lqr: rk4Check(holdSteps ? sampledModes : (lqr.eig ?? []), DT),
+  };
   const scenario = {
     params,
     plant,
+    integration,
     derived: d,
     lfb: {
       plant,

@@ -18,6 +18,10 @@ export const STATE_LIMITS = { x: 1e5, xdot: 1e3, thetadot: 1e4 };
 
 /** The page's status of a run stopped for leaving STATE_LIMITS (the library's are 0-3). */
 export const OUT_OF_RANGE = 4;
+/** The page's status of a loop not run: RK4 at the page's step cannot integrate its fastest
+ * linear mode (numerics.js; twr.simulate's SimStatus.NUMERICAL), so a run would be a
+ * numerical blow-up shown as a fall. */
+export const NUMERICAL = 5;
 
 /** Whether a state (m, m/s, rad, rad/s) is finite and inside STATE_LIMITS. */
 export function inPhysicalRange(s) {
@@ -35,6 +39,7 @@ export const STATUS_TEXT = {
   [SIM.SINGULAR]: 'singular',
   [SIM.NONFINITE]: 'numerical failure',
   [OUT_OF_RANGE]: 'left the physical range',
+  [NUMERICAL]: 'not integrated (step too coarse for the loop)',
 };
 
 class Run {
@@ -130,6 +135,12 @@ export class Simulation {
       robot.setState(sc.x0);
       const run = new Run(name, robot);
       run.state = [...sc.x0];
+      const check = sc.integration?.[name];
+      if (check?.unstable) {
+        run.status = NUMERICAL;
+        run.endTime = 0;
+        run.message = check.message;
+      }
       if (name === 'lfb') {
         // The indicator is right from the start, also while paused before the first step.
         run.certified = robot.inRegion();
