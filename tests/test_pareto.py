@@ -4,7 +4,9 @@ correctly, and the baseline families are LQRs of the weights they name."""
 import math
 
 import numpy as np
+import pytest
 
+from tolerances import SAME_FORMULA
 from twr import preset
 from twr.analysis.judges import VERDICTS, verdict_over_families
 from twr.design import LQR_BASE_WEIGHTS
@@ -57,3 +59,18 @@ def test_family_verdict_counts_only_matched_families():
     assert k == 2 and "not matched: c" in text
     text, k = verdict_over_families([rows[2]], lambda r: True)
     assert VERDICTS[k] == "not tested" and "not made" in text
+
+
+def test_the_front_is_refined_between_grid_points():
+    """Each front member's neighbours at the given log steps along each weight and on the
+    (q_speed, r) diagonals, none twice and none already run."""
+    from twr.design.pareto import log_steps, refined_weights
+
+    steps = log_steps([0.1, 1.0, 10.0], [100.0], [1e-4, 1e-2])
+    assert steps == pytest.approx((0.5, 0.0, 1.0), rel=SAME_FORMULA)
+    known = [(1.0, 100.0, 1e-3), (10.0, 100.0, 1e-3)]
+    new = refined_weights([known[0]], (1.0, 0.0, 1.0), known)
+    assert len(new) == 7  # 4 along q_speed and r, 4 diagonals, less the one already known
+    assert (10.0, 100.0, 1e-3) not in new and (0.1, 100.0, 1e-2) in new
+    again = refined_weights([known[0], known[0]], (1.0, 0.0, 1.0), known)
+    assert again == new

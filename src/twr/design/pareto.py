@@ -25,6 +25,8 @@ __all__ = [
     "FAMILIES",
     "FRONT_COSTS",
     "lqr_grid",
+    "refined_weights",
+    "log_steps",
     "run_metrics",
     "front",
     "place_on_front",
@@ -88,6 +90,40 @@ def lqr_grid(params: RobotParams, q_speed, q_rate, r) -> list:
         lqr_family(params, q_speed=float(a), q_rate=float(b), r=float(c))
         for a, b, c in itertools.product(q_speed, q_rate, r)
     ]
+
+
+def refined_weights(front_weights, steps, known) -> list[tuple[float, float, float]]:
+    """Weights (q_speed, q_rate, r) around each front member ``front_weights``, ``steps`` away
+    in log10 of each weight (a step of 0 leaves that weight alone): along each axis and on the
+    (q_speed, r) diagonals, the directions in which the front moves most. ``known`` weights
+    (rounded to 12 digits) are left out; the new ones are returned in a stable order."""
+    a, b, c = (float(v) for v in steps)
+    moves = [(a, 0, 0), (-a, 0, 0), (0, b, 0), (0, -b, 0), (0, 0, c), (0, 0, -c)]
+    moves += [(a, 0, c), (a, 0, -c), (-a, 0, c), (-a, 0, -c)]
+    seen = {_key(w) for w in known}
+    out = []
+    for w in front_weights:
+        for move in moves:
+            if not any(move):
+                continue
+            new = tuple(float(x) * 10.0**d for x, d in zip(w, move, strict=True))
+            if _key(new) not in seen:
+                seen.add(_key(new))
+                out.append(new)
+    return out
+
+
+def _key(weights) -> tuple:
+    return tuple(float(f"{float(x):.12g}") for x in weights)
+
+
+def log_steps(*axes) -> tuple[float, ...]:
+    """Half the median log10 spacing of each weight's grid axis (0 for an axis of one value)."""
+    out = []
+    for axis in axes:
+        values = np.log10(np.sort(np.asarray(axis, dtype=float)))
+        out.append(float(np.median(np.diff(values))) / 2 if values.size > 1 else 0.0)
+    return tuple(out)
 
 
 def run_metrics(traj) -> dict:

@@ -7,7 +7,17 @@ import math
 
 import numpy as np
 
-from twr.design.pareto import FRONT_COSTS, front, lqr_grid, place_on_front, run_metrics
+from twr.design import lqr_family
+from twr.design.matching import loop_settling_time
+from twr.design.pareto import (
+    FRONT_COSTS,
+    front,
+    log_steps,
+    lqr_grid,
+    place_on_front,
+    refined_weights,
+    run_metrics,
+)
 from twr.design.settling_search import SearchSettings, search_fastest_settling
 from twr.experiments import ExperimentResult, register
 from twr.experiments.common import lfb_controller, rest_state, robot
@@ -21,7 +31,11 @@ def _plot(result: ExperimentResult):
     s = a["lqr_loop_settling_s"]
     for ax, (key, label, unit) in zip(axes, FRONT_COSTS, strict=True):
         c = a[f"lqr_{key}"]
-        ax.plot(s, c, ".", color="0.6", label=f"LQR grid ({len(s)} weights)")
+        refined = a.get("lqr_refined", np.zeros(len(s), dtype=bool))
+        ax.plot(s[~refined], c[~refined], ".", color="0.6", label=f"LQR grid ({(~refined).sum()})")
+        if refined.any():
+            ax.plot(s[refined], c[refined], "+", color="0.45", ms=5,
+                    label=f"LQRs added near the front ({refined.sum()})")  # fmt: skip
         idx = front(s, c)
         ax.step(s[idx], c[idx], "-", where="post", color="k", label="LQR front")
         for p in m["lfb_points"]:
@@ -53,14 +67,27 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     x0 = rest_state(rn["pitch0_deg"])
     sim = dict(params=params, initial_state=x0, t_final=rn["t_final_s"], dt=rn["dt_s"])
     lqrs = lqr_grid(params, gr["q_speed"], gr["q_rate"], gr["r"])
-    # a weight whose loop RK4 cannot integrate at dt runs at a finer step (it would "fall")
-    trajs = [simulate_substepped(controller=c, engine="c", **sim) for c in lqrs]
+    n_grid = len(lqrs)
+    trajs = _lqr_runs(lqrs, sim)
+    # the front between grid points: its members' neighbours at half the grid's spacing, then
+    # half that, ... (a coarse grid drew a front that a finer one moves)
+    steps = log_steps(gr["q_speed"], gr["q_rate"], gr["r"])
+    for k in range(scenario["refine"]["rounds"]):
+        weights = [tuple(c.weights[w] for w in WEIGHTS) for c in lqrs]
+        s = np.array([loop_settling_time(tr) for tr in trajs])
+        members = set()
+        for key, _, _ in FRONT_COSTS:
+            members.update(front(s, [run_metrics(tr)[key] for tr in trajs]).tolist())
+        step = tuple(d / 2**k for d in steps)
+        new = refined_weights([weights[i] for i in sorted(members)], step, weights)
+        added = [lqr_family(params, q_speed=a, q_rate=b, r=c) for a, b, c in new]
+        lqrs += added
+        trajs += _lqr_runs(added, sim)
     rows = [run_metrics(tr) for tr in trajs]
     arrays = {f"lqr_{k}": np.array([r[k] for r in rows]) for k in rows[0]}
     arrays["lqr_substeps"] = np.array([tr.meta["substeps"] for tr in trajs])
-    arrays["lqr_weights"] = np.array(
-        [[c.weights[k] for k in ("q_speed", "q_rate", "r")] for c in lqrs]
-    )
+    arrays["lqr_weights"] = np.array([[c.weights[k] for k in WEIGHTS] for c in lqrs])
+    arrays["lqr_refined"] = np.arange(len(lqrs)) >= n_grid
     ctrls = [
         (f"LFB designed, θ̃ = {t:g}°", lfb_controller(params, t, "designed"))
         for t in lf["designs_theta_tilde_deg"]
@@ -88,13 +115,18 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     metrics = {
         "pitch0_deg": rn["pitch0_deg"],
         "n_lqr": len(lqrs),
+        "n_lqr_grid": n_grid,
+        # weights added around the front, each round at half the spacing of the one before
+        "n_lqr_refined": len(lqrs) - n_grid,
+        "refine_rounds": scenario["refine"]["rounds"],
         "n_lqr_settled": int(np.isfinite(s).sum()),
         # weights integrated at a finer step than dt_s, and any still unstable at the finest
         "n_lqr_substepped": int((arrays["lqr_substeps"] > 1).sum()),
         "n_lqr_numerical": int(sum(tr.status == SimStatus.NUMERICAL for tr in trajs)),
         "grid": {k: list(v) for k, v in gr.items()},
         "lfb_points": points,
-        "depends_on": "the weight grid (q_pitch = 1e4), the start (rest at "
+        "depends_on": "the weight grid and its refinement around the front (q_pitch = 1e4), "
+        "the start (rest at "
         f"{rn['pitch0_deg']:g}°, zero reference), the {rn['t_final_s']:g} s horizon and "
         "the 2 % loop settling band",
     }
@@ -102,3 +134,13 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
         idx = front(s, arrays[f"lqr_{k}"])
         metrics[f"front_{k}"] = [[float(s[i]), float(arrays[f"lqr_{k}"][i])] for i in idx]
     return ExperimentResult("PF", metrics, arrays)
+
+
+#: The weights of an LQR of the grid, in the order of its axes.
+WEIGHTS = ("q_speed", "q_rate", "r")
+
+
+def _lqr_runs(lqrs, sim) -> list:
+    """Each LQR's run; a weight whose loop RK4 cannot integrate at dt runs at a finer step
+    (it would "fall")."""
+    return [simulate_substepped(controller=c, engine="c", **sim) for c in lqrs]
