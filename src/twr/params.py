@@ -30,13 +30,24 @@ def _spec(unit: str, doc: str, low: float = 0.0, high: float = math.inf):
     return field(metadata={"unit": unit, "doc": doc, "low": low, "high": high})
 
 
+def _turning_spec(unit: str, doc: str, low: float, high: float):
+    """A field of the turning (3-D) model only: None (not given) is allowed, since the planar
+    models do not use it and a planar robot file need not know it."""
+    metadata = {"unit": unit, "doc": doc, "low": low, "high": high, "optional": True}
+    # Not compared: equality and hash are those of the planar parameters, what to_dict() gives
+    # and every planar caller rebuilds a robot from (compare turning_values() explicitly).
+    return field(default=None, compare=False, metadata=metadata)
+
+
 def check_fields(instance) -> None:
     """Validate every field of a frozen dataclass whose metadata has ``unit``, ``doc``,
     ``low`` and ``high`` (the range ``(low, high]``, or ``[low, high]`` when the metadata
     has ``closed=True``) and store it as a float; a ``ValueError`` names the field, its unit
-    and the range."""
+    and the range. A field whose metadata has ``optional=True`` may also be None (not given)."""
     for f in fields(instance):
         value = getattr(instance, f.name)
+        if value is None and f.metadata.get("optional", False):
+            continue
         low, high, unit = f.metadata["low"], f.metadata["high"], f.metadata["unit"]
         closed = f.metadata.get("closed", False)
         allowed = f"a finite number in {'[' if closed else '('}{low:g}, {high:g}] {unit}"
@@ -77,6 +88,24 @@ class RobotParams:
         Wheel radius, m.
     g : float
         Gravitational acceleration, m/s^2.
+    d : float or None
+        Half the track width: the distance from each wheel's centre (its contact line) to the
+        robot's mid-plane, m. Turning model only (:mod:`twr.plants.turning`).
+    Ixx : float or None
+        Body moment of inertia about its roll axis (the body's forward axis, through its
+        centre of mass), kg m^2. Turning model only.
+    Izz : float or None
+        Body moment of inertia about its yaw axis (the body's long axis, from the axle through
+        its centre of mass, vertical when upright), kg m^2. Turning model only.
+    Iwd : float or None
+        Moment of inertia of both wheels together about a diameter through each wheel's centre
+        (like ``m`` and ``I``, the sum of the two wheels), kg m^2. Turning model only.
+
+    The four turning fields may be None (not given): the planar models (eqs. 1-2, the reaction
+    plant) do not use them, :meth:`to_dict` leaves them out, and the turning model refuses a
+    robot that lacks them, naming the missing ones (:meth:`require_turning`). Equality and
+    hash compare the seven planar fields only (a robot rebuilt from ``to_dict()`` is equal to
+    its source); compare :meth:`turning_values` where the turning fields matter.
 
     Raises
     ------
@@ -94,6 +123,15 @@ class RobotParams:
     l: float = _spec("m", "centre-of-mass height above the axle", 1.0e-3, 100.0)
     r: float = _spec("m", "wheel radius", 1.0e-3, 10.0)
     g: float = _spec("m/s^2", "gravitational acceleration", 0.1, 100.0)
+    # The turning (3-D) model's fields, in the same span of robot sizes as the planar ones.
+    d: float | None = _turning_spec("m", "half the track width, wheel centre to mid-plane",
+                                    1.0e-3, 100.0)  # fmt: skip
+    Ixx: float | None = _turning_spec("kg m^2", "body roll inertia about its centre of mass",
+                                      1.0e-10, 1.0e4)  # fmt: skip
+    Izz: float | None = _turning_spec("kg m^2", "body yaw inertia about its centre of mass",
+                                      1.0e-10, 1.0e4)  # fmt: skip
+    Iwd: float | None = _turning_spec("kg m^2", "inertia of both wheels about a diameter",
+                                      1.0e-10, 1.0e3)  # fmt: skip
 
     def __post_init__(self) -> None:
         check_fields(self)
@@ -140,13 +178,32 @@ class RobotParams:
             "torque_scale_Nm": self.torque_scale,
         }
 
-    def to_dict(self) -> dict[str, float]:
-        """The seven parameters, SI units, keyed by field name."""
-        return asdict(self)
+    def to_dict(self, *, turning: bool = False) -> dict[str, float]:
+        """The seven planar parameters, SI units, keyed by field name; with ``turning=True``
+        the turning model's four too (None where not given)."""
+        values = asdict(self)
+        if turning:
+            return values
+        return {k: v for k, v in values.items() if k not in TURNING_FIELDS}
+
+    def turning_values(self) -> dict[str, float | None]:
+        """The turning model's fields (d, Ixx, Izz, Iwd), None where not given."""
+        return {k: getattr(self, k) for k in TURNING_FIELDS}
+
+    def require_turning(self, user: str) -> None:
+        """A ``ValueError`` naming the turning fields this robot lacks, which ``user`` needs."""
+        missing = [k for k, v in self.turning_values().items() if v is None]
+        if missing:
+            specs = RobotParams.field_specs()
+            units = ", ".join(f"{k} in {specs[k]['unit']}" for k in missing)
+            raise ValueError(
+                f"{user} needs the turning parameters {missing} of the robot ({units}); "
+                "give them in the robot file, or base it on a preset"
+            )
 
     def replace(self, **changes: float) -> RobotParams:
         """A copy with some fields changed (validated again)."""
-        return RobotParams(**{**self.to_dict(), **changes})
+        return RobotParams(**{**self.to_dict(turning=True), **changes})
 
     @staticmethod
     def field_specs() -> dict[str, dict]:
@@ -154,14 +211,27 @@ class RobotParams:
         return {f.name: dict(f.metadata) for f in fields(RobotParams)}
 
 
+#: The fields of the turning (3-D) model only; the planar models ignore them.
+TURNING_FIELDS = ("d", "Ixx", "Izz", "Iwd")
+
 #: ``paper``: Table I of the paper, with g = 9.81 m/s^2. ``hobby``: a 1.4 kg robot on two
 #: Pololu 37D 30:1 12 V gear motors (:data:`twr.hardware.motor.MOTOR_PRESETS` ``"pololu_37d_30"``)
 #: and 90 mm wheels; its ``I`` is the wheels' 8.1e-5 kg m^2 plus the motors' reflected rotor
 #: inertia 3.6e-3 kg m^2, its body a stated build (docs/hardware.md gives the parts).
+#: The turning fields (docs/turning.md, "Parameters", says how each was chosen): the paper's
+#: robot, which Table I does not give, as a uniform box body 0.40 m wide and 0.20 m deep whose
+#: height (0.57 m) gives its Ip, on a 0.50 m track, its wheels uniform discs; the hobby robot
+#: from the parts of its stated build on a 0.20 m track, its wheels the same discs as its I.
 PRESETS: dict[str, RobotParams] = {
-    "paper": RobotParams(M=43.0, m=2.80, I=0.09, Ip=1.30, l=0.19, r=0.20, g=9.81),
-    "hobby": RobotParams(M=1.3, m=0.08, I=0.003681, Ip=0.0084, l=0.089, r=0.045, g=9.81),
-}
+    "paper": RobotParams(
+        M=43.0, m=2.80, I=0.09, Ip=1.30, l=0.19, r=0.20, g=9.81,
+        d=0.25, Ixx=1.73, Izz=0.717, Iwd=0.028,
+    ),
+    "hobby": RobotParams(
+        M=1.3, m=0.08, I=0.003681, Ip=0.0084, l=0.089, r=0.045, g=9.81,
+        d=0.10, Ixx=0.0102, Izz=0.00185, Iwd=4.05e-5,
+    ),
+}  # fmt: skip
 
 
 def preset(name: str) -> RobotParams:
@@ -232,7 +302,8 @@ def table_values(
     if base is not None:
         if not isinstance(base, str) or base not in presets:
             raise ValueError(f"{where}base must be one of {sorted(presets)}; got {base!r}")
-        return {**presets[base].to_dict(), **data}
+        # every field of the preset (asdict: a robot preset's turning fields too)
+        return {**asdict(presets[base]), **data}
     missing = [k for k in known if k not in data and k not in defaults]
     if missing:
         raise ValueError(f"{where}missing keys {missing} ({hint})")
@@ -255,13 +326,14 @@ def from_table(cls, data, where: str, what: str, presets: dict, defaults: dict, 
 
 def params_from_table(data: dict, where: str) -> RobotParams:
     """Robot parameters from a TOML table: all of M, m, I, Ip, l, r (g defaults to
-    :data:`STANDARD_GRAVITY`), or ``base = "<preset>"`` plus the keys that differ from it.
+    :data:`STANDARD_GRAVITY`; the turning model's d, Ixx, Izz, Iwd may be left out), or
+    ``base = "<preset>"`` plus the keys that differ from it (the preset's turning values too).
     Missing or unknown keys and values that are not numbers are a ``ValueError``. A ``plant``
     key names the plant model, not a parameter: :func:`twr.plants.plant_of_table` reads it."""
     if isinstance(data, dict):
         data = {k: v for k, v in data.items() if k != "plant"}
     hint = 'give every parameter, or base = "paper" to start from the paper\'s robot'
-    defaults = {"g": STANDARD_GRAVITY}
+    defaults = {"g": STANDARD_GRAVITY, **dict.fromkeys(TURNING_FIELDS)}
     return from_table(RobotParams, data, where, "the robot", PRESETS, defaults, hint)
 
 
@@ -278,9 +350,12 @@ def load_params(path: str | Path) -> RobotParams:
 
 
 def save_params(params: RobotParams, path: str | Path) -> None:
-    """Write parameters as TOML under a ``[robot]`` table, with units as comments."""
+    """Write parameters as TOML under a ``[robot]`` table, with units as comments (the
+    turning fields too, those given)."""
     specs = RobotParams.field_specs()
     lines = ["[robot]"]
-    for name, value in params.to_dict().items():
+    for name, value in params.to_dict(turning=True).items():
+        if value is None:
+            continue
         lines.append(f"{name} = {value!r}  # {specs[name]['unit']}, {specs[name]['doc']}")
     Path(path).write_text("\n".join(lines) + "\n")
