@@ -212,3 +212,7 @@ TOY_ENERGY_DRIFT = 1e-8
 #: rule in doubles, relative to the size of the acceleration: the same algebra in another
 #: order (measured 1.1e-14).
 SOS_POLYNOMIALS_VS_PLANT = 1e-12
+#: Relative energy drift of the unforced turning plant under DOP853 at rtol = atol = 1e-12
+#: over 1.5 s (the energy's scale: its swing plus its start): ~1e-12 per unit time, times the
+#: growth of a pitching, spinning run.
+TURNING_ENERGY_DRIFT = 1e-9

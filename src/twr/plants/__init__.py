@@ -9,6 +9,10 @@ picks it by name or takes the object (``LoopSpec.plant``, ``simulate(..., plant=
 - ``paper``: eqs. 1-2 as printed, the torque does not act on the body (the reproduction).
 - ``reaction``: the motor sits between body and wheels, so the body feels the reaction -T
   (every real two-wheeled robot); see docs/reaction-plant.md.
+
+Beside them, :mod:`.turning` is the robot in 3-D (heading, pose, two motors), a
+:class:`~.turning.TurningPlant` with its own state layout and inputs; it is not in
+:data:`PLANTS`, which the planar engines run (docs/turning.md).
 """
 
 from __future__ import annotations
