@@ -3,18 +3,21 @@ balances of the sympy model, the steady turn and its lift-off, and ``twr contact
 
 import json
 import math
+import pathlib
 import re
 
 import numpy as np
 import pytest
 
-from tolerances import EQUIVALENT_FORMULATIONS, SAME_FORMULA
+from tolerances import EQUIVALENT_FORMULATIONS, QUOTED_LAST_DIGIT, SAME_FORMULA
 from turning_model import SYM, W, Wd, cpsi, cth, model, spsi, sth, tL, tR, v, vd, w, wd
 from twr import RobotParams, preset
 from twr.cli import main
 from twr.hardware import contact
 from twr.hardware import contact_turning as C
 from twr.plants import turning
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _balances(params, state, tau_l, tau_r):
@@ -261,3 +264,39 @@ def test_contact_without_a_turn_is_the_planar_bound(capsys):
     assert code == 0 and "side_friction_demand" not in data
     expected = contact.mu_lower_bound(preset("paper"), math.radians(60.0), "reaction")
     assert data["mu_lower_bound"] == pytest.approx(expected, rel=SAME_FORMULA)
+
+
+def _matches_quote(quoted: str, value: float) -> bool:
+    decimals = len(quoted.split(".")[1]) if "." in quoted else 0
+    return abs(float(quoted) - value) <= QUOTED_LAST_DIGIT * 10.0**-decimals
+
+
+@pytest.mark.parametrize("name", ["paper", "hobby"])
+def test_the_figures_docs_turning_quotes(name):
+    """The table of docs/turning.md, section 5, and the yaw input gains of section 3."""
+    text = re.sub(r"\s+", " ", (ROOT / "docs" / "turning.md").read_text())
+    num = r"([\d.]+)"
+    row = re.search(
+        rf"\| {name} \| {num} \| {num} rad/s \| {num} \| {num} N, {num} N, {num} \|", text
+    )
+    assert row, f"docs/turning.md has no row for {name}"
+    params = preset(name)
+    lever = (params.M + params.m) * params.r + params.M * params.l + params.I / params.r
+    turn = C.steady_turn(params, 1.0, 2.0)
+    computed = [
+        lever,
+        C.liftoff_turn_rate(params, 1.0),
+        (params.M + params.m) * params.d / lever,
+        turn.normal_force_inner_N,
+        turn.normal_force_outer_N,
+        turn.side_friction_demand,
+    ]
+    for quoted, value in zip(row.groups(), computed, strict=True):
+        assert _matches_quote(quoted, value), (quoted, value)
+    gain = re.search(rf"b_ψ is {num} rad/s² per N m for the paper's robot \(J\(0\) = {num} kg m²\) "
+                     rf"and {num} for the hobby robot \(J\(0\) = {num} kg m²\)", text)  # fmt: skip
+    assert gain
+    at = {"paper": gain.groups()[:2], "hobby": gain.groups()[2:]}[name]
+    _, B = turning.linearise(params)
+    assert _matches_quote(at[0], B[turning.PSIDOT, 1])
+    assert _matches_quote(at[1], turning.yaw_inertia(params, 0.0))

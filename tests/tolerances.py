@@ -216,3 +216,6 @@ SOS_POLYNOMIALS_VS_PLANT = 1e-12
 #: over 1.5 s (the energy's scale: its swing plus its start): ~1e-12 per unit time, times the
 #: growth of a pitching, spinning run.
 TURNING_ENERGY_DRIFT = 1e-9
+#: A figure a page quotes is the computed value rounded to its last printed digit: it may be
+#: off by half a unit of that digit (times this, with room for the rounding of the value).
+QUOTED_LAST_DIGIT = 0.5 + 1e-9
