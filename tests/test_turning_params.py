@@ -17,7 +17,7 @@ TURNING = dict(d=0.25, Ixx=1.73, Izz=0.717, Iwd=0.028)
 def test_every_bad_turning_value_names_the_field_its_unit_and_range(field, bad):
     with pytest.raises(ValueError) as err:
         RobotParams(**PLANAR, **{**TURNING, field: bad})
-    spec = RobotParams.field_specs()[field]
+    spec = RobotParams.field_specs(turning=True)[field]
     text = str(err.value)
     assert text.startswith(f"{field} (") and spec["unit"] in text
     assert f"({spec['low']:g}, {spec['high']:g}]" in text
@@ -38,6 +38,8 @@ def test_presets_have_turning_values_and_their_planar_view_is_unchanged(name):
     p.require_turning("test")
     assert set(p.to_dict()) == set(PLANAR)
     assert set(p.to_dict(turning=True)) == set(PLANAR) | set(TURNING_FIELDS)
+    assert set(RobotParams.field_specs()) == set(PLANAR)
+    assert set(RobotParams.field_specs(turning=True)) == set(PLANAR) | set(TURNING_FIELDS)
     # a body is not thinner than its wheels' track in roll: the roll inertia includes the
     # pitch plane's height, so Ixx exceeds the yaw inertia for both upright bodies
     assert p.Ixx > p.Izz

@@ -194,7 +194,7 @@ class RobotParams:
         """A ``ValueError`` naming the turning fields this robot lacks, which ``user`` needs."""
         missing = [k for k, v in self.turning_values().items() if v is None]
         if missing:
-            specs = RobotParams.field_specs()
+            specs = RobotParams.field_specs(turning=True)
             units = ", ".join(f"{k} in {specs[k]['unit']}" for k in missing)
             raise ValueError(
                 f"{user} needs the turning parameters {missing} of the robot ({units}); "
@@ -206,9 +206,13 @@ class RobotParams:
         return RobotParams(**{**self.to_dict(turning=True), **changes})
 
     @staticmethod
-    def field_specs() -> dict[str, dict]:
-        """Unit, description and allowed open-closed range (low, high] of each field."""
-        return {f.name: dict(f.metadata) for f in fields(RobotParams)}
+    def field_specs(*, turning: bool = False) -> dict[str, dict]:
+        """Unit, description and allowed open-closed range (low, high] of each planar field
+        (those of :meth:`to_dict`); with ``turning=True`` of the turning fields too."""
+        specs = {f.name: dict(f.metadata) for f in fields(RobotParams)}
+        if turning:
+            return specs
+        return {k: v for k, v in specs.items() if k not in TURNING_FIELDS}
 
 
 #: The fields of the turning (3-D) model only; the planar models ignore them.
@@ -352,7 +356,7 @@ def load_params(path: str | Path) -> RobotParams:
 def save_params(params: RobotParams, path: str | Path) -> None:
     """Write parameters as TOML under a ``[robot]`` table, with units as comments (the
     turning fields too, those given)."""
-    specs = RobotParams.field_specs()
+    specs = RobotParams.field_specs(turning=True)
     lines = ["[robot]"]
     for name, value in params.to_dict(turning=True).items():
         if value is None:
