@@ -8,6 +8,7 @@ import re
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from tolerances import EQUIVALENT_FORMULATIONS, QUOTED_LAST_DIGIT, SAME_FORMULA
 from turning_model import SYM, W, Wd, cpsi, cth, model, spsi, sth, tL, tR, v, vd, w, wd
@@ -300,3 +301,48 @@ def test_the_figures_docs_turning_quotes(name):
     _, B = turning.linearise(params)
     assert _matches_quote(at[0], B[turning.PSIDOT, 1])
     assert _matches_quote(at[1], turning.yaw_inertia(params, 0.0))
+
+
+def test_the_steady_turn_solves_the_symbolic_balances():
+    """Symbolically, in every parameter: the upright steady turn (V, W, all accelerations 0)
+    in the sympy model's force and moment balances gives S = (M + m) V W, N_L + N_R = (M + m) g
+    and N_L - N_R = -V W K / d with K = (M + m) r + M l + I/r; N_L = 0 at the module's lift-off
+    rate (its function evaluated on the symbols)."""
+    mdl = model()
+    N, A, P = mdl.N, mdl.A, mdl.P
+    r, g, d = SYM["r"], SYM["g"], SYM["d"]
+    V = sp.Symbol("V", positive=True)
+    FL, FR, SL, SR, NL, NR = sp.symbols("F_L F_R S_L S_R N_L N_R", real=True)
+    floor = [
+        (mdl.CL.locatenew("KL", -r * N.z), FL * A.x + SL * A.y + NL * N.z),
+        (mdl.CR.locatenew("KR", -r * N.z), FR * A.x + SR * A.y + NR * N.z),
+    ]
+    parts = ((mdl.body, mdl.G), (mdl.left, mdl.CL), (mdl.right, mdl.CR))
+    zero = 0 * N.x
+    linear = sum((b.mass * (pt.acc(N) + g * N.z) for b, pt in parts), zero)
+    linear -= sum((f for _, f in floor), zero)
+    angular = sum(
+        (
+            pt.pos_from(P).cross(b.mass * (pt.acc(N) + g * N.z)) + b.angular_momentum(pt, N).dt(N)
+            for b, pt in parts
+        ),
+        zero,
+    )
+    angular -= sum((k.pos_from(P).cross(f) for k, f in floor), zero)
+    steady = {v: V, w: 0, vd: 0, wd: 0, Wd: 0, cth: 1, sth: 0}
+    equations = [
+        sp.expand(sp.expand(mdl.substitute(e.dot(a)).subs(steady)).subs(cpsi**2, 1 - spsi**2))
+        for e, a in ((linear, A.y), (linear, N.z), (angular, A.x))
+    ]
+    total = sp.Symbol("S")
+    equations[0] = equations[0].subs(SL, total - SR)
+    equations[2] = equations[2].subs(SL, total - SR)
+    sol = sp.solve(equations, [total, NL, NR], dict=True)[0]
+    M, m, I, l = SYM["M"], SYM["m"], SYM["I"], SYM["l"]
+    K = (M + m) * r + M * l + I / r
+    assert sp.simplify(sol[total] - (M + m) * V * W) == 0
+    assert sp.simplify(sol[NL] + sol[NR] - (M + m) * g) == 0
+    assert sp.simplify(sol[NL] - sol[NR] + V * W * K / d) == 0
+    params = type("Symbolic", (), {**SYM, "require_turning": lambda self, user: None})()
+    rate = C.liftoff_turn_rate(params, 2.0)  # V = 2 m/s
+    assert sp.simplify(sp.nsimplify(sol[NL].subs({V: 2, W: rate}))) == 0
