@@ -2,6 +2,8 @@
 planar view that does not see them."""
 
 import math
+import pathlib
+import re
 
 import pytest
 
@@ -94,3 +96,11 @@ def test_equality_is_that_of_the_planar_parameters():
     p = preset("paper")
     assert RobotParams(**p.to_dict()) == p and hash(RobotParams(**p.to_dict())) == hash(p)
     assert p.replace(d=0.3) == p and p.replace(d=0.3).turning_values() != p.turning_values()
+
+
+def test_the_build_guides_robot_file_has_the_hobby_robots_turning_values():
+    """docs/build-a-robot.md's robot file is the hobby preset's robot: its turning keys too."""
+    doc = pathlib.Path(__file__).resolve().parents[1] / "docs" / "build-a-robot.md"
+    (block,) = re.findall(r"```toml\n(.*?)```", doc.read_text(), re.S)
+    values = dict(re.findall(r"^(d|Ixx|Izz|Iwd) = ([\d.e-]+)", block, re.M))
+    assert {k: float(v) for k, v in values.items()} == preset("hobby").turning_values()
