@@ -17,6 +17,7 @@ from tolerances import (
     FINITE_DIFFERENCE,
     SAME_FORMULA,
     TURNING_ENERGY_DRIFT,
+    TURNING_POSE,
 )
 from turning_model import SYM, W, Wd, cpsi, cth, model, spsi, sth, tL, tR, v, vd, w, wd
 from twr import preset
@@ -212,3 +213,27 @@ def test_energy_changes_by_the_motors_work():
     v_, thd, psid = x[turning.V], x[turning.THETADOT], x[turning.PSIDOT]
     power = T * v_ / params.r + delta * params.d * psid / params.r - T * thd
     assert abs(rate - power) <= FINITE_DIFFERENCE * (abs(power) + 1.0)
+
+
+@pytest.mark.parametrize(("speed", "rate"), [(1.0, 2.0), (-0.5, 1.0), (0.8, -3.0)])
+def test_a_steady_turn_drives_a_circle(speed, rate):
+    """Upright, unforced, at speed V and yaw rate W every acceleration is zero, and the pose
+    runs on the circle of radius V / W: X = (V/W) sin(W t), Y = (V/W) (1 - cos(W t))."""
+    params = preset("hobby")
+    x0 = np.array([0.0, speed, 0.0, 0.0, 0.0, rate, 0.0, 0.0])
+    period = 2 * np.pi / abs(rate)
+
+    def rhs(_t, x):
+        return turning.derivatives(params, x, 0.0, 0.0)
+
+    run = solve_ivp(
+        rhs, (0.0, period), x0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True
+    )
+    t = np.linspace(0.0, period, 50)
+    states = run.sol(t).T
+    radius = speed / rate
+    assert np.all(states[:, turning.THETA] == 0.0)
+    circle = np.stack([radius * np.sin(rate * t), radius * (1 - np.cos(rate * t))], axis=-1)
+    error = np.max(np.abs(states[:, turning.POSE_X :] - circle))
+    assert error <= TURNING_POSE * abs(radius)
+    assert states[-1, turning.PSI] == pytest.approx(2 * np.pi * np.sign(rate), rel=TURNING_POSE)

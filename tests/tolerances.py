@@ -219,3 +219,6 @@ TURNING_ENERGY_DRIFT = 1e-9
 #: A figure a page quotes is the computed value rounded to its last printed digit: it may be
 #: off by half a unit of that digit (times this, with room for the rounding of the value).
 QUOTED_LAST_DIGIT = 0.5 + 1e-9
+#: The pose of a steady turn integrated by DOP853 at rtol = atol = 1e-12 over one revolution,
+#: against the circle (m, relative to its radius): the integrator's error, well above rounding.
+TURNING_POSE = 1e-9
