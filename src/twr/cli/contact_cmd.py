@@ -116,18 +116,18 @@ def run_turn(args) -> int:
     if args.json:
         print_json(out)
         return 0
-    radius = "on the spot" if args.speed == 0.0 else f"radius {turn.radius_m:.4g} m"
-    if math.isinf(turn.radius_m):
-        radius = "straight on"
-    liftoff = f"{turn.liftoff_turn_rate_rad_s:.4g} rad/s"
+    if args.speed == 0.0:
+        radius = "at rest" if args.yaw_rate == 0.0 else "on the spot"
+    else:
+        radius = "straight on" if args.yaw_rate == 0.0 else f"radius {turn.radius_m:.4g} m"
+    liftoff = f"the inner wheel lifts off at {turn.liftoff_turn_rate_rad_s:.4g} rad/s"
     if math.isinf(turn.liftoff_turn_rate_rad_s):
-        liftoff = "no turn rate (on the spot the centre of mass moves on no circle)"
+        liftoff = "no wheel lifts off on the spot (the centre of mass moves on no circle)"
     print(
         f"steady turn at {turn.speed_m_s:g} m/s and {turn.yaw_rate_rad_s:g} rad/s ({radius}), "
         f"pitch {out['pitch_deg']:.4g} deg: inner ({turn.inner_wheel}) wheel "
         f"{turn.normal_force_inner_N:.4g} N, outer {turn.normal_force_outer_N:.4g} N; side "
         f"friction needed mu >= {turn.side_friction_demand:.4g} (traction: inner "
-        f"{turn.traction_demand_inner:.4g}, outer {turn.traction_demand_outer:.4g}); the inner "
-        f"wheel lifts off at {liftoff}"
+        f"{turn.traction_demand_inner:.4g}, outer {turn.traction_demand_outer:.4g}); {liftoff}"
     )
     return 0
