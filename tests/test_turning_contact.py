@@ -9,6 +9,7 @@ import re
 import numpy as np
 import pytest
 import sympy as sp
+from scipy.integrate import solve_ivp
 
 from tolerances import EQUIVALENT_FORMULATIONS, QUOTED_LAST_DIGIT, SAME_FORMULA
 from turning_model import SYM, W, Wd, cpsi, cth, model, spsi, sth, tL, tR, v, vd, w, wd
@@ -346,3 +347,33 @@ def test_the_steady_turn_solves_the_symbolic_balances():
     params = type("Symbolic", (), {**SYM, "require_turning": lambda self, user: None})()
     rate = C.liftoff_turn_rate(params, 2.0)  # V = 2 m/s
     assert sp.simplify(sp.nsimplify(sol[NL].subs({V: 2, W: rate}))) == 0
+
+
+def test_a_run_that_turns_ever_tighter_lifts_its_inner_wheel_at_the_liftoff_rate():
+    """A DOP853 run of the turning plant whose motors spin it up to the left (tau_R > tau_L,
+    T = 0) at speed: upright and with T = 0 it stays upright at constant speed, so its inner
+    (left) wheel leaves the floor at the first sample past the upright lift-off rate, and
+    only that wheel."""
+    params = preset("hobby")
+    speed = 1.0
+    limit = C.liftoff_turn_rate(params, speed)
+    x0 = np.array([0.0, speed, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    delta = 0.02  # N m: tau_R - tau_L
+
+    def rhs(_t, x):
+        return turning.derivatives(params, x, -delta / 2, delta / 2)
+
+    run = solve_ivp(rhs, (0.0, 3.0), x0, method="DOP853", rtol=1e-10, atol=1e-10, max_step=1e-3)
+    summary = C.contact_summary(params, run.t, run.y.T, -delta / 2, delta / 2)
+    rates = run.y[turning.PSIDOT]
+    assert rates[-1] > limit and np.all(run.y[turning.THETA] == 0.0)
+    assert summary["lifted_off"] and summary["min_normal_force_left_N"] <= 0.0
+    assert summary["min_normal_force_right_N"] > 0.0 and summary["peak_friction_demand"] == math.inf
+    first = int(np.argmax(run.t >= summary["liftoff_time_s"]))
+    assert rates[first - 1] < limit <= rates[first]
+    calm = C.contact_summary(params, run.t[:first], run.y.T[:first], -delta / 2, delta / 2)
+    assert not calm["lifted_off"] and math.isnan(calm["liftoff_time_s"])
+    assert calm["min_normal_force_left_N"] > 0.0
+    assert calm["peak_side_friction_demand"] == pytest.approx(
+        speed * rates[first - 1] / params.g, rel=SAME_FORMULA
+    )

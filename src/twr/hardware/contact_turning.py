@@ -41,6 +41,7 @@ __all__ = [
     "WheelForces",
     "wheel_forces",
     "friction_demands",
+    "contact_summary",
     "liftoff_turn_rate",
     "steady_turn_pitches",
     "SteadyTurn",
@@ -118,6 +119,34 @@ def friction_demands(forces: WheelForces) -> dict[str, np.ndarray]:
         "total_left": _ratio(np.hypot(forces.traction_left, forces.side_left), forces.normal_left),
         "total_right": _ratio(
             np.hypot(forces.traction_right, forces.side_right), forces.normal_right
+        ),
+    }
+
+
+def contact_summary(params: RobotParams, t, states, tau_L, tau_R) -> dict:
+    """The contact metrics of a run of the turning plant (``t`` (n,) s, ``states`` (n, 6 or 8),
+    ``tau_L``, ``tau_R`` (n,) N m), over its finite samples: each wheel's smallest normal force
+    (N), ``lifted_off`` (a wheel's normal force <= 0 at some sample) and ``liftoff_time_s``
+    (the first such sample, NaN when both stay down), the peak side-friction demand and the
+    peak of either wheel's total friction demand (inf once a wheel has lifted off)."""
+    states = np.asarray(states, dtype=float)
+    ok = np.all(np.isfinite(states), axis=-1)
+    forces = wheel_forces(params, states, np.asarray(tau_L, float), np.asarray(tau_R, float))
+    demand = friction_demands(forces)
+    down = np.minimum(forces.normal_left, forces.normal_right)
+    hits = np.nonzero(ok & (down <= 0.0))[0]
+
+    def extreme(values, pick):
+        return float(pick(values[ok])) if np.any(ok) else math.nan
+
+    return {
+        "min_normal_force_left_N": extreme(forces.normal_left, np.min),
+        "min_normal_force_right_N": extreme(forces.normal_right, np.min),
+        "lifted_off": bool(hits.size),
+        "liftoff_time_s": float(np.asarray(t, dtype=float)[hits[0]]) if hits.size else math.nan,
+        "peak_side_friction_demand": extreme(demand["side"], np.max),
+        "peak_friction_demand": extreme(
+            np.maximum(demand["total_left"], demand["total_right"]), np.max
         ),
     }
 
