@@ -1,6 +1,7 @@
 """The turning model's parameters (d, Ixx, Izz, Iwd): validation, presets, robot files, and the
 planar view that does not see them."""
 
+import json
 import math
 import pathlib
 import re
@@ -8,6 +9,7 @@ import re
 import pytest
 
 from twr import RobotParams, load_params, preset, save_params
+from twr.cli import main
 from twr.params import TURNING_FIELDS
 
 PLANAR = dict(M=43.0, m=2.80, I=0.09, Ip=1.30, l=0.19, r=0.20, g=9.81)
@@ -104,3 +106,21 @@ def test_the_build_guides_robot_file_has_the_hobby_robots_turning_values():
     (block,) = re.findall(r"```toml\n(.*?)```", doc.read_text(), re.S)
     values = dict(re.findall(r"^(d|Ixx|Izz|Iwd) = ([\d.e-]+)", block, re.M))
     assert {k: float(v) for k, v in values.items()} == preset("hobby").turning_values()
+
+
+def test_twr_params_shows_the_turning_values_the_robot_has(capsys, tmp_path):
+    assert main(["params", "--preset", "hobby", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["turning"] == preset("hobby").turning_values()
+    assert set(data["params"]) == set(PLANAR)
+    path = tmp_path / "robot.toml"
+    path.write_text("".join(f"{k} = {v}\n" for k, v in PLANAR.items()) + "d = 0.3\n")
+    assert main(["params", "--file", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^d +0\.3 +m +half the track width", out, re.M)
+    assert not re.search(r"^(Ixx|Izz|Iwd) ", out, re.M)
+    assert main(["params", "--file", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["turning"] == {
+        **dict.fromkeys(TURNING_FIELDS),
+        "d": 0.3,
+    }

@@ -11,7 +11,8 @@ def register(sub) -> None:
         "params",
         help="show robot parameters and derived groups",
         description="Show the robot parameters (SI) and the derived groups a, "
-        "delta, b and the time, speed and torque scales of the normalisation.",
+        "delta, b and the time, speed and torque scales of the normalisation; the turning "
+        "model's d, Ixx, Izz, Iwd where the robot has them (docs/turning.md).",
     )
     add_robot_options(p)
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
@@ -21,12 +22,19 @@ def register(sub) -> None:
 def run(args) -> int:
     params = robot_from_args(args).params
     if args.json:
-        print_json({"params": params.to_dict(), **params.derived()})
+        turning = params.turning_values()
+        print_json({"params": params.to_dict(), "turning": turning, **params.derived()})
         return 0
-    specs = RobotParams.field_specs()
+    specs = RobotParams.field_specs(turning=True)
     print("parameter   value        unit     meaning")
     for name, value in params.to_dict().items():
         print(f"{name:<10}  {value:<11.6g}  {specs[name]['unit']:<7}  {specs[name]['doc']}")
+    given = {k: v for k, v in params.turning_values().items() if v is not None}
+    if given:
+        print()
+        print("turning     value        unit     meaning (the 3-D model only, docs/turning.md)")
+        for name, value in given.items():
+            print(f"{name:<10}  {value:<11.6g}  {specs[name]['unit']:<7}  {specs[name]['doc']}")
     print()
     labels = {
         "a": ("", "Ip / (M l^2)"),
