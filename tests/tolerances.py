@@ -212,3 +212,13 @@ TOY_ENERGY_DRIFT = 1e-8
 #: rule in doubles, relative to the size of the acceleration: the same algebra in another
 #: order (measured 1.1e-14).
 SOS_POLYNOMIALS_VS_PLANT = 1e-12
+#: Relative energy drift of the unforced turning plant under DOP853 at rtol = atol = 1e-12
+#: over 1.5 s (the energy's scale: its swing plus its start): ~1e-12 per unit time, times the
+#: growth of a pitching, spinning run.
+TURNING_ENERGY_DRIFT = 1e-9
+#: A figure a page quotes is the computed value rounded to its last printed digit: it may be
+#: off by half a unit of that digit (times this, with room for the rounding of the value).
+QUOTED_LAST_DIGIT = 0.5 + 1e-9
+#: The pose of a steady turn integrated by DOP853 at rtol = atol = 1e-12 over one revolution,
+#: against the circle (m, relative to its radius): the integrator's error, well above rounding.
+TURNING_POSE = 1e-9
