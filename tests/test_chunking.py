@@ -14,7 +14,7 @@ import twr.sim.chunking as chunking
 from tolerances import CHUNKED_STEP_METRICS
 from twr.design import design_lfb
 from twr.sim.c import binding as cengine
-from twr.sim.stepmetrics import C_FIELDS as FIELDS
+from twr.sim.stepmetrics import FIELDS
 
 P = twr.preset("paper")
 LFB = twr.LFBController(P, design_lfb(P, math.radians(70)))

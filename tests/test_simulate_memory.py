@@ -62,8 +62,8 @@ def test_the_estimate_covers_a_short_wide_batch(engine):
 def test_a_batch_too_wide_is_refused_naming_the_runs(monkeypatch):
     monkeypatch.setattr(simulate_module, "memory_limit", lambda: 10**8)
     x0 = np.zeros((10**5, 4))
-    # 1e5 x (2 samples x 160 B + 1450 B) and the C engine's every-step run of 2e5 samples
-    with pytest.raises(ValueError, match=r"initial_state holds 100000 runs, about 209 MB"):
+    # 1e5 x (2 samples x 160 B + 1700 B): no engine keeps more than the record
+    with pytest.raises(ValueError, match=r"initial_state holds 100000 runs, about 202 MB"):
         simulate(params=PARAMS, controller=LFB, initial_state=x0, t_final=1e-3, dt=1e-3)
 
 

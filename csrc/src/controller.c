@@ -25,6 +25,43 @@ int twr_controller_lfb_reaction(twr_controller *out, const twr_lfb_reaction *c) 
     return TWR_OK;
 }
 
+int twr_controller_lqr_cost(twr_controller *c, const twr_real *P) {
+    int i, n;
+    if (c == NULL || P == NULL) return TWR_ERR_NULL;
+    if (c->kind != TWR_CONTROLLER_LQR) return TWR_ERR_VARIANT;
+    n = c->lqr.include_position ? 4 : 3;
+    for (i = 0; i < n * n; i++)
+        if (!twr__finite(P[i])) return TWR_ERR_GAIN;
+    for (i = 0; i < 16; i++) c->lqr_cost[i] = i < n * n ? P[i] : TWR_R(0.0);
+    c->lqr_has_cost = 1;
+    return TWR_OK;
+}
+
+/* z' P z of the linear law, z as twr__lqr_eval forms it: sum_i z_i (sum_j P_ij z_j). */
+static twr_real lqr_cost(const twr_controller *c, const twr_real state[4], twr_real speed_ref) {
+    twr_real z[4], v = 0;
+    int i, j, n = c->lqr.include_position ? 4 : 3, o = n - 3;
+    if (!c->lqr_has_cost) return (twr_real)NAN;
+    if (o) z[0] = state[TWR_X];
+    z[o] = state[TWR_XDOT] - speed_ref;
+    z[o + 1] = state[TWR_THETA];
+    z[o + 2] = state[TWR_THETADOT];
+    for (i = 0; i < n; i++) {
+        twr_real row = 0;
+        for (j = 0; j < n; j++) row += c->lqr_cost[i * n + j] * z[j];
+        v += z[i] * row;
+    }
+    return v;
+}
+
+twr_real twr_controller_lyapunov(const twr_controller *c, const twr_real state[4],
+                                 twr_real speed_ref) {
+    if (c->kind == TWR_CONTROLLER_LQR) return lqr_cost(c, state, speed_ref);
+    if (c->kind == TWR_CONTROLLER_LFB_REACTION)
+        return twr_lfb_reaction_v1(&c->lfb_reaction, state, speed_ref);
+    return twr_lfb_v1(&c->lfb, state, speed_ref);
+}
+
 twr_ctrl_status twr_control(const twr_controller *c, const twr_real state[4],
                             twr_real speed_ref, twr_real *torque) {
     if (c->kind == TWR_CONTROLLER_LQR) return twr_lqr_control(&c->lqr, state, speed_ref, torque);

@@ -38,7 +38,7 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
     twr__plant_fn f;
     if (err) return err;
     f = cfg->plant == TWR_PLANT_REACTION ? twr_reaction_dynamics : twr_dynamics;
-    s = twr__make_sink(cfg, out);
+    s = twr__make_sink(cfg, out, plant, ctrl);
     dt = cfg->dt;
     h2 = TWR_R(0.5) * dt;
     h6 = dt / TWR_R(6.0);
@@ -79,6 +79,7 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
             for (q = 0; q < 4; q++) xs[q] = x[q] + dt * d3[q];
             t4 = s.hold ? torque : twr__control_point(ctrl, xs, ref, s.limit, &dummy, &s4);
             f(plant, xs, t4, d4);
+            twr__acc_stiff(&s, &a, s.out->metrics != NULL && twr__stiff_step(x, d1, d2, d3, dt));
             if (!s.hold && (s2 != 0 || s3 != 0 || s4 != 0)) {
                 twr__member_end(&s, i, twr__sim_code(s2 != 0 ? s2 : s3 != 0 ? s3 : s4), k, x, &a);
                 break;
@@ -89,7 +90,7 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
             if (end) {
                 twr__record(&s, i, k + 1, x, 0, 0, 0);
                 twr__acc_add(&s, &a, k + 1, x, 0, 0);
-                twr__member_end(&s, i, end, k + 1, x, &a);
+                twr__member_end(&s, i, twr__end_status(&s, &a, end), k + 1, x, &a);
                 break;
             }
         }
@@ -106,6 +107,7 @@ typedef struct lanes {
     twr_real cs[TWR_LANES];    /* status of the last control evaluation at x */
     twr_real bad[TWR_LANES];   /* the first stage status that was not OK in the last step, or 0 */
     twr_real term[TWR_LANES];  /* terminal status after the last step */
+    twr_real stiff[TWR_LANES]; /* 1 where the last step was stiff (counted with metrics) */
     twr_real Tn[TWR_LANES], satn[TWR_LANES], csn[TWR_LANES];
     /* sin and cos of theta of x (shared by the law and d1) */
     twr_real sx[TWR_LANES], cx[TWR_LANES];
@@ -168,7 +170,8 @@ TWR_LANE_INLINE void lanes_accel(const twr_params *p, int reaction, const twr_re
 TWR_CLONES
 static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller *c,
                        const twr__lfb_k *kk, twr_real dt, twr_real ref, twr_real qp_ref,
-                       twr_real limit, int continuous, twr_real fall, int reaction) {
+                       twr_real limit, int continuous, twr_real fall, int reaction,
+                       int stiffness) {
     twr_real d1[4][TWR_LANES], d2[4][TWR_LANES], d3[4][TWR_LANES], d4[4][TWR_LANES];
     twr_real xs[4][TWR_LANES], Ts[TWR_LANES], dummy[TWR_LANES], ss[TWR_LANES];
     twr_real sn[TWR_LANES], cn[TWR_LANES];
@@ -226,6 +229,14 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
     }
     lanes_accel(plant, reaction, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d4[TWR_XDOT],
                 d4[TWR_THETADOT]);
+    if (stiffness) /* the step's own stiffness estimate, from x and its first three stages */
+        for (l = 0; l < TWR_LANES; l++) {
+            twr_real xl[4], e1[4], e2[4], e3[4];
+            for (q = 0; q < 4; q++) {
+                xl[q] = ln->x[q][l], e1[q] = d1[q][l], e2[q] = d2[q][l], e3[q] = d3[q][l];
+            }
+            ln->stiff[l] = (twr_real)twr__stiff_step(xl, e1, e2, e3, dt);
+        }
     /* advance the lanes whose stages were fine, then the terminal test */
     for (q = 0; q < 4; q++)
         for (l = 0; l < TWR_LANES; l++) {
@@ -291,7 +302,7 @@ int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
     twr__lfb_k kk;
     twr_real ref, qp_ref;
     if (err) return err;
-    s = twr__make_sink(cfg, out);
+    s = twr__make_sink(cfg, out, plant, ctrl);
     accumulate = out->metrics != NULL; /* metrics cost nothing when not asked for */
     ref = cfg->speed_ref;
     if (ctrl->kind == TWR_CONTROLLER_LFB) {
@@ -308,7 +319,7 @@ int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
     while (n_active > 0) {
         int attention = 0;
         lanes_step(&ln, plant, ctrl, &kk, cfg->dt, ref, qp_ref, s.limit, s.hold == 0, s.fall,
-                   cfg->plant == TWR_PLANT_REACTION);
+                   cfg->plant == TWR_PLANT_REACTION, accumulate);
         for (l = 0; l < TWR_LANES; l++) {
             int due;
             ln.k[l] += ln.active[l];
@@ -321,6 +332,7 @@ int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
                 ln.cs[l] = ln.csn[l];
                 ln.hold_left[l] = s.hold;
             }
+            if (accumulate && ln.active[l]) ln.a[l].stiff += ln.stiff[l];
             if (accumulate && ln.active[l] && ln.bad[l] == 0) { /* the new state, its torque */
                 twr_real xl[4] = {ln.x[0][l], ln.x[1][l], ln.x[2][l], ln.x[3][l]};
                 twr__acc_add(&s, &ln.a[l], ln.k[l], xl, ln.T[l],

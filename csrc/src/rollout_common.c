@@ -24,7 +24,8 @@ int twr__rollout_check(const twr_params *plant, const twr_controller *ctrl,
     return TWR_OK;
 }
 
-twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out) {
+twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out,
+                         const twr_params *plant, const twr_controller *ctrl) {
     twr__sink s;
     s.out = out;
     s.n_rec = twr_rollout_n_records(cfg);
@@ -35,6 +36,9 @@ twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out)
     s.fall = cfg->fall_angle;
     s.dt = cfg->dt;
     s.ref = cfg->speed_ref;
+    s.plant = plant;
+    s.ctrl = ctrl;
+    s.reaction = cfg->plant == TWR_PLANT_REACTION;
     return s;
 }
 
@@ -48,6 +52,14 @@ static void acc_init(twr__acc *a) {
     a->peak_pitch = a->peak_speed = a->peak_err = a->peak_torque = a->past = 0;
     a->sign = 0;
     a->span = 0;
+    a->v_start = a->v_prev = a->v_max = (twr_real)NAN;
+    a->v_rise = -(twr_real)INFINITY;
+    a->demand = a->normal_min = a->liftoff = (twr_real)NAN;
+    a->torque_prev = (twr_real)NAN;
+    a->variation = 0;
+    a->speed_abs = (twr_real)NAN;
+    a->stiff = 0;
+    a->last = -1;
     a->has_state = 0;
     a->base = 0;
 }
@@ -55,7 +67,9 @@ static void acc_init(twr__acc *a) {
 /* The carry row's slots: the steps run, then the accumulator's fields in a fixed order. */
 enum {
     C_STEPS, C_HAS, C_SIGN, C_SPAN, C_PEAKS, C_PAST = C_PEAKS + 4, C_TRAPS,
-    C_SETTLES = C_TRAPS + 12 /* three trapezoids of 4, then two settling bands of 4 */
+    C_SETTLES = C_TRAPS + 12, /* three trapezoids of 4, then two settling bands of 4 */
+    C_EXTRAS = C_SETTLES + 8, /* the extras: N_EXTRAS values, then the last step counted */
+    N_EXTRAS = 11
 };
 
 static void trap_io(twr__trap *r, twr_real *c, int out) {
@@ -76,17 +90,24 @@ static void settle_io(twr__settle *e, twr_real *c, int out) {
 
 /* Member i's accumulator to (out) or from its carry row; steps: the steps run in all. */
 static void acc_io(const twr__sink *s, size_t i, twr__acc *a, int out, long steps) {
-    twr_real *c = s->out->metrics_carry + i * TWR_N_CARRY, *pk[4];
+    twr_real *c = s->out->metrics_carry + i * TWR_N_CARRY, *pk[4], *ex[N_EXTRAS];
     int q;
     pk[0] = &a->peak_pitch, pk[1] = &a->peak_speed, pk[2] = &a->peak_err, pk[3] = &a->peak_torque;
+    ex[0] = &a->v_start, ex[1] = &a->v_prev, ex[2] = &a->v_max, ex[3] = &a->v_rise;
+    ex[4] = &a->demand, ex[5] = &a->normal_min, ex[6] = &a->liftoff;
+    ex[7] = &a->torque_prev, ex[8] = &a->variation, ex[9] = &a->speed_abs, ex[10] = &a->stiff;
     if (out) {
         c[C_STEPS] = (twr_real)steps, c[C_HAS] = (twr_real)a->has_state, c[C_SIGN] = a->sign;
         c[C_SPAN] = a->span, c[C_PAST] = a->past;
         for (q = 0; q < 4; q++) c[C_PEAKS + q] = *pk[q];
+        for (q = 0; q < N_EXTRAS; q++) c[C_EXTRAS + q] = *ex[q];
+        c[C_EXTRAS + N_EXTRAS] = (twr_real)a->last;
     } else {
         a->base = (long)c[C_STEPS], a->has_state = c[C_HAS] != 0, a->sign = c[C_SIGN];
         a->span = c[C_SPAN], a->past = c[C_PAST];
         for (q = 0; q < 4; q++) *pk[q] = c[C_PEAKS + q];
+        for (q = 0; q < N_EXTRAS; q++) *ex[q] = c[C_EXTRAS + q];
+        a->last = (long)c[C_EXTRAS + N_EXTRAS];
     }
     trap_io(&a->ise_pitch, c + C_TRAPS, out);
     trap_io(&a->ise_speed, c + C_TRAPS + 4, out);
@@ -112,6 +133,45 @@ static void trap_add(twr__trap *r, twr_real t, twr_real f) {
 
 static twr_real rmax(twr_real a, twr_real b) { return b > a ? b : a; }
 
+static int is_nan(twr_real v) { return v != v; }
+
+/* np.fmax and np.fmin: the other one where one is NaN */
+static twr_real rfmax(twr_real a, twr_real b) { return is_nan(a) ? b : (b > a ? b : a); }
+static twr_real rfmin(twr_real a, twr_real b) { return is_nan(a) ? b : (b < a ? b : a); }
+
+/* The law's V at x (StepAccumulator._add_lyapunov): a non-finite V is not counted. */
+static void lyapunov_add(const twr__sink *s, twr__acc *a, const twr_real x[4]) {
+    twr_real v;
+    if (s->ctrl == NULL) return;
+    v = twr_controller_lyapunov(s->ctrl, x, s->ref);
+    if (!twr__finite(v)) return;
+    if (is_nan(a->v_start)) {
+        a->v_start = v;
+    } else {
+        twr_real rise = is_nan(a->v_prev) ? -(twr_real)INFINITY : v - a->v_prev;
+        a->v_rise = rmax(a->v_rise, rise);
+    }
+    a->v_max = rfmax(a->v_max, v);
+    a->v_prev = v;
+}
+
+/* The no-slip contact forces at x under the torque (twr.hardware.contact.contact_forces)
+ * and their metrics (StepAccumulator._add_contact). */
+static void contact_add(const twr__sink *s, twr__acc *a, twr_real t, const twr_real x[4],
+                        twr_real torque) {
+    const twr_params *p = s->plant;
+    twr_real sn, cs, xdd, tdd, thd = x[TWR_THETADOT], f_t, f_n, demand;
+    if (p == NULL) return;
+    twr__sincos(x[TWR_THETA], &sn, &cs);
+    twr__accel(p, s->reaction, sn, cs, thd, torque, &xdd, &tdd);
+    f_t = (p->M + p->m) * xdd + p->M * p->l * (cs * tdd - sn * thd * thd);
+    f_n = (p->M + p->m) * p->g - p->M * p->l * (sn * tdd + cs * thd * thd);
+    demand = f_n > 0 ? TWR_FABS(f_t) / f_n : (twr_real)INFINITY;
+    a->demand = rfmax(a->demand, demand);
+    a->normal_min = rfmin(a->normal_min, f_n);
+    if (!(f_n > 0) && is_nan(a->liftoff)) a->liftoff = t;
+}
+
 static void settle_add(twr__settle *e, twr_real t, twr_real err) {
     twr_real size;
     if (!e->has) e->first = err;
@@ -130,6 +190,8 @@ void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], 
     if (a == NULL || s->out->metrics == NULL) return;
     t = (twr_real)(a->base + k) * s->dt; /* the step's time in the whole run */
     if (!(twr__finite(x[0]) & twr__finite(x[1]) & twr__finite(x[2]) & twr__finite(x[3]))) return;
+    if (a->base + k == a->last) return; /* a chunk's first state: its last one, counted */
+    a->last = a->base + k;
     th = x[TWR_THETA];
     sp = x[TWR_XDOT];
     err = TWR_FABS(sp - s->ref);
@@ -142,11 +204,19 @@ void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], 
     a->past = rmax(a->past, -a->sign * th);
     settle_add(&a->pitch, t, TWR_FABS(th));
     settle_add(&a->speed, t, err);
+    if (err > (twr_real)TWR_SPEED_BAND) /* the absolute band: after the last step outside */
+        a->speed_abs = (twr_real)NAN;
+    else if (is_nan(a->speed_abs))
+        a->speed_abs = t;
     a->span = t;
     a->has_state = 1;
+    lyapunov_add(s, a, x);
     if (with_torque && twr__finite(torque)) {
         trap_add(&a->energy, t, torque * torque);
         a->peak_torque = rmax(a->peak_torque, TWR_FABS(torque));
+        a->variation += is_nan(a->torque_prev) ? TWR_R(0.0) : TWR_FABS(torque - a->torque_prev);
+        a->torque_prev = torque;
+        contact_add(s, a, t, x, torque);
     }
 }
 
@@ -175,6 +245,14 @@ static void acc_write(const twr__sink *s, size_t i, const twr__acc *a, long end_
     m[TWR_METRIC_SETTLING_PITCH] = a->pitch.when;
     m[TWR_METRIC_SETTLING_SPEED] = a->speed.when;
     m[TWR_METRIC_SPAN] = a->span;
+    m[TWR_METRIC_LYAPUNOV_MAX_RATIO] = a->v_start > 0 ? a->v_max / a->v_start : nan;
+    m[TWR_METRIC_LYAPUNOV_MAX_RISE] = twr__finite(a->v_rise) ? a->v_rise : nan;
+    m[TWR_METRIC_PEAK_FRICTION] = a->demand;
+    m[TWR_METRIC_MIN_NORMAL] = a->normal_min;
+    m[TWR_METRIC_LIFTOFF] = a->liftoff;
+    m[TWR_METRIC_SETTLING_SPEED_ABS] = a->speed_abs;
+    m[TWR_METRIC_TORQUE_VARIATION] = a->energy.has ? a->variation : nan;
+    m[TWR_METRIC_STIFF_STEPS] = a->stiff;
 }
 
 void twr__member_begin(const twr__sink *s, size_t i) {
@@ -221,7 +299,7 @@ int twr__lane_after_step(const twr__sink *s, size_t i, long k, const twr_real x[
         twr__member_end(s, i, twr__sim_code(bad), k - 1, x, a);
     } else if (term != 0) {
         twr__record(s, i, k, x, 0, 0, 0);
-        twr__member_end(s, i, (twr_sim_status)(int)term, k, x, a);
+        twr__member_end(s, i, twr__end_status(s, a, (twr_sim_status)(int)term), k, x, a);
     } else if (cs != 0) {
         twr__record(s, i, k, x, 0, 0, 0);
         twr__member_end(s, i, twr__sim_code(cs), k, x, a);

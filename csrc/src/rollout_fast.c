@@ -414,7 +414,7 @@ int twr_rollout_fast(const twr_params *plant, const twr_controller *ctrl,
     if (cfg->plant != TWR_PLANT_PAPER || ctrl->kind == TWR_CONTROLLER_LFB_REACTION)
         return twr_rollout(plant, ctrl, cfg, n, x0, out);
     step = fast_step_pick();
-    s = twr__make_sink(cfg, out);
+    s = twr__make_sink(cfg, out, plant, ctrl);
     k = fast_constants(plant, ctrl, cfg);
     for (l = 0; l < NL; l++) {
         fast_load(&ln, l, &s, &k, x0, n, &next);

@@ -29,6 +29,11 @@ typedef struct twr__sink {
     twr_rollout_output *out;
     long n_rec, rec, hold, n_steps;
     twr_real limit, fall, dt, ref;
+    /* what the metrics observe besides the state: the plant's contact forces and the law's
+       V (twr__make_sink sets them) */
+    const twr_params *plant;
+    const twr_controller *ctrl;
+    int reaction;
 } twr__sink;
 
 /** One signal's trapezoid: the sum, the previous time and value (has: a previous point). */
@@ -48,6 +53,13 @@ typedef struct twr__acc {
     twr__trap ise_pitch, ise_speed, energy;
     twr__settle pitch, speed;
     twr_real peak_pitch, peak_speed, peak_err, peak_torque, past, sign, span;
+    /* the extras of twr.sim.stepmetrics.StepAccumulator (NaN: nothing seen yet) */
+    twr_real v_start, v_prev, v_max, v_rise; /* the law's V: first, last, largest, rise */
+    twr_real demand, normal_min, liftoff;    /* contact: max |F_t|/F_n, min F_n, lift-off s */
+    twr_real torque_prev, variation;         /* the torque's total variation */
+    twr_real speed_abs;                      /* settling time in the absolute speed band */
+    twr_real stiff;                          /* RK4 steps with rho dt > TWR_STIFF_LIMIT */
+    long last; /* the step last counted in the whole run (a chunk's start repeats it) */
     int has_state;
     long base; /* steps run before this call (a member continued from metrics_carry) */
 } twr__acc;
@@ -57,13 +69,50 @@ typedef struct twr__acc {
 void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], twr_real torque,
                   int with_torque);
 
+/** Whether one RK4 step from x with the stage slopes d1, d2, d3 is stiff (the rule of
+ *  twr.sim.numerics.stiff_steps): |d3 - d2| dt > TWR_STIFF_LIMIT dt/2 |d2 - d1| above the
+ *  rounding of the state, or a non-finite stage. */
+static inline int twr__stiff_step(const twr_real x[4], const twr_real d1[4],
+                                  const twr_real d2[4], const twr_real d3[4], twr_real dt) {
+    twr_real num = 0, den = 0, xx = 0, dd = 0, scale, floor_;
+    int q;
+    for (q = 0; q < 4; q++) {
+        twr_real u = d3[q] - d2[q], v = d2[q] - d1[q];
+        num += u * u;
+        den += v * v;
+        xx += x[q] * x[q];
+        dd += d1[q] * d1[q];
+    }
+    num = TWR_SQRT(num);
+    den = TWR_R(0.5) * dt * TWR_SQRT(den);
+    /* a difference of stages at the rounding of the state says nothing */
+    scale = TWR_SQRT(xx) + dt * TWR_SQRT(dd);
+    floor_ = TWR_R(1e3) * TWR_EPSILON * scale;
+    if (!twr__finite(num)) return 1;
+    return num * dt > (twr_real)TWR_STIFF_LIMIT * den && den > floor_;
+}
+
+/** Count one step of member a as stiff or not (nothing when a is NULL or no metrics). */
+static inline void twr__acc_stiff(const twr__sink *s, twr__acc *a, int stiff) {
+    if (a != NULL && s->out->metrics != NULL) a->stiff += (twr_real)stiff;
+}
+
+/** The end status of a member whose state after a step is `end` (FELL or NONFINITE):
+ *  NUMERICAL when its accumulated stiff steps reached TWR_STIFF_STEPS (with metrics only). */
+static inline twr_sim_status twr__end_status(const twr__sink *s, const twr__acc *a,
+                                             twr_sim_status end) {
+    if (a == NULL || s->out->metrics == NULL) return end;
+    return a->stiff >= (twr_real)TWR_STIFF_STEPS ? TWR_SIM_NUMERICAL : end;
+}
+
 /** TWR_OK or the error code of a rollout's arguments. */
 int twr__rollout_check(const twr_params *plant, const twr_controller *ctrl,
                        const twr_rollout_config *cfg, const twr_real *x0, size_t n,
                        twr_rollout_output *out);
 
-/** The sink of a checked configuration. */
-twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out);
+/** The sink of a checked configuration, its metrics observing the plant and the law. */
+twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out,
+                         const twr_params *plant, const twr_controller *ctrl);
 
 /** Fill member i's samples with NaN (saturated 0) before it runs. */
 void twr__member_begin(const twr__sink *s, size_t i);

@@ -177,6 +177,7 @@ static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__ac
         stage = s->hold ? h : law(L, xs);
         s4 = stage.st;
         deriv(L, xs, stage.cmd, current, d4);
+        twr__acc_stiff(s, a, s->out->metrics != NULL && twr__stiff_step(x, d1, d2, d3, dt));
         first = s2 != 0 ? s2 : (s3 != 0 ? s3 : s4);
         if (!s->hold && first != 0) {
             twr__member_end(s, i, twr__sim_code(first), k, x, a);
@@ -192,7 +193,7 @@ static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__ac
         if (end) {
             twr__record(s, i, k + 1, x, 0, 0, 0);
             twr__acc_add(s, a, k + 1, x, 0, 0);
-            twr__member_end(s, i, end, k + 1, x, a);
+            twr__member_end(s, i, twr__end_status(s, a, end), k + 1, x, a);
             return;
         }
     }
@@ -208,7 +209,7 @@ int twr_rollout_sensed(const twr_params *plant, const twr_controller *ctrl,
     if (err) return err;
     err = check(cfg, sensed, out);
     if (err) return err;
-    s = twr__make_sink(cfg, out);
+    s = twr__make_sink(cfg, out, plant, ctrl);
     L.plant = plant;
     L.ctrl = ctrl;
     L.ss = sensed;

@@ -22,6 +22,7 @@
  * -Wdouble-promotion). */
 #ifdef TWR_USE_FLOAT
 #define TWR_REAL_MAX FLT_MAX
+#define TWR_EPSILON FLT_EPSILON
 #define TWR_R(x) x##f
 #define TWR_FABS fabsf
 #define TWR_SQRT sqrtf
@@ -29,6 +30,7 @@
 #define TWR_COS cosf
 #else
 #define TWR_REAL_MAX DBL_MAX
+#define TWR_EPSILON DBL_EPSILON
 #define TWR_R(x) x
 #define TWR_FABS fabs
 #define TWR_SQRT sqrt

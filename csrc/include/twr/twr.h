@@ -197,6 +197,11 @@ typedef struct twr_controller {
     twr_lfb lfb;
     twr_lqr lqr;
     twr_lfb_reaction lfb_reaction;
+    /** The LQR's cost-to-go matrix P of V = z' P z (row-major, n x n with n the length of
+     *  z: 3, or 4 with position), set by twr_controller_lqr_cost(); the rollouts' V
+     *  metrics of an LQR are NaN without it (lqr_has_cost 0, a zeroed struct) */
+    twr_real lqr_cost[16];
+    int lqr_has_cost; /**< 1 once lqr_cost holds P */
 } twr_controller;
 
 /** Settings of a rollout (mirror the keywords of twr.simulate.simulate). */
@@ -230,13 +235,38 @@ typedef enum twr_metric {
     TWR_METRIC_SETTLING_PITCH = 8,  /**< 2 % settling time of theta to 0, s */
     TWR_METRIC_SETTLING_SPEED = 9,  /**< 2 % settling time of xdot to xdot_ref, s */
     TWR_METRIC_SPAN = 10,           /**< time of the last state counted (the end), s */
-    TWR_N_METRICS = 11              /**< number of metrics per member */
+    TWR_METRIC_LYAPUNOV_MAX_RATIO = 11, /**< max V / V(0) of the controller's V (NaN where V
+                                             is undefined: an LQR without its cost matrix, or
+                                             V(0) <= 0), 1 */
+    TWR_METRIC_LYAPUNOV_MAX_RISE = 12,  /**< largest V(t_k+1) - V(t_k), 1 (NaN if V never
+                                             had two finite values; negative: never rose) */
+    TWR_METRIC_PEAK_FRICTION = 13,  /**< max |F_t| / F_n of the no-slip contact (inf once
+                                         F_n <= 0), over the steps a torque was applied, 1 */
+    TWR_METRIC_MIN_NORMAL = 14,     /**< min F_n, N, over the same steps */
+    TWR_METRIC_LIFTOFF = 15,        /**< time of the first step with F_n <= 0, s (NaN: none) */
+    TWR_METRIC_SETTLING_SPEED_ABS = 16, /**< settling time of xdot into the absolute band
+                                             |xdot - xdot_ref| <= TWR_SPEED_BAND, s */
+    TWR_METRIC_TORQUE_VARIATION = 17,   /**< sum of |T_k+1 - T_k| over the steps a torque
+                                             was applied, N m */
+    TWR_METRIC_STIFF_STEPS = 18,    /**< RK4 steps whose own stages put rho dt above
+                                         TWR_STIFF_LIMIT (not a field of twr.sim.stepmetrics:
+                                         the count behind ::TWR_SIM_NUMERICAL), 1 */
+    TWR_N_METRICS = 19              /**< number of metrics per member */
 } twr_metric;
+
+/** Half-width of the speed's absolute settling band, m/s (= stepmetrics.SPEED_BAND_M_S). */
+#define TWR_SPEED_BAND 0.02
+/** rho dt above which an RK4 step no longer follows the mode it integrates, with rho =
+ *  |k3 - k2| / (dt/2 |k2 - k1|) from the step's own stages (= numerics.STIFF_LIMIT). */
+#define TWR_STIFF_LIMIT 2.0
+/** Stiff steps after which a member's fall or non-finite state is numerical, not physical:
+ *  with metrics, such a member ends as ::TWR_SIM_NUMERICAL (= numerics.STIFF_STEPS). */
+#define TWR_STIFF_STEPS 10
 
 /** Slots of a member's row of twr_rollout_output.metrics_carry: the accumulators' state
  *  (their partial sums, last points, first errors, start sign and the steps run), read and
  *  written by the library only. */
-enum { TWR_N_CARRY = 29 };
+enum { TWR_N_CARRY = 41 };
 
 /** Caller-owned output arrays of a rollout; any pointer may be NULL. n_rec is
  *  twr_rollout_n_records(). Samples after a member's end are NaN (saturated 0). */
@@ -360,6 +390,21 @@ int twr_controller_lfb(twr_controller *out, const twr_lfb *lfb);
 /** Wrap a linear controller for the rollout. @param out output @param lqr initialised law
  *  @return ::TWR_OK or ::TWR_ERR_NULL. */
 int twr_controller_lqr(twr_controller *out, const twr_lqr *lqr);
+
+/** Give a wrapped linear law its cost-to-go matrix, so that the rollouts observe its
+ *  V = z' P z (the LQR's Lyapunov function; a placed gain has none).
+ *  @param c controller from twr_controller_lqr()
+ *  @param P n x n row-major (n = 3, or 4 with position), finite
+ *  @return ::TWR_OK, ::TWR_ERR_NULL, ::TWR_ERR_VARIANT (not a linear law) or ::TWR_ERR_GAIN
+ *          (a non-finite entry; c is then left unchanged). */
+int twr_controller_lqr_cost(twr_controller *c, const twr_real *P);
+
+/** The wrapped law's Lyapunov function V at a physical state, as the rollouts' metrics
+ *  observe it: V1 of either LFB law, z' P z of a linear law with its cost matrix.
+ *  @param c controller @param state physical state (SI) @param speed_ref m/s
+ *  @return V, 1 (NaN for a linear law without P, or a non-finite state). */
+twr_real twr_controller_lyapunov(const twr_controller *c, const twr_real state[4],
+                                 twr_real speed_ref);
 
 /** Evaluate the wrapped law. @param c controller @param state physical state (SI)
  *  @param speed_ref m/s @param torque output, N m @return a ::twr_ctrl_status. */

@@ -54,10 +54,11 @@ __all__ = [
 #: Lyapunov values of the whole record (measured: tests/test_simulate_memory.py).
 BYTES_PER_SAMPLE = 160
 #: Memory each member takes besides its samples: its start, status, end time, message and
-#: step-metric accumulators and the per-member arrays of the result (measured 1340 bytes on
-#: the C engine and 620 on numpy's for 2-sample runs of 2000 to 100000 members:
-#: tests/test_simulate_memory.py). A short wide batch is made of this term.
-BYTES_PER_MEMBER = 1450
+#: step-metric accumulators and the per-member arrays of the result (measured 1570 bytes on
+#: the C engine, whose kernel returns its 19 metrics and carries 41 accumulator slots per
+#: member from chunk to chunk, and 620 on numpy's for 2-sample runs of 2000 to 100000
+#: members: tests/test_simulate_memory.py). A short wide batch is made of this term.
+BYTES_PER_MEMBER = 1700
 
 METHODS = ("rk4", "reference")
 ENGINES = ("auto", "numpy", "c")
@@ -212,14 +213,10 @@ def simulate_substepped(**kwargs) -> Trajectory:
 
 def memory_estimate(n_members: int, spec: LoopSpec, engine: str = "c") -> int:
     """Bytes a run of ``n_members`` initial states under ``spec`` needs on ``engine``: its
-    record and each member's own arrays, and on the C engine the second run recorded at every
-    step that its every-step metrics come from (groups of at most
-    :data:`twr.sim.engines.libtwr.EXTRAS_MAX_SAMPLES` member-steps)."""
+    record and each member's own arrays (every engine accumulates its every-step metrics as
+    it goes: no engine keeps more than the record)."""
     n = int(n_members)
-    need = n * (spec.n_records * BYTES_PER_SAMPLE + BYTES_PER_MEMBER)
-    if engine == "c":
-        need += min(n * (spec.n_steps + 1), libtwr.EXTRAS_MAX_SAMPLES) * BYTES_PER_SAMPLE
-    return need
+    return n * (spec.n_records * BYTES_PER_SAMPLE + BYTES_PER_MEMBER)
 
 
 def memory_limit() -> int:
@@ -236,7 +233,7 @@ def _check_memory(n_members: int, spec: LoopSpec, engine: str) -> None:
     if need <= limit:
         return
     n = int(n_members)
-    # what record_every does not change: the members' own arrays, the C engine's every-step run
+    # what record_every does not change: the members' own arrays
     fixed = need - n * spec.n_records * BYTES_PER_SAMPLE
     samples = (limit - fixed) // (n * BYTES_PER_SAMPLE)  # samples per member that fit
     if samples >= 2:

@@ -20,7 +20,7 @@ from twr.params import RobotParams
 from twr.plants import get_plant
 from twr.sim.c.checks import c_scalar, c_states
 from twr.sim.chunking import run_in_chunks
-from twr.sim.stepmetrics import C_FIELDS as FIELDS
+from twr.sim.stepmetrics import FIELDS
 
 try:  # the extension is built by ``pip install``; a source tree without it still imports
     from twr._libtwr import ffi, lib
@@ -47,6 +47,7 @@ __all__ = [
     "rk4_step",
     "c_states",
     "c_scalar",
+    "step_metrics",
 ]
 
 _VARIANTS = {"corrected": 0, "printed": 1}
@@ -146,6 +147,13 @@ def c_controller(controller):
         K = ffi.new("twr_real[4]", [float(k) for k in controller.K])
         _check(L.twr_lqr_init(lqr, K, int(controller.include_position)), "LQR controller")
         _check(L.twr_controller_lqr(out, lqr), "LQR controller")
+        if controller.P is not None:  # its V = z' P z, observed by the rollouts' metrics
+            n = 4 if controller.include_position else 3
+            P = np.ascontiguousarray(controller.P, dtype=float)
+            if P.shape != (n, n):
+                raise ValueError(f"the LQR's cost matrix P must be {n} x {n}; got {P.shape}")
+            cost = ffi.new("twr_real[]", P.reshape(-1).tolist())
+            _check(L.twr_controller_lqr_cost(out, cost), "LQR cost matrix")
     else:
         names = ", ".join(c.__name__ for c in CONTROLLERS)
         raise ValueError(
@@ -241,6 +249,13 @@ def _run(
     _check(code, "rollout")
 
 
+def step_metrics(metrics: np.ndarray) -> dict:
+    """The step metrics of libtwr's [N][TWR_N_METRICS] array: :data:`twr.sim.stepmetrics.FIELDS`
+    -> (N,) arrays (its last column, the stiff steps behind ``SimStatus.NUMERICAL``, is the
+    library's own: the kernels set that status themselves)."""
+    return dict(zip(FIELDS, metrics[:, : len(FIELDS)].T.copy(), strict=True))
+
+
 def _structs(params, controller) -> tuple:
     """The C robot (``twr_params``) and controller of a rollout."""
     return c_params(params), c_controller(controller)
@@ -269,7 +284,10 @@ def rk4_batch(
 ):
     """The C twin of :func:`twr.sim.engines.numpy_rk4.run`: the same loop, the result tuple
     ``(t, states, torques, saturated, status, end_time, metrics)`` (``metrics``: the
-    step-accumulated metrics, :data:`twr.sim.stepmetrics.FIELDS` -> (N,) arrays).
+    step-accumulated metrics, :data:`twr.sim.stepmetrics.FIELDS` -> (N,) arrays, the
+    controller's V and the contact forces included; a member whose fall or non-finite state
+    follows :data:`twr.sim.numerics.STIFF_STEPS` stiff steps ends ``SimStatus.NUMERICAL``, as
+    on the numpy engine).
 
     ``threads`` splits the batch over POSIX threads (identical results); ``scalar`` runs
     the plain scalar loop instead of the SIMD-lane kernel (identical results, slower);
@@ -317,7 +335,7 @@ def rk4_batch(
         out["status"].astype(np.int8),
         out["end_step"] * dt,
         # the fast kernel does not accumulate: no step metrics (the samples serve instead)
-        dict(zip(FIELDS, out["metrics"].T.copy(), strict=True)) if exact else None,
+        step_metrics(out["metrics"]) if exact else None,
     )
 
 

@@ -26,7 +26,6 @@ from twr.sim.c.binding import (
     check_reference,
     ffi,
 )
-from twr.sim.stepmetrics import C_FIELDS as FIELDS
 
 __all__ = [
     "ESTIMATORS",
@@ -188,5 +187,5 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
         arrays["saturated"].astype(bool),
         arrays["status"].astype(np.int8),
         arrays["end_step"] * spec.dt,
-        dict(zip(FIELDS, arrays["metrics"].T.copy(), strict=True)),
+        cengine.step_metrics(arrays["metrics"]),
     )
