@@ -108,6 +108,11 @@ STEP_METRICS_VS_SAMPLES = 1e-12
 #: to chunk with the same additions in the same order (the brief asks for 1e-12; measured:
 #: identical).
 CHUNKED_STEP_METRICS = 1e-12
+#: Step metrics of a run that leaves RK4's stability region (issue 21's LQR, |lambda| dt = 3.7
+#: at 2 ms, |R(z)| = 3.5 on the real axis), C kernel against the numpy engine: the same
+#: algorithm, but each step multiplies the ulp-level differences of the two by |R(z)| until
+#: the member ends NUMERICAL; measured 2.9e-12 relative (the torque's variation), 160 steps.
+BLOW_UP_C_VS_PYTHON = 1e-10
 #: A motor with a winding inductance far below dt (L/R = 20 us, dt = 1 ms) against none: its
 #: current is advanced once per step and held over the RK4 stages, a zero-order hold at dt
 #: where the instantaneous current follows every stage; over 1 s of the paper's robot this
