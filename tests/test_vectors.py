@@ -26,6 +26,7 @@ FILES = (
     "reaction_lfb.txt",
     "reaction_rollout.txt",
     "sensed_rollout.txt",
+    "metrics_rollout.txt",
 )
 
 
@@ -51,6 +52,7 @@ RECORDS = {
     "reaction_lfb.txt": 276,
     "reaction_rollout.txt": 126,
     "sensed_rollout.txt": 18,
+    "metrics_rollout.txt": 74,
 }
 
 

@@ -17,6 +17,8 @@ inf, -inf as such):
   that follow (reaction_rollout.txt);
 - ``config dt n_steps speed_ref torque_limit hold_steps record_every fall_angle`` sets the
   rollout settings (torque_limit 0: none; hold_steps 0: continuous);
+- ``lqrP P00 P01 ...`` gives the linear law before it its cost matrix (row-major), whose
+  z' P z the rollouts' metrics observe (metrics_rollout.txt: ``twr_controller_lqr_cost``);
 - ``case ...`` is one evaluation; its columns are listed in the file's header.
 
 The sampled loop with the hardware (sensed_rollout.txt, ``twr_rollout_sensed``) adds, after
@@ -48,7 +50,7 @@ from twr.controllers import ControlOutput, ControlStatus, LFBController, LFBGain
 from twr.controllers.lfb import law_v
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
 from twr.controllers.lfb_reaction import theta_tilde as reaction_theta_tilde
-from twr.design import PAPER_THETA_TILDE_DEG, design_lfb, paper_scaling_gains
+from twr.design import PAPER_THETA_TILDE_DEG, design_lfb, lqr_family, paper_scaling_gains
 from twr.hardware.estimators import ComplementaryFilter, KalmanFilter, kalman_design
 from twr.hardware.instruments import INSTRUMENT_PRESETS, Encoder
 from twr.hardware.motor import PRESET_MOTORS
@@ -56,8 +58,11 @@ from twr.hardware.sensing import SensorModel
 from twr.params import RobotParams, preset
 from twr.plants import PLANT_CODES
 from twr.plants.model import THETA, XDOT, to_normalised_speed, to_normalised_state
+from twr.sim.engines import numpy_rk4
 from twr.sim.engines.libtwr_sensed import ESTIMATORS, complementary_constants, motor_constants
+from twr.sim.loop import LoopSpec
 from twr.sim.simulate import simulate
+from twr.sim.stepmetrics import FIELDS
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "tests" / "vectors"
@@ -400,6 +405,74 @@ def rollout_file(plant: str = "paper") -> str:
     return "\n".join(lines) + "\n"
 
 
+def _digits(values, n: int) -> np.ndarray:
+    """``values`` rounded to ``n`` significant digits."""
+    return np.array([float(f"{v:.{n}g}") for v in np.ravel(values)]).reshape(np.shape(values))
+
+
+def metrics_configs(p: RobotParams):
+    """(plant, controller, dt, t_final, speed_ref, torque_limit, control_period, starts) of
+    each block of the step-metric vectors: the three laws on both plants, continuous and
+    sampled, from 10, 60 and 85 degrees at rest and spun at 6 and 12 rad/s (members that settle,
+    fall and lift off); and issue 21's stiff LQR at 2 ms (a numerical blow-up, NUMERICAL by the
+    stiffness count) from small tilts, whose blow-up stays linear: from 85 degrees at 12 rad/s
+    it swings through the nonlinear loop first and the growth of |R(z)| = 3.5 per step makes
+    the engines' 1e-16 differences 2e-8."""
+    starts = [[0.0, 0.0, math.radians(d), w] for d in (10.0, 60.0, 85.0) for w in (0.0, 6.0, 12.0)]
+    small = [[0.0, 0.0, 0.01, 0.0], [0.0, 0.0, math.radians(10.0), 0.0]]
+    small += [[0.0, 0.0, math.radians(10.0), 6.0]]
+    lfb = LFBController(p, design_lfb(p, math.radians(70.0)))
+    own = LFBReactionController(p, design_lfb_reaction(p, math.radians(89.0)))
+    lqr, lqr_r = LQRController.lqr(p), LQRController.lqr(p, plant="reaction")
+    # the stiff gain and its P rounded to 6 digits, a gain placed by hand: the blow-up grows
+    # the run's differences by |R(z)| = 3.5 per step, and LAPACK's last digits (another
+    # processor's kernels move them by 1e-13) would become the vectors' 1e-9
+    family = lqr_family(p, q_speed=1.0, q_rate=100.0, r=1e-5)
+    stiff = LQRController(p, K=_digits(family.K, 6), P=_digits(family.P, 6), name="stiff")
+    return [
+        ("paper", lfb, 1e-3, 0.5, 0.0, 200.0, None, starts),
+        ("paper", lfb, 1e-3, 0.5, 0.3, 200.0, 5e-3, starts),
+        ("paper", lqr, 1e-3, 0.5, 0.2, 200.0, None, starts),
+        ("paper", lqr, 1e-3, 0.5, 0.0, None, 4e-3, starts),
+        ("reaction", own, 1e-3, 0.5, 0.0, 400.0, None, starts),
+        ("reaction", own, 1e-3, 0.5, 0.0, 400.0, 5e-3, starts),
+        ("reaction", lqr_r, 1e-3, 0.5, 0.0, 200.0, None, starts),
+        ("paper", stiff, 2e-3, 0.4, 0.0, None, None, small),
+    ]
+
+
+def metrics_rollout_file() -> str:
+    """The step metrics (stepmetrics.FIELDS) of short rollouts of the numpy engine, run
+    directly (no check before the run: the stiff block ends NUMERICAL by its steps), with
+    their end status and end step, from each block's starts and a non-finite one."""
+    cols = "x0 xdot0 theta0 thetadot0 | status end_step | " + " ".join(FIELDS)
+    what = "step metrics of batch rollouts (twr_rollout, metrics) of the numpy engine"
+    lines = [HEADER.format(what=what, columns=cols).rstrip("\n")]
+    p = preset("paper")
+    lines.append(robot_line(p))
+    for plant, ctrl, dt, t_final, ref, limit, period, starts in metrics_configs(p):
+        x0 = starts + [[math.nan, 0.0, 0.0, 0.0]]
+        lines.append("plant " + str(PLANT_CODES[plant]))
+        lines.append(_controller_line(ctrl))
+        if isinstance(ctrl, LQRController):
+            lines.append("lqrP " + fmt(np.asarray(ctrl.P).reshape(-1)))
+        n_steps = int(round(t_final / dt))
+        hold = 0 if period is None else int(round(period / dt))
+        lines.append(
+            "config " + fmt([dt]) + f" {n_steps} " + fmt([ref, limit or 0.0])
+            + f" {hold} {n_steps} " + fmt([math.pi / 2])
+        )  # fmt: skip
+        spec = LoopSpec(params=p, controller=ctrl, t_final=t_final, dt=dt, speed_ref=ref,
+                        torque_limit=limit, control_period=period, plant=plant)  # fmt: skip
+        with np.errstate(all="ignore"):
+            run = numpy_rk4.run(np.array(x0), spec)
+        for i, s in enumerate(x0):
+            end = int(round(run.end_time[i] / dt))
+            values = [run.metrics[k][i] for k in FIELDS]
+            lines.append("case " + fmt(s) + f" {int(run.status[i])} {end} " + fmt(values))
+    return "\n".join(lines) + "\n"
+
+
 def reaction_lfb_setups():
     """(robot, controller, speed_ref) of the reaction plant's law: the default design at
     89 degrees (singularity past 90: capped), a k1 whose singularity lies below 90 degrees,
@@ -557,6 +630,7 @@ def build() -> dict[str, str]:
     files["reaction_lfb.txt"] = reaction_lfb_file(reaction_rng)
     files["reaction_rollout.txt"] = rollout_file("reaction")
     files["sensed_rollout.txt"] = sensed_file()
+    files["metrics_rollout.txt"] = metrics_rollout_file()
     return files
 
 
@@ -587,6 +661,7 @@ def parse(text: str) -> list[tuple[str, list[float]]]:
 #: estimated runs' final pitch rate by 1.8e-12.
 LAPACK_RECORDS = {
     "lqr": "LAPACK_REGENERATION",
+    "lqrP": "LAPACK_REGENERATION",
     "kalA": "LAPACK_REGENERATION",
     "kalB": "LAPACK_REGENERATION",
     "kalK": "KALMAN_REGENERATION",

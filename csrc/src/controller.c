@@ -15,6 +15,7 @@ int twr_controller_lqr(twr_controller *out, const twr_lqr *lqr) {
     if (out == NULL || lqr == NULL) return TWR_ERR_NULL;
     out->kind = TWR_CONTROLLER_LQR;
     out->lqr = *lqr;
+    out->lqr_has_cost = 0; /* a new law: no cost matrix until twr_controller_lqr_cost() */
     return TWR_OK;
 }
 

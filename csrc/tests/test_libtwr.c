@@ -318,6 +318,11 @@ static int setup_record(const reader *r, rollout_setup *s) {
     } else if (!strcmp(r->key, "lqr")) {
         lqr_from(r, &s->lqr);
         twr_controller_lqr(&s->ctrl, &s->lqr);
+    } else if (!strcmp(r->key, "lqrP")) {
+        twr_real P[16];
+        to_real(r->v, P, r->n < 16 ? r->n : 16);
+        check(twr_controller_lqr_cost(&s->ctrl, P) == TWR_OK, "lqr cost matrix", r->name,
+              r->line);
     } else if (!strcmp(r->key, "config")) {
         s->cfg.dt = (twr_real)r->v[0];
         s->cfg.n_steps = (long)r->v[1];
@@ -399,6 +404,79 @@ static void test_rollout_vectors(const char *dir, const char *name) {
         if (setup_record(&r, &s)) continue;
         if (!strcmp(r.key, "case")) {
             n += case_record(&r, x0, want, n, NMAX);
+        }
+    }
+}
+
+/* The step metrics of metrics_rollout.txt: each block's cases through the lane kernel and the
+ * scalar loop with a metrics array (and a carry row, zeroed: the same as none). In double every
+ * member's status, end step and its TWR_METRIC_* against the numpy engine's (the rollouts'
+ * GROWTH of C_VS_PYTHON; the blow-up block ends NUMERICAL by the kernels' own stiffness count);
+ * in float the members that complete, to FLOAT_BUILD times MAX_COND, but their settling
+ * times, a step of dt apart where a band's crossing moves with the rounding. */
+static void check_metrics_block(const reader *r, const rollout_setup *s, int n,
+                                const twr_real *x0, double want[][TWR_N_METRICS + 2]) {
+    enum { NMAX = 16 };
+    static twr_real m[NMAX * TWR_N_METRICS], carry[NMAX * TWR_N_CARRY];
+    int status[NMAX], i, q, kernel;
+    long end[NMAX];
+    char label[96];
+    for (kernel = 0; kernel < 2; kernel++) {
+        const char *name = kernel ? "metrics, scalar loop" : "metrics, lane kernel";
+        twr_rollout_output out;
+        memset(&out, 0, sizeof out);
+        memset(carry, 0, sizeof carry);
+        out.status = status;
+        out.end_step = end;
+        out.metrics = m;
+        out.metrics_carry = kernel ? NULL : carry;
+        check((kernel ? twr_rollout_scalar : twr_rollout)(&s->p, &s->ctrl, &s->cfg, (size_t)n, x0,
+                                                          &out) == TWR_OK,
+              name, r->name, r->line);
+        for (i = 0; i < n; i++) {
+            int completed = (int)want[i][0] == TWR_SIM_COMPLETED;
+            if (is_float && !completed) continue;
+            if (!is_float) {
+                snprintf(label, sizeof label, "%s: status", name);
+                check(status[i] == (int)want[i][0], label, r->name, r->line);
+                snprintf(label, sizeof label, "%s: end step", name);
+                check(end[i] == (long)want[i][1], label, r->name, r->line);
+            }
+            for (q = 0; q < TWR_METRIC_STIFF_STEPS; q++) {
+                int settling = q == TWR_METRIC_SETTLING_PITCH || q == TWR_METRIC_SETTLING_SPEED ||
+                               q == TWR_METRIC_SETTLING_SPEED_ABS;
+                if (is_float && settling) continue;
+                snprintf(label, sizeof label, "%s: metric %d", name, q);
+                check(close_to(m[i * TWR_N_METRICS + q], want[i][2 + q],
+                               is_float ? max_cond : growth),
+                      label, r->name, r->line);
+            }
+        }
+    }
+}
+
+static void test_metrics_vectors(const char *dir) {
+    enum { NMAX = 16 };
+    reader r;
+    static rollout_setup s;
+    twr_real x0[NMAX * 4];
+    double want[NMAX][TWR_N_METRICS + 2];
+    int n = 0, q;
+    memset(&s, 0, sizeof s);
+    if (!open_vectors(&r, dir, "metrics_rollout.txt")) return;
+    for (;;) {
+        int more = next_record(&r);
+        if (s.have_cfg && n > 0 && (!more || strcmp(r.key, "case"))) {
+            check_metrics_block(&r, &s, n, x0, want);
+            n = 0;
+        }
+        if (!more) break;
+        if (setup_record(&r, &s)) continue;
+        if (!strcmp(r.key, "case") && n < NMAX) {
+            check(r.n == 4 + 2 + TWR_METRIC_STIFF_STEPS, "metrics case columns", r.name, r.line);
+            to_real(r.v, &x0[n * 4], 4);
+            for (q = 0; q < 2 + TWR_METRIC_STIFF_STEPS; q++) want[n][q] = r.v[4 + q];
+            n++;
         }
     }
 }
@@ -920,6 +998,7 @@ int main(int argc, char **argv) {
     test_rollout_vectors(dir, "rollout.txt");
     test_reaction_vectors(dir);
     test_rollout_vectors(dir, "reaction_rollout.txt");
+    test_metrics_vectors(dir);
     test_sensed_vectors(dir);
     test_rollout_consistency();
     test_metrics_carry();

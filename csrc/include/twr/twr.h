@@ -387,7 +387,8 @@ twr_ctrl_status twr_lqr_control(const twr_lqr *c, const twr_real state[4], twr_r
  *  @return ::TWR_OK or ::TWR_ERR_NULL. */
 int twr_controller_lfb(twr_controller *out, const twr_lfb *lfb);
 
-/** Wrap a linear controller for the rollout. @param out output @param lqr initialised law
+/** Wrap a linear controller for the rollout (without a cost matrix: see
+ *  twr_controller_lqr_cost()). @param out output @param lqr initialised law
  *  @return ::TWR_OK or ::TWR_ERR_NULL. */
 int twr_controller_lqr(twr_controller *out, const twr_lqr *lqr);
 
