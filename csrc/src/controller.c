@@ -1,8 +1,7 @@
 /* The controller wrapper of the rollouts (twr_controller): any of the laws behind one call.
  * Kept apart from the laws so that an exported controller (twr export-c) compiles one law's
  * files without the others. */
-#include "twr/twr_reaction.h"
-#include "twr_internal.h"
+#include "reaction_internal.h"
 
 int twr_controller_lfb(twr_controller *out, const twr_lfb *lfb) {
     if (out == NULL || lfb == NULL) return TWR_ERR_NULL;
@@ -55,12 +54,20 @@ static twr_real lqr_cost(const twr_controller *c, const twr_real state[4], twr_r
     return v;
 }
 
-twr_real twr_controller_lyapunov(const twr_controller *c, const twr_real state[4],
-                                 twr_real speed_ref) {
+twr_real twr__controller_v_sc(const twr_controller *c, const twr_real state[4],
+                              twr_real speed_ref, twr_real s, twr_real cs) {
+    (void)s;
     if (c->kind == TWR_CONTROLLER_LQR) return lqr_cost(c, state, speed_ref);
     if (c->kind == TWR_CONTROLLER_LFB_REACTION)
-        return twr_lfb_reaction_v1(&c->lfb_reaction, state, speed_ref);
-    return twr_lfb_v1(&c->lfb, state, speed_ref);
+        return twr__lfb_reaction_v1_sc(&c->lfb_reaction, state, speed_ref, cs);
+    return twr__lfb_v1_sc(&c->lfb, state, speed_ref, cs);
+}
+
+twr_real twr_controller_lyapunov(const twr_controller *c, const twr_real state[4],
+                                 twr_real speed_ref) {
+    twr_real s, cs;
+    twr__sincos(state[TWR_THETA], &s, &cs);
+    return twr__controller_v_sc(c, state, speed_ref, s, cs);
 }
 
 twr_ctrl_status twr_control(const twr_controller *c, const twr_real state[4],

@@ -57,18 +57,9 @@ twr_real twr_lfb_v(const twr_lfb *c, const twr_real nstate[4], twr_real qp_ref) 
 }
 
 twr_real twr_lfb_v1(const twr_lfb *c, const twr_real state[4], twr_real speed_ref) {
-    twr__lfb_k k = c->folded;
-    twr_real s, cs, w, v0;
-    twr_real qp = state[TWR_XDOT] * k.inv_speed, thp = state[TWR_THETADOT] * k.time_scale;
-    twr_real dq = qp - speed_ref * k.inv_speed;
+    twr_real s, cs;
     twr__sincos(state[TWR_THETA], &s, &cs);
-    v0 = TWR_R(0.5) * (k.k1 * cs * cs - TWR_R(1.0)) * thp * thp + (TWR_R(1.0) - cs) * k.inv1a;
-    if (k.printed) {
-        w = (dq + k.k1 * thp * cs) * k.inv1a;
-        return k.kd * v0 + TWR_R(0.5) * w * w;
-    }
-    w = dq * k.inv1a + k.k1 * thp * cs;
-    return k.kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
+    return twr__lfb_v1_sc(c, state, speed_ref, cs);
 }
 
 int twr_lfb_in_region(const twr_lfb *c, const twr_real state[4], twr_real speed_ref) {

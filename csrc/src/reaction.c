@@ -76,14 +76,9 @@ twr_ctrl_status twr_lfb_reaction_control(const twr_lfb_reaction *c, const twr_re
 
 twr_real twr_lfb_reaction_v1(const twr_lfb_reaction *c, const twr_real state[4],
                              twr_real speed_ref) {
-    const twr_params *p = &c->params;
-    twr_real qp = state[TWR_XDOT] / p->speed_scale, thp = state[TWR_THETADOT] * p->time_scale;
-    twr_real s, cs, mu, w, v0;
+    twr_real s, cs;
     twr__sincos(state[TWR_THETA], &s, &cs);
-    w = twr__reaction_w(c, qp - speed_ref / p->speed_scale, thp, cs, &mu);
-    v0 = TWR_R(0.5) * twr__reaction_kinetic(c, cs) * thp * thp +
-         (TWR_R(1.0) - cs) / (TWR_R(1.0) + p->a);
-    return c->gains.kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
+    return twr__lfb_reaction_v1_sc(c, state, speed_ref, cs);
 }
 
 int twr_lfb_reaction_in_region(const twr_lfb_reaction *c, const twr_real state[4],

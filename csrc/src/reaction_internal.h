@@ -27,6 +27,19 @@ static inline twr_real twr__reaction_w(const twr_lfb_reaction *c, twr_real dq, t
     return dq / (TWR_R(1.0) + p->a) + *mu * thp;
 }
 
+/* V1 = kd V0 + kw W^2 / 2 of the law at a physical state, given cs = cos(theta)
+ * (twr_lfb_reaction_v1). */
+static inline twr_real twr__lfb_reaction_v1_sc(const twr_lfb_reaction *c, const twr_real state[4],
+                                               twr_real speed_ref, twr_real cs) {
+    const twr_params *p = &c->params;
+    twr_real qp = state[TWR_XDOT] / p->speed_scale, thp = state[TWR_THETADOT] * p->time_scale;
+    twr_real mu, w, v0;
+    w = twr__reaction_w(c, qp - speed_ref / p->speed_scale, thp, cs, &mu);
+    v0 = TWR_R(0.5) * twr__reaction_kinetic(c, cs) * thp * thp +
+         (TWR_R(1.0) - cs) / (TWR_R(1.0) + p->a);
+    return c->gains.kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
+}
+
 #ifdef TWR_USE_FLOAT
 /*
  * The law at one physical state, microcontroller form (float build): the constants folded by

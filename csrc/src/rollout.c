@@ -229,14 +229,20 @@ static void lanes_step(lanes *ln, const twr_params *plant, const twr_controller 
     }
     lanes_accel(plant, reaction, sn, cn, xs[TWR_THETADOT], continuous ? Ts : ln->T, d4[TWR_XDOT],
                 d4[TWR_THETADOT]);
-    if (stiffness) /* the step's own stiffness estimate, from x and its first three stages */
-        for (l = 0; l < TWR_LANES; l++) {
-            twr_real xl[4], e1[4], e2[4], e3[4];
-            for (q = 0; q < 4; q++) {
-                xl[q] = ln->x[q][l], e1[q] = d1[q][l], e2[q] = d2[q][l], e3[q] = d3[q][l];
+    if (stiffness) { /* the step's own stiffness estimate, from x and its first three stages */
+        twr_real num[TWR_LANES], den[TWR_LANES], xx[TWR_LANES], dd[TWR_LANES];
+        for (l = 0; l < TWR_LANES; l++) num[l] = den[l] = xx[l] = dd[l] = 0;
+        for (q = 0; q < 4; q++)
+            for (l = 0; l < TWR_LANES; l++) {
+                twr_real u = d3[q][l] - d2[q][l], v = d2[q][l] - d1[q][l];
+                num[l] += u * u;
+                den[l] += v * v;
+                xx[l] += ln->x[q][l] * ln->x[q][l];
+                dd[l] += d1[q][l] * d1[q][l];
             }
-            ln->stiff[l] = (twr_real)twr__stiff_step(xl, e1, e2, e3, dt);
-        }
+        for (l = 0; l < TWR_LANES; l++)
+            ln->stiff[l] = (twr_real)twr__stiff_rule(num[l], den[l], xx[l], dd[l], dt);
+    }
     /* advance the lanes whose stages were fine, then the terminal test */
     for (q = 0; q < 4; q++)
         for (l = 0; l < TWR_LANES; l++) {
@@ -335,8 +341,8 @@ int twr_rollout(const twr_params *plant, const twr_controller *ctrl,
             if (accumulate && ln.active[l]) ln.a[l].stiff += ln.stiff[l];
             if (accumulate && ln.active[l] && ln.bad[l] == 0) { /* the new state, its torque */
                 twr_real xl[4] = {ln.x[0][l], ln.x[1][l], ln.x[2][l], ln.x[3][l]};
-                twr__acc_add(&s, &ln.a[l], ln.k[l], xl, ln.T[l],
-                             ln.term[l] == 0 && ln.cs[l] == 0);
+                twr__acc_add_sc(&s, &ln.a[l], ln.k[l], xl, ln.T[l],
+                                ln.term[l] == 0 && ln.cs[l] == 0, ln.sx[l], ln.cx[l]);
             }
             attention |= ln.active[l] & (ln.bad[l] != 0 || ln.term[l] != 0 || ln.cs[l] != 0 ||
                                          ln.rec_left[l] == 0 || ln.k[l] == s.n_steps);

@@ -140,10 +140,11 @@ static twr_real rfmax(twr_real a, twr_real b) { return is_nan(a) ? b : (b > a ? 
 static twr_real rfmin(twr_real a, twr_real b) { return is_nan(a) ? b : (b < a ? b : a); }
 
 /* The law's V at x (StepAccumulator._add_lyapunov): a non-finite V is not counted. */
-static void lyapunov_add(const twr__sink *s, twr__acc *a, const twr_real x[4]) {
+static void lyapunov_add(const twr__sink *s, twr__acc *a, const twr_real x[4], twr_real sn,
+                         twr_real cs) {
     twr_real v;
     if (s->ctrl == NULL) return;
-    v = twr_controller_lyapunov(s->ctrl, x, s->ref);
+    v = twr__controller_v_sc(s->ctrl, x, s->ref, sn, cs);
     if (!twr__finite(v)) return;
     if (is_nan(a->v_start)) {
         a->v_start = v;
@@ -158,11 +159,10 @@ static void lyapunov_add(const twr__sink *s, twr__acc *a, const twr_real x[4]) {
 /* The no-slip contact forces at x under the torque (twr.hardware.contact.contact_forces)
  * and their metrics (StepAccumulator._add_contact). */
 static void contact_add(const twr__sink *s, twr__acc *a, twr_real t, const twr_real x[4],
-                        twr_real torque) {
+                        twr_real torque, twr_real sn, twr_real cs) {
     const twr_params *p = s->plant;
-    twr_real sn, cs, xdd, tdd, thd = x[TWR_THETADOT], f_t, f_n, demand;
+    twr_real xdd, tdd, thd = x[TWR_THETADOT], f_t, f_n, demand;
     if (p == NULL) return;
-    twr__sincos(x[TWR_THETA], &sn, &cs);
     twr__accel(p, s->reaction, sn, cs, thd, torque, &xdd, &tdd);
     f_t = (p->M + p->m) * xdd + p->M * p->l * (cs * tdd - sn * thd * thd);
     f_n = (p->M + p->m) * p->g - p->M * p->l * (sn * tdd + cs * thd * thd);
@@ -186,6 +186,14 @@ static void settle_add(twr__settle *e, twr_real t, twr_real err) {
 
 void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], twr_real torque,
                   int with_torque) {
+    twr_real sn, cs;
+    if (a == NULL || s->out->metrics == NULL) return;
+    twr__sincos(x[TWR_THETA], &sn, &cs);
+    twr__acc_add_sc(s, a, k, x, torque, with_torque, sn, cs);
+}
+
+void twr__acc_add_sc(const twr__sink *s, twr__acc *a, long k, const twr_real x[4],
+                     twr_real torque, int with_torque, twr_real sn, twr_real cs) {
     twr_real t, th, sp, err;
     if (a == NULL || s->out->metrics == NULL) return;
     t = (twr_real)(a->base + k) * s->dt; /* the step's time in the whole run */
@@ -210,13 +218,13 @@ void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], 
         a->speed_abs = t;
     a->span = t;
     a->has_state = 1;
-    lyapunov_add(s, a, x);
+    lyapunov_add(s, a, x, sn, cs);
     if (with_torque && twr__finite(torque)) {
         trap_add(&a->energy, t, torque * torque);
         a->peak_torque = rmax(a->peak_torque, TWR_FABS(torque));
         a->variation += is_nan(a->torque_prev) ? TWR_R(0.0) : TWR_FABS(torque - a->torque_prev);
         a->torque_prev = torque;
-        contact_add(s, a, t, x, torque);
+        contact_add(s, a, t, x, torque, sn, cs);
     }
 }
 

@@ -69,12 +69,18 @@ typedef struct twr__acc {
 void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], twr_real torque,
                   int with_torque);
 
+/** twr__acc_add() given sn, cs = sin and cos of x's pitch (twr__sincos: the same bits). */
+void twr__acc_add_sc(const twr__sink *s, twr__acc *a, long k, const twr_real x[4],
+                     twr_real torque, int with_torque, twr_real sn, twr_real cs);
+
 /** Whether one RK4 step from x with the stage slopes d1, d2, d3 is stiff (the rule of
  *  twr.sim.numerics.stiff_steps): |d3 - d2| dt > TWR_STIFF_LIMIT dt/2 |d2 - d1| above the
  *  rounding of the state, or a non-finite stage. */
+static inline int twr__stiff_rule(twr_real num, twr_real den, twr_real xx, twr_real dd,
+                                  twr_real dt);
 static inline int twr__stiff_step(const twr_real x[4], const twr_real d1[4],
                                   const twr_real d2[4], const twr_real d3[4], twr_real dt) {
-    twr_real num = 0, den = 0, xx = 0, dd = 0, scale, floor_;
+    twr_real num = 0, den = 0, xx = 0, dd = 0;
     int q;
     for (q = 0; q < 4; q++) {
         twr_real u = d3[q] - d2[q], v = d2[q] - d1[q];
@@ -83,13 +89,21 @@ static inline int twr__stiff_step(const twr_real x[4], const twr_real d1[4],
         xx += x[q] * x[q];
         dd += d1[q] * d1[q];
     }
+    return twr__stiff_rule(num, den, xx, dd, dt);
+}
+
+/** The rule of twr__stiff_step() from the sums of squares of d3 - d2, d2 - d1, x and d1 (in
+ *  that component order: a lane kernel sums them over its lanes the same way). */
+static inline int twr__stiff_rule(twr_real num, twr_real den, twr_real xx, twr_real dd,
+                                  twr_real dt) {
+    twr_real scale, floor_;
     num = TWR_SQRT(num);
     den = TWR_R(0.5) * dt * TWR_SQRT(den);
     /* a difference of stages at the rounding of the state says nothing */
     scale = TWR_SQRT(xx) + dt * TWR_SQRT(dd);
     floor_ = TWR_R(1e3) * TWR_EPSILON * scale;
-    if (!twr__finite(num)) return 1;
-    return num * dt > (twr_real)TWR_STIFF_LIMIT * den && den > floor_;
+    /* without branches, so that a lane kernel's loop over its lanes vectorises */
+    return ((num * dt > (twr_real)TWR_STIFF_LIMIT * den) & (den > floor_)) | !twr__finite(num);
 }
 
 /** Count one step of member a as stiff or not (nothing when a is NULL or no metrics). */

@@ -148,6 +148,27 @@ static inline void twr__accel(const twr_params *p, int reaction, twr_real s, twr
 /** The folded constants of an LFB law (twr_lfb_init() stores them in the controller). */
 typedef twr_lfb_folded twr__lfb_k;
 
+/** V1 of the LFB law (twr_lfb_v1) at a physical state, given cs = cos(theta). */
+static inline twr_real twr__lfb_v1_sc(const twr_lfb *c, const twr_real state[4],
+                                      twr_real speed_ref, twr_real cs) {
+    const twr__lfb_k *k = &c->folded;
+    twr_real w, v0;
+    twr_real qp = state[TWR_XDOT] * k->inv_speed, thp = state[TWR_THETADOT] * k->time_scale;
+    twr_real dq = qp - speed_ref * k->inv_speed;
+    v0 = TWR_R(0.5) * (k->k1 * cs * cs - TWR_R(1.0)) * thp * thp + (TWR_R(1.0) - cs) * k->inv1a;
+    if (k->printed) {
+        w = (dq + k->k1 * thp * cs) * k->inv1a;
+        return k->kd * v0 + TWR_R(0.5) * w * w;
+    }
+    w = dq * k->inv1a + k->k1 * thp * cs;
+    return k->kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
+}
+
+/** The rollouts' V of a wrapped law (twr_controller_lyapunov) given sin and cos of the
+ *  state's pitch (controller.c). */
+twr_real twr__controller_v_sc(const twr_controller *c, const twr_real state[4],
+                              twr_real speed_ref, twr_real s, twr_real cs);
+
 /* The time derivative of a plant's state (twr_dynamics, twr_reaction_dynamics). */
 typedef void (*twr__plant_fn)(const twr_params *p, const twr_real state[4], twr_real torque,
                               twr_real dstate[4]);
