@@ -410,8 +410,10 @@ int twr_rollout_fast(const twr_params *plant, const twr_controller *ctrl,
     size_t next = 0;
     fast_step_fn step;
     if (err) return err;
-    /* the fast arithmetic is the paper's plant and laws; anything else runs the exact kernel */
-    if (cfg->plant != TWR_PLANT_PAPER || ctrl->kind == TWR_CONTROLLER_LFB_REACTION)
+    /* the fast arithmetic is the paper's plant and laws, without the step metrics; anything
+       else (or a metrics array to fill) runs the exact kernel */
+    if (cfg->plant != TWR_PLANT_PAPER || ctrl->kind == TWR_CONTROLLER_LFB_REACTION ||
+        out->metrics != NULL)
         return twr_rollout(plant, ctrl, cfg, n, x0, out);
     step = fast_step_pick();
     s = twr__make_sink(cfg, out, plant, ctrl);

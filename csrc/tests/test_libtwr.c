@@ -408,8 +408,9 @@ static void test_rollout_vectors(const char *dir, const char *name) {
     }
 }
 
-/* The step metrics of metrics_rollout.txt: each block's cases through the lane kernel and the
- * scalar loop with a metrics array (and a carry row, zeroed: the same as none). In double every
+/* The step metrics of metrics_rollout.txt: each block's cases through the lane kernel, the
+ * scalar loop and the fast kernel (which a metrics array hands to the lane kernel) with a
+ * metrics array (and, on the lane kernel, a carry row, zeroed: the same as none). In double every
  * member's status, end step and its TWR_METRIC_* against the numpy engine's (the rollouts'
  * GROWTH of C_VS_PYTHON; the blow-up block ends NUMERICAL by the kernels' own stiffness count);
  * in float the members that complete, to FLOAT_BUILD times MAX_COND, but their settling
@@ -421,8 +422,11 @@ static void check_metrics_block(const reader *r, const rollout_setup *s, int n,
     int status[NMAX], i, q, kernel;
     long end[NMAX];
     char label[96];
-    for (kernel = 0; kernel < 2; kernel++) {
-        const char *name = kernel ? "metrics, scalar loop" : "metrics, lane kernel";
+    for (kernel = 0; kernel < 3; kernel++) {
+        const char *name = kernel == 0   ? "metrics, lane kernel"
+                           : kernel == 1 ? "metrics, scalar loop"
+                                         : "metrics, fast kernel (runs the lane kernel)";
+        int err;
         twr_rollout_output out;
         memset(&out, 0, sizeof out);
         memset(carry, 0, sizeof carry);
@@ -430,9 +434,10 @@ static void check_metrics_block(const reader *r, const rollout_setup *s, int n,
         out.end_step = end;
         out.metrics = m;
         out.metrics_carry = kernel ? NULL : carry;
-        check((kernel ? twr_rollout_scalar : twr_rollout)(&s->p, &s->ctrl, &s->cfg, (size_t)n, x0,
-                                                          &out) == TWR_OK,
-              name, r->name, r->line);
+        err = kernel == 0   ? twr_rollout(&s->p, &s->ctrl, &s->cfg, (size_t)n, x0, &out)
+              : kernel == 1 ? twr_rollout_scalar(&s->p, &s->ctrl, &s->cfg, (size_t)n, x0, &out)
+                            : twr_rollout_fast(&s->p, &s->ctrl, &s->cfg, (size_t)n, x0, &out);
+        check(err == TWR_OK, name, r->name, r->line);
         for (i = 0; i < n; i++) {
             int completed = (int)want[i][0] == TWR_SIM_COMPLETED;
             if (is_float && !completed) continue;

@@ -279,7 +279,9 @@ typedef struct twr_rollout_output {
     twr_real *final_state;    /**< [n][4] state at each member's end */
     twr_real *metrics;        /**< [n][TWR_N_METRICS] metrics accumulated at every step
                                    (::twr_metric) by the exact kernels (twr_rollout_fast()
-                                   writes NaN); NULL skips the accumulation */
+                                   hands a call with them to twr_rollout()); NULL skips the
+                                   accumulation (and the stiffness count behind
+                                   ::TWR_SIM_NUMERICAL) */
     twr_real *metrics_carry;  /**< NULL, or [n][TWR_N_CARRY] the accumulators in and out (with
                                    metrics): a row of zeros starts the member afresh, a row a
                                    previous call wrote continues it, that call's run going on
@@ -452,9 +454,9 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
  *  division per stage, more lanes). It agrees with twr_rollout() to rounding amplified
  *  by the closed loop (tests/tolerances.py FAST_KERNEL), not bit for bit; a member exactly
  *  at a status threshold (fall angle, singular guard) may end one step apart.
- *  It does not accumulate metrics: a metrics array is filled with NaN. It implements the
- *  paper's plant with the LFB and linear laws; another plant or the reaction plant's law
- *  runs twr_rollout() instead (metrics then accumulated). Arguments and result as
+ *  It accumulates no step metrics and counts no stiff steps: a call with a metrics array
+ *  runs twr_rollout() instead, and so does another plant or the reaction plant's law (it
+ *  implements the paper's plant with the LFB and linear laws). Arguments and result as
  *  twr_rollout(). */
 int twr_rollout_fast(const twr_params *plant, const twr_controller *ctrl,
                      const twr_rollout_config *cfg, size_t n, const twr_real *x0,

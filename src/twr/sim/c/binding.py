@@ -303,7 +303,7 @@ def rk4_batch(
     n_metrics = int(_lib().TWR_N_METRICS)
     structs = _structs(params, controller)
 
-    def chunk(x, m, every, carry):
+    def chunk(x, m, every, carry=None):
         chunk_cfg = _chunk_config(cfg, m, every)
         k = int(_lib().twr_rollout_n_records(chunk_cfg))
         arrays = {
@@ -313,18 +313,22 @@ def rk4_batch(
             "status": np.zeros(len(x), dtype=np.intc),
             "end_step": _long_array(len(x)),
             "final_state": np.empty((len(x), 4)),
-            "metrics": np.empty((len(x), n_metrics)),
-            "metrics_carry": np.ascontiguousarray(carry["metrics_carry"]),
         }
+        if carry is not None:
+            arrays["metrics"] = np.empty((len(x), n_metrics))
+            arrays["metrics_carry"] = np.ascontiguousarray(carry["metrics_carry"])
         _run(x, chunk_cfg, params, controller, speed_ref, threads, scalar, arrays, kernel, structs)
         return arrays
 
     unit = 1 if hold_steps is None else cfg.hold_steps
-    # the accumulators go on from chunk to chunk (a zero row starts a member afresh)
-    carry = {
-        "metrics": np.full((len(x0), n_metrics), np.nan),
-        "metrics_carry": np.zeros((len(x0), int(_lib().TWR_N_CARRY))),
-    }
+    # the accumulators go on from chunk to chunk (a zero row starts a member afresh); the fast
+    # kernel accumulates none (with a metrics array libtwr would run the exact one instead)
+    carry = None
+    if exact:
+        carry = {
+            "metrics": np.full((len(x0), n_metrics), np.nan),
+            "metrics_carry": np.zeros((len(x0), int(_lib().TWR_N_CARRY))),
+        }
     out = run_in_chunks(x0, cfg.n_steps, cfg.record_every, unit, chunk, n_rec, carry)
     t = np.arange(n_rec) * (dt * record_every)
     return (
