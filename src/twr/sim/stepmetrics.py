@@ -55,7 +55,7 @@ BAND = 0.02
 #: excursion (2 % of a 40 m/s excursion is a 0.8 m/s band).
 SPEED_BAND_M_S = 0.02
 
-#: Metrics libtwr accumulates too (its ``twr_step_metrics``, in this order).
+#: The integrals, peaks and settling times (libtwr's ``twr_metric`` 0-10, in this order).
 C_FIELDS = (
     "ise_pitch_rad2s",
     "ise_speed_error_m2s",
@@ -69,7 +69,8 @@ C_FIELDS = (
     "settling_time_speed_s",
     "span_s",
 )
-#: The metrics of the Lyapunov and contact functions (:func:`record_extras`).
+#: The metrics of the Lyapunov and contact functions, the absolute speed band and the torque's
+#: variation (:func:`record_extras`; libtwr's ``twr_metric`` 11-17, in this order).
 EXTRA_FIELDS = (
     "lyapunov_max_ratio",
     "lyapunov_max_rise",
