@@ -171,3 +171,17 @@ def test_the_sampled_loop_with_the_hardware_accumulates_the_extras_as_numpy_does
     np.testing.assert_array_equal(a.status, b.status)
     assert {SimStatus.COMPLETED, SimStatus.FELL} <= set(a.status.tolist())
     assert_same_metrics(a.step_metrics, b.step_metrics, controller.lyapunov(x0, 0.0))
+
+
+def test_the_c_engine_runs_each_rollout_once(monkeypatch):
+    """libtwr.run makes one rollout at the spec's own recording interval: no second run at
+    every step for the extras (the memory of a full record is not needed)."""
+    calls = []
+    real = cengine.rk4_batch
+    monkeypatch.setattr(cengine, "rk4_batch", lambda *a, **k: calls.append(a[3]) or real(*a, **k))
+    spec = LoopSpec(params=P, controller=LFB, t_final=1.0, dt=1e-3, record_every=50)
+    result = libtwr.run(X0, spec)
+    assert calls == [50]
+    assert result.states.shape[1] == spec.n_records == 21
+    assert set(result.metrics) == set(FIELDS)
+    assert np.isfinite(result.metrics["min_normal_force_N"]).all()
