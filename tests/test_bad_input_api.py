@@ -21,6 +21,7 @@ import twr
 import twr.interop.gym
 from tools import require_tool
 from twr.analysis.region import empirical_roa, level_set_grid
+from twr.controllers.lfb_reaction import design_lfb_reaction
 from twr.design import design_lfb
 from twr.firmware.sil import sil_simulate
 from twr.firmware.sil_process import TimeLimits
@@ -65,6 +66,15 @@ FUNCTIONS.update({
     "run_sweep": (run_sweep, {"spec": SPEC, "progress": False}),
     "sil_simulate": (sil_simulate, {"initial_state": [0, 0, 0.1, 0], "t_final": 0.02,
                                     "control_period": 0.005}),
+})  # fmt: skip
+GAINS = design_lfb(P, math.radians(70))
+FUNCTIONS.update({
+    "RobotParams": (twr.RobotParams, P.to_dict()),
+    "LFBGains": (twr.LFBGains, {"k1": GAINS.k1, "kd": GAINS.kd, "kv": GAINS.kv, "kw": GAINS.kw}),
+    "LFBController": (twr.LFBController, {"params": P, "gains": GAINS}),
+    "LoopSpec": (twr.LoopSpec, {"params": P, "controller": LQR, "t_final": 0.05}),
+    "design_lfb_reaction": (design_lfb_reaction, {"params": P, "theta_tilde_rad": 1.2}),
+    "LFBController.in_region": (LFB.in_region, {"state": [0, 0, 0.1, 0]}),
 })  # fmt: skip
 #: The numbers of functions whose signature does not annotate them (libtwr's binding).
 UNANNOTATED = {
@@ -147,7 +157,9 @@ def test_every_numeric_parameter_takes_a_bad_value_in_one_line(name, key, value)
     except ValueError as exc:
         text = str(exc)
         assert len(text.strip().splitlines()) == 1, text
-        assert key in text or key.replace("_", " ") in text or "R must" in text, text
+        # the parameter by its name (theta_tilde for theta_tilde_rad: its unit is in the text)
+        named = key.removesuffix("_rad").removesuffix("_deg")
+        assert named in text or named.replace("_", " ") in text or "R must" in text, text
     except Exception as exc:  # noqa: BLE001 (what this test looks for)
         pytest.fail(f"{name}({key}={value!r}) raised {type(exc).__name__}: {exc}")
     else:

@@ -39,6 +39,18 @@ def _turning_spec(unit: str, doc: str, low: float, high: float):
     return field(default=None, compare=False, metadata=metadata)
 
 
+def finite_real(value, name: str, unit: str = "", *, positive: bool = False) -> float:
+    """``value`` as a float: a real number (a bool or a string is none), finite, and > 0 when
+    ``positive``; otherwise a ``ValueError`` naming ``name`` and its unit."""
+    number = math.nan
+    if not isinstance(value, bool) and isinstance(value, numbers.Real):
+        number = float(value)
+    if not math.isfinite(number) or (positive and number <= 0.0):
+        need = "a finite number > 0" if positive else "a finite number"
+        raise ValueError(f"{name} must be {need}{' ' + unit if unit else ''}; got {value!r}")
+    return number
+
+
 def check_fields(instance) -> None:
     """Validate every field of a frozen dataclass whose metadata has ``unit``, ``doc``,
     ``low`` and ``high`` (the range ``(low, high]``, or ``[low, high]`` when the metadata

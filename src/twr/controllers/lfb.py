@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real
 from twr.plants.model import THETA, THETADOT, XDOT, pfl_input, to_normalised_speed
 
 __all__ = [
@@ -55,6 +55,9 @@ VARIANTS = ("corrected", "printed")
 #: The law reports SINGULAR where |1 - k1 cos^2 theta| (that is |gamma| (1+a)) falls below
 #: this: gamma -> 0 at |theta| = theta_tilde and v = -(kv Z + k1 beta)/gamma overflows there.
 DEFAULT_SINGULAR_GUARD = 1e-3
+#: Largest guard a law takes: |1 - k1 cos^2| and |P| are of order 1 near upright, so a guard
+#: of 1 or more would stop the law everywhere.
+MAX_SINGULAR_GUARD = 1.0
 
 
 @dataclass(frozen=True)
@@ -245,6 +248,11 @@ class LFBController:
     ) -> None:
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
+        singular_guard = finite_real(singular_guard, "singular_guard", positive=True)
+        if singular_guard >= MAX_SINGULAR_GUARD:
+            raise ValueError(
+                f"singular_guard must be in (0, {MAX_SINGULAR_GUARD:g}); got {singular_guard!r}"
+            )
         if math.isfinite(singular_guard) and 0.0 < singular_guard >= gains.k1 - 1.0:
             raise ValueError(
                 f"k1 must be greater than {1.0 + singular_guard:.15g} (1 + the law's "
@@ -334,6 +342,7 @@ class LFBController:
         larger level), which certifies states that are not safe.
         """
         state = np.asarray(state, dtype=float)
+        speed_ref = finite_real(speed_ref, "speed_ref", "m/s")
         tilt = self.certified_tilt if constants == "corrected" else self.theta_tilde
         inside = np.abs(state[..., THETA]) < tilt
         with np.errstate(invalid="ignore"):

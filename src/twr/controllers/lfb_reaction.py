@@ -34,7 +34,7 @@ import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
 from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD, LFBController, LFBGains
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real
 from twr.plants import reaction
 from twr.plants.model import THETA
 
@@ -260,9 +260,10 @@ def design_lfb_reaction(
     kv kw = sigma/3 and kv kd = 8 sigma p0 / (3 (1+a) (1 + rho e)^2)."""
     if (theta_tilde_rad is None) == (k1 is None):
         raise ValueError("give exactly one of theta_tilde (rad) and k1")
+    kv = finite_real(kv, "kv", positive=True)
     a, e, rh = groups(params)
     if k1 is None:
-        k1 = k1_for_theta_tilde(theta_tilde_rad, params)
+        k1 = k1_for_theta_tilde(finite_real(theta_tilde_rad, "theta_tilde_rad", "rad"), params)
     else:
         k_low = _k1_floor(params, DEFAULT_SINGULAR_GUARD)
         if not (math.isfinite(k1) and k1 > k_low):
@@ -273,7 +274,10 @@ def design_lfb_reaction(
     p0 = (1.0 + a) * float(kinetic_coefficient(0.0, k1, params))
     sigma = 1.0 / math.sqrt(3.0 * p0)
     kd = 8.0 * sigma * p0 / (3.0 * (1.0 + a) * (1.0 + rh * e) ** 2 * kv)
-    return LFBGains(k1=k1, kd=kd, kv=kv, kw=sigma / (3.0 * kv))
+    kw = sigma / (3.0 * kv)
+    if not all(math.isfinite(g) and g > 0 for g in (kd, kw)):  # kv near 0 or near overflow
+        raise ValueError(f"kv = {kv:g} makes kd = {kd:g} and kw = {kw:g}: give a kv of order 1")
+    return LFBGains(k1=k1, kd=kd, kv=kv, kw=kw)
 
 
 class LFBReactionController:
@@ -296,6 +300,7 @@ class LFBReactionController:
         *,
         singular_guard: float = DEFAULT_SINGULAR_GUARD,
     ) -> None:
+        singular_guard = finite_real(singular_guard, "singular_guard", positive=True)
         p_upright = float(kinetic_coefficient(0.0, gains.k1, params))
         if not (math.isfinite(singular_guard) and 0.0 < singular_guard < p_upright):
             raise ValueError(
@@ -362,6 +367,7 @@ class LFBReactionController:
     def in_region(self, state, speed_ref: float = 0.0):
         """True where the state lies in Omega_1: |theta| < certified tilt and V1 < K."""
         state = np.asarray(state, dtype=float)
+        speed_ref = finite_real(speed_ref, "speed_ref", "m/s")
         inside = np.abs(state[..., THETA]) < self.certified_tilt
         with np.errstate(invalid="ignore"):
             return inside & (self.lyapunov(state, speed_ref) < self.omega1_level())

@@ -85,6 +85,8 @@ def _positive(name: str, value, unit: str) -> float:
 #: Tolerances of the adaptive reference (DOP853): rtol in [RTOL_RANGE] (below about 100
 #: machine epsilons scipy raises it itself; 0 or NaN never finish), atol in [ATOL_RANGE].
 RTOL_RANGE = (1e-13, 0.1)
+#: Most threads a batch is split over (libtwr's TWR_MAX_THREADS).
+MAX_THREADS = 64
 ATOL_RANGE = (0.0, 1.0)
 
 
@@ -192,6 +194,13 @@ class LoopSpec:
         if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
             raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
         put("fall_angle", _positive("fall_angle", self.fall_angle, "rad"))
+        threads = self.threads
+        if not (
+            isinstance(threads, int | np.integer)
+            and not isinstance(threads, bool)
+            and 1 <= threads <= MAX_THREADS
+        ):
+            raise ValueError(f"threads must be an integer in [1, {MAX_THREADS}]; got {threads!r}")
         put("rtol", _in_range("rtol", self.rtol, *RTOL_RANGE))
         put("atol", _in_range("atol", self.atol, *ATOL_RANGE))
         if self.control_period is not None:
