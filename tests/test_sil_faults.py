@@ -127,7 +127,9 @@ def test_ctrl_c_stops_a_firmware_hung_in_init(healthy, tmp_path):
     """The child runs in its own process group: SIGINT reaches twr, which stops it."""
     folder = broken(healthy, tmp_path, "for (;;) {}", where="init")
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    # a long init limit: on a busy machine the default 10 s could end the hang before Ctrl-C
     argv = [sys.executable, "-m", "twr", "sil", str(folder), "--pitch0", "5"]
+    argv += ["--init-limit", "600"]
     child = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, env=env)
     # wait until the firmware is running (its compiler is done: a cc child no more)
     deadline = time.monotonic() + 60
@@ -137,7 +139,7 @@ def test_ctrl_c_stops_a_firmware_hung_in_init(healthy, tmp_path):
     firmware_pids = _children(child.pid)
     child.send_signal(signal.SIGINT)
     _, err = child.communicate(timeout=20)
-    assert child.returncode == 130 and "interrupted" in err
+    assert child.returncode == 130 and "interrupted" in err, err
     for pid in firmware_pids:  # the hung firmware went with it
         assert not os.path.exists(f"/proc/{pid}") or _zombie(pid)
 

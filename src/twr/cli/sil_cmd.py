@@ -48,6 +48,13 @@ def register(sub) -> None:
     )
     limits = TimeLimits()
     p.add_argument(
+        "--init-limit",
+        type=number(0, 86400, unit="s", high_open=False),
+        default=limits.init,
+        metavar="S",
+        help=f"longest wait for the firmware's twr_example_init(), s (default {limits.init:g})",
+    )
+    p.add_argument(
         "--step-limit",
         type=number(0, 86400, unit="s", high_open=False),
         default=limits.step,
@@ -88,7 +95,7 @@ def run(args) -> int:
             dt=args.dt,
             control_period=args.control_period,
             plant=args.plant,
-            limits=replace(TimeLimits(), step=args.step_limit, run=args.run_limit),
+            limits=TimeLimits(init=args.init_limit, step=args.step_limit, run=args.run_limit),
             **feedback,
         )
     except FirmwareFault as exc:  # the firmware's failure, not twr's: a status for scripts
