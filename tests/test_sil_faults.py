@@ -128,8 +128,14 @@ def test_ctrl_c_stops_a_firmware_hung_in_init(healthy, tmp_path):
     folder = broken(healthy, tmp_path, "for (;;) {}", where="init")
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     # a long init limit: on a busy machine the default 10 s could end the hang before Ctrl-C
-    argv = [sys.executable, "-m", "twr", "sil", str(folder), "--pitch0", "5"]
-    argv += ["--init-limit", "600"]
+    args = ["sil", str(folder), "--pitch0", "5", "--init-limit", "600"]
+    # Ctrl-C as a terminal delivers it: a test run started in the background (nohup ... &,
+    # a CI runner's job) ignores SIGINT, and the child would inherit that
+    start = (
+        "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        f"sys.argv = ['twr', *{args!r}]; runpy.run_module('twr', run_name='__main__')"
+    )
+    argv = [sys.executable, "-c", start]
     child = subprocess.Popen(argv, stderr=subprocess.PIPE, text=True, env=env)
     # wait until the firmware is running (its compiler is done: a cc child no more)
     deadline = time.monotonic() + 60
