@@ -16,7 +16,7 @@ from twr.hardware.motor import PRESET_MOTORS, MotorModel, motor_from_table
 from twr.params import RobotParams, params_from_table, preset, read_toml, robot_table
 from twr.plants import PAPER, ROBOT_FILE_PLANT, Plant, get_plant, plant_of_table
 
-__all__ = ["Robot", "robot_preset", "load_robot"]
+__all__ = ["Robot", "robot_preset", "load_robot", "robot_from_data"]
 
 
 @dataclass(frozen=True)
@@ -51,11 +51,14 @@ def load_robot(path: str | Path) -> Robot:
     """The robot of a robot file, its tables read and validated at once; its plant is the
     file's ``plant`` key (:data:`twr.plants.ROBOT_FILE_PLANT` when it has none). Every
     problem is a ``ValueError`` naming the file and the field."""
-    data = read_toml(path, "robot file")
-    where = f"robot file {path}"
+    return robot_from_data(read_toml(path, "robot file"), f"robot file {path}")
+
+
+def robot_from_data(data: dict, where: str) -> Robot:
+    """The robot of a parsed robot file (:func:`load_robot`); ``where`` names it in errors."""
     table = robot_table(data, where)
     params = params_from_table(table, where)
-    plant = plant_of_table(data.get("robot", data), where, ROBOT_FILE_PLANT)
+    plant = plant_of_table(table, where, ROBOT_FILE_PLANT)
     motor = motor_from_table(data["motor"], where) if "motor" in data else None
     sensors = data.get("sensors")
     instruments = None if sensors is None else instruments_from_table(sensors, where)

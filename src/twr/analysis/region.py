@@ -21,10 +21,9 @@ import numpy as np
 
 from twr.controllers import lfb_reaction
 from twr.controllers.lfb import V0, LFBController, omega0_level
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real
 from twr.plants import Plant
 from twr.plants.model import THETA, THETADOT, XDOT
-from twr.sim.c.checks import c_scalar
 from twr.sim.simulate import SimStatus, Trajectory, simulate
 
 __all__ = [
@@ -77,7 +76,7 @@ def levels(params: RobotParams, lfb: LFBController) -> dict[str, float]:
 
 
 def _plane_states(theta_deg, rate_deg_s, speed=0.0):
-    speed = c_scalar(speed, "speed", "m/s")
+    speed = finite_real(speed, "speed", "m/s")
     th, rt = np.meshgrid(np.radians(theta_deg), np.radians(rate_deg_s), indexing="ij")
     states = np.zeros(th.shape + (4,))
     states[..., XDOT] = speed
@@ -99,7 +98,7 @@ def level_set_grid(
     (m/s), and whether each point is certified (in Omega_1) with each constant (for the
     reaction plant's law, which has no printed constant, ``certified_printed`` is None)."""
     states = _plane_states(theta_deg, rate_deg_s, speed)
-    speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
+    speed_ref = finite_real(speed_ref, "speed_ref", "m/s")
     thetap = states[..., THETADOT] * params.time_scale
     reaction = isinstance(lfb, lfb_reaction.LFBReactionController)
     if reaction:

@@ -83,10 +83,11 @@ def _robot_params(path, name: str, quick: bool, scenario_path):
     from twr.cli.common import CliError
     from twr.experiments import load_scenario
     from twr.params import read_toml, robot_table
-    from twr.robot import load_robot
+    from twr.robot import robot_from_data
 
-    robot = load_robot(path)
-    asked = robot_table(read_toml(path, "robot file"), f"robot file {path}").get("plant")
+    data, where = read_toml(path, "robot file"), f"robot file {path}"  # read once
+    robot = robot_from_data(data, where)
+    asked = robot_table(data, where).get("plant")
     plant = load_scenario(name, quick, path=scenario_path).get("robot", {}).get("plant", "paper")
     if asked is not None and asked != plant:
         raise CliError(

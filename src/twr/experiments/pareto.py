@@ -8,7 +8,6 @@ import math
 import numpy as np
 
 from twr.design import lqr_family
-from twr.design.matching import loop_settling_time
 from twr.design.pareto import (
     FRONT_COSTS,
     front,
@@ -69,21 +68,23 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     lqrs = lqr_grid(params, gr["q_speed"], gr["q_rate"], gr["r"])
     n_grid = len(lqrs)
     trajs = _lqr_runs(lqrs, sim)
+    rows = [run_metrics(tr) for tr in trajs]
     # the front between grid points: its members' neighbours at half the grid's spacing, then
     # half that, ... (a coarse grid drew a front that a finer one moves)
     steps = log_steps(gr["q_speed"], gr["q_rate"], gr["r"])
     for k in range(scenario["refine"]["rounds"]):
         weights = [tuple(c.weights[w] for w in WEIGHTS) for c in lqrs]
-        s = np.array([loop_settling_time(tr) for tr in trajs])
+        s = [r["loop_settling_s"] for r in rows]
         members = set()
         for key, _, _ in FRONT_COSTS:
-            members.update(front(s, [run_metrics(tr)[key] for tr in trajs]).tolist())
+            members.update(front(s, [r[key] for r in rows]).tolist())
         step = tuple(d / 2**k for d in steps)
         new = refined_weights([weights[i] for i in sorted(members)], step, weights)
         added = [lqr_family(params, q_speed=a, q_rate=b, r=c) for a, b, c in new]
         lqrs += added
-        trajs += _lqr_runs(added, sim)
-    rows = [run_metrics(tr) for tr in trajs]
+        new_trajs = _lqr_runs(added, sim)
+        trajs += new_trajs
+        rows += [run_metrics(tr) for tr in new_trajs]
     arrays = {f"lqr_{k}": np.array([r[k] for r in rows]) for k in rows[0]}
     arrays["lqr_substeps"] = np.array([tr.meta["substeps"] for tr in trajs])
     arrays["lqr_weights"] = np.array([[c.weights[k] for k in WEIGHTS] for c in lqrs])

@@ -4,10 +4,9 @@ and :mod:`twr.sim.c.reaction` pass every array and scalar through here."""
 
 from __future__ import annotations
 
-import math
-import numbers
-
 import numpy as np
+
+from twr.params import finite_real
 
 __all__ = ["c_states", "c_scalar"]
 
@@ -39,20 +38,12 @@ def c_states(states, name: str = "states") -> np.ndarray:
 
 
 def c_scalar(value, name: str, unit: str = "", *, positive: bool = False) -> float:
-    """``value`` as a finite float for a C argument (``positive``: also > 0).
+    """``value`` as a finite float for a C argument (``positive``: also > 0): the one check
+    of a real number, :func:`twr.params.finite_real`.
 
     Raises
     ------
     ValueError
         Naming ``name``, for a bool, a non-number, NaN, inf (or a value <= 0 when positive).
     """
-    number = math.nan
-    if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
-        try:
-            number = float(value)
-        except (TypeError, ValueError, OverflowError):
-            pass
-    if not math.isfinite(number) or (positive and number <= 0):
-        need = "a finite number > 0" if positive else "a finite number"
-        raise ValueError(f"{name} must be {need}{' ' + unit if unit else ''}; got {value!r}")
-    return number
+    return finite_real(value, name, unit, positive=positive)
