@@ -89,8 +89,12 @@ test-rounding: $(STAMP)
 	else summary="$$summary\n  web check-vectors (other kernels): FAILED"; failed=1; fi; \
 	printf "make test-rounding:$$summary\n"; exit $$failed
 
+# pytest on every core (pytest-xdist), a test file per worker at a time: a file's fixtures are
+# built once. PYTEST_JOBS=0 runs it in pytest's own process.
+PYTEST_JOBS ?= $(shell nproc 2>/dev/null || echo 1)
+
 test-python: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(PYTEST_JOBS) --dist loadfile
 
 test-c: $(STAMP)
 	@if [ -f csrc/Makefile ]; then $(MAKE) -C csrc test PYTHON=$(abspath $(BIN)/python); fi
