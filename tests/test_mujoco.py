@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from tolerances import (
     MUJOCO_FRICTION_DEMAND,
@@ -15,7 +14,7 @@ from tolerances import (
     MUJOCO_STICK_SLIP_M,
     SAME_FORMULA,
 )
-from tools import in_ci
+from tools import dop853_samples, in_ci
 from twr import LFBController, LQRController, preset
 from twr.controllers import lfb_reaction as L
 from twr.design import design_lfb
@@ -36,17 +35,9 @@ PARAMS = preset("paper")
 
 
 def _no_slip(plant, state0, t_eval, torque_of):
-    sol = solve_ivp(
-        lambda t, x: model.dynamics(PARAMS, x, torque_of(t, x), plant),
-        (0.0, t_eval[-1]),
-        state0,
-        method="DOP853",
-        rtol=1e-10,
-        atol=1e-12,
-        t_eval=t_eval,
+    return dop853_samples(
+        lambda t, x: model.dynamics(PARAMS, x, torque_of(t, x), plant), state0, t_eval
     )
-    assert sol.status == 0
-    return sol.y.T
 
 
 def test_generated_model_has_the_robot_s_masses_and_inertias():

@@ -133,6 +133,13 @@ MUJOCO_PITCH = 1e-3
 #: the contact forces carry the soft contact's transients (~2 %).
 MUJOCO_FRICTION_DEMAND = 5e-2
 #: Slip distance (m) below which the wheels count as sticking in MuJoCo (measured ~2e-5 m).
+#: The 3-D MuJoCo model against the turning plant (DOP853) while the wheels stick, yaw rate,
+#: rad/s: measured 5e-4 (paper robot) and 2.4e-4 (hobby) over 0.4 s of an open-loop turn, the
+#: soft contact's sinking and creep; a margin of 4.
+MUJOCO_YAW_RATE = 2e-3
+#: The 3-D MuJoCo model's normal force on each wheel in a steady turn against the turning
+#: plant's roll balance, relative: measured 0.3 % (the soft contact's sinking).
+MUJOCO_NORMAL_FORCE = 1e-2
 MUJOCO_STICK_SLIP_M = 1e-3
 #: Slip model with a friction it never reaches against the no-slip DOP853 run: two adaptive
 #: integrations at rtol 1e-9 / 1e-10 of the same equations, read on the same grid.

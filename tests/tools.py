@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-__all__ = ["require_tool", "in_ci", "run_cli"]
+__all__ = ["require_tool", "in_ci", "run_cli", "dop853_samples"]
 
 
 def run_cli(capsys, *args):
@@ -22,6 +22,18 @@ def run_cli(capsys, *args):
         code = exc.code
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+def dop853_samples(rhs, state0, t_eval):
+    """``rhs(t, x)`` integrated by DOP853 at rtol 1e-10, atol 1e-12 from ``state0``, the states
+    at the times ``t_eval`` (rows): the tight-tolerance reference of the agreement tests."""
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(
+        rhs, (0.0, t_eval[-1]), state0, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval
+    )
+    assert sol.status == 0, sol.message
+    return sol.y.T
 
 
 def in_ci() -> bool:

@@ -17,6 +17,7 @@ explicitly: each step also applies +T as a generalised force on the pitch hinge
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,37 @@ def _number(name: str, value, low: float, high: float, unit: str, *, open_low=Fa
         unit = f" {unit}" if unit else ""
         raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}]{unit}; got {value!r}")
     return number
+
+
+def numerical_warning_count(data) -> int:
+    """How many times MuJoCo found the state or control of ``data`` (an ``MjData``) unusable
+    (NaN, inf or huge accelerations, positions, velocities or controls) since the last reset:
+    MuJoCo then resets the data and goes on, so a run with any is not a run of the model."""
+    import mujoco
+
+    w = mujoco.mjtWarning
+    kinds = (w.mjWARN_BADQACC, w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADCTRL)
+    return sum(int(data.warning[k].number) for k in kinds)
+
+
+@contextmanager
+def collected_warnings():
+    """MuJoCo's warnings, collected into the list this yields instead of MuJoCo's stdout and
+    MUJOCO_LOG.TXT (the previous handler is put back after)."""
+    import mujoco
+
+    said: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)
+    try:
+        yield said
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def warning_message(said: list[str]) -> str:
+    """The first of MuJoCo's warnings on one line (the message of a "diverged" run)."""
+    return " ".join((said[0] if said else "MuJoCo reset the state").split())
 
 
 def _count(name: str, value) -> int:
@@ -214,12 +246,9 @@ class MujocoRobot:
         self._mj.mj_step(self.model, d, n)
 
     def numerical_warnings(self) -> int:
-        """How many times MuJoCo found its state or control unusable (NaN, inf or huge
-        accelerations, positions, velocities or controls) since the last reset: MuJoCo then
-        resets the data and goes on, so a run with any is not a run of this model."""
-        w = self._mj.mjtWarning
-        kinds = (w.mjWARN_BADQACC, w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADCTRL)
-        return sum(int(self.data.warning[k].number) for k in kinds)
+        """How many times MuJoCo found its state or control unusable since the last reset
+        (:func:`numerical_warning_count`)."""
+        return numerical_warning_count(self.data)
 
 
 @dataclass
@@ -288,17 +317,10 @@ def run(
         raise ValueError(
             f"record_every ({record_every}) must be a multiple of control_every ({chunk})"
         )
-    import mujoco
-
-    said: list[str] = []  # MuJoCo's warnings, instead of its stdout and MUJOCO_LOG.TXT
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(said.append)
-    try:
+    with collected_warnings() as said:
         robot = MujocoRobot(params, plant, mu, timestep=timestep)  # loading may warn too
         return _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref,
                     speed_from, timestep, record_every, fall_angle, chunk, said)  # fmt: skip
-    finally:
-        mujoco.set_mju_user_warning(previous)
 
 
 def _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref, speed_from,
@@ -352,7 +374,7 @@ def _run(robot, params, initial_state, t_final, controller, torque_fn, speed_ref
         "final_pitch_deg": math.degrees(final[THETA]),
     }
     if status == "diverged":
-        summary["message"] = " ".join((said[0] if said else "MuJoCo reset the state").split())
+        summary["message"] = warning_message(said)
     return MujocoRun(
         t=arr[:, 0],
         state=arr[:, 1:5],
