@@ -227,3 +227,13 @@ QUOTED_LAST_DIGIT = 0.5 + 1e-9
 #: The pose of a steady turn integrated by DOP853 at rtol = atol = 1e-12 over one revolution,
 #: against the circle (m, relative to its radius): the integrator's error, well above rounding.
 TURNING_POSE = 1e-9
+#: Closed-loop poles of a gain from scipy.signal.place_poles against the requested ones,
+#: relative: one input, so the gain is exact and the residual is rounding times the
+#: conditioning of the controllability matrix (about 1e4 for the 4-state robots).
+PLACED_POLES = 1e-8
+#: Eigenvalues of a loop linearised by central differences (h = 1e-6) of a smooth law,
+#: relative to the largest: the Jacobian's error is about 1e-9 of its size.
+LINEARISED_POLES = 1e-6
+#: Rise of the energy-shaping law's closed-loop energy between RK4 steps (1 ms), relative to
+#: its start: the law makes dE/dt = -kd y^2, so E may rise by the local truncation error only.
+SHAPED_ENERGY_INCREASE = 1e-9
