@@ -229,11 +229,20 @@ QUOTED_LAST_DIGIT = 0.5 + 1e-9
 TURNING_POSE = 1e-9
 #: Closed-loop poles of a gain from scipy.signal.place_poles against the requested ones,
 #: relative: one input, so the gain is exact and the residual is rounding times the
-#: conditioning of the controllability matrix (about 1e4 for the 4-state robots).
+#: conditioning of the controllability matrix (3e2 to 1.4e3 for the presets on both plants).
 PLACED_POLES = 1e-8
 #: Eigenvalues of a loop linearised by central differences (h = 1e-6) of a smooth law,
 #: relative to the largest: the Jacobian's error is about 1e-9 of its size.
 LINEARISED_POLES = 1e-6
+#: OSQP's moves against the exact QP solution, relative to the largest move: ADMM stopped at
+#: eps_abs = eps_rel = 1e-8 on the residuals of a QP of condition about 1e4.
+OSQP_SOLUTION = 1e-5
+#: The box QP's optimality conditions on OSQP's solution: the projected gradient, relative to
+#: the gradient's scale |H| |U| + |F z0| (same stopping rule as OSQP_SOLUTION).
+QP_KKT = 1e-5
+#: The nonlinear MPC's first move against the linear MPC's at a tilt of 1e-4 rad, relative:
+#: the nonlinear terms are of relative size theta (1e-4), IPOPT stops at tol 1e-8.
+NMPC_VS_LINEAR = 1e-3
 #: Rise of the energy-shaping law's closed-loop energy between RK4 steps (1 ms), relative to
 #: its start: the law makes dE/dt = -kd y^2, so E may rise by the local truncation error only.
 SHAPED_ENERGY_INCREASE = 1e-9
