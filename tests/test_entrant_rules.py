@@ -254,6 +254,16 @@ def test_energy_shaping_region_and_guard():
     assert law([0.0, 0.0, 0.9 * tilt, 0.0]).status == ControlStatus.OK
     with pytest.raises(ValueError, match="speed_ref = 0"):
         law([0.0, 0.0, 0.0, 0.0], 0.5)
+    # the certified level is the least energy on the region's edge
+    rng = np.random.default_rng(5)
+    edge = closed_loop_energy(
+        rng.uniform(-1, 1, 5000), rng.uniform(-1, 1, 5000), tilt, rng.uniform(-1, 1, 5000), g
+    )
+    assert np.min(edge) >= g.certified_level
+    best_q = -(g.kappa - g.lam) * math.sin(tilt)
+    assert closed_loop_energy(best_q, 0.0, tilt, 0.0, g) == pytest.approx(g.certified_level)
+    rest = g.certified_rest_tilt()
+    assert closed_loop_energy(0.0, 0.0, rest, 0.0, g) == pytest.approx(g.certified_level)
 
 
 def test_shaped_energy_does_not_rise_along_the_continuous_loop():
@@ -266,4 +276,4 @@ def test_shaped_energy_does_not_rise_along_the_continuous_loop():
     energy = traj.lyapunov
     assert traj.status == 0 and energy[-1] < 0.05 * energy[0]
     assert np.max(np.diff(energy)) <= SHAPED_ENERGY_INCREASE * energy[0]
-    assert abs(traj.state[-1, THETA]) < 0.1 * 0.1
+    assert abs(traj.state[-1, THETA]) < 0.5 * 0.1

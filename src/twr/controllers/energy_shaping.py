@@ -45,6 +45,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import scipy.optimize
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
 from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD
@@ -88,6 +89,22 @@ class EnergyShapingGains:
     def theta_tilde(self) -> float:
         """arccos(sqrt((1+a)/kappa)), rad: E is positive definite and the law defined inside."""
         return math.acos(math.sqrt((1.0 + self.a) / self.kappa))
+
+    @property
+    def certified_level(self) -> float:
+        """The level c of the certified set {E < c}: the least E on |theta| = theta_tilde,
+        lambda (cos theta_tilde - 1) (the kinetic part is 0 at rest and the position part
+        at q = -(kappa - lambda) sin theta), so E, which does not rise, keeps the state inside."""
+        return self.lam * (math.cos(self.theta_tilde) - 1.0)
+
+    def certified_rest_tilt(self) -> float:
+        """The largest tilt (rad) from which a start at rest (x = 0, xdot = xdot_ref) lies in
+        the certified set."""
+
+        def excess(theta):
+            return float(closed_loop_energy(0.0, 0.0, theta, 0.0, self)) - self.certified_level
+
+        return float(scipy.optimize.brentq(excess, 0.0, self.theta_tilde, xtol=1e-12))
 
 
 def closed_loop_mass(theta, g: EnergyShapingGains):
@@ -183,6 +200,8 @@ class EnergyShapingController:
             "include_position": self.include_position,
             **{k: float(v) for k, v in asdict(self.gains).items()},
             "theta_tilde_deg": math.degrees(self.gains.theta_tilde),
+            "certified_level": self.gains.certified_level,
+            "certified_rest_tilt_deg": math.degrees(self.gains.certified_rest_tilt()),
         }
 
     def _normalised(self, state, speed_ref):
