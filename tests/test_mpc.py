@@ -90,6 +90,7 @@ def test_linear_mpc_keeps_the_limit_and_balances_the_hobby_robot():
     timing = mpc.solve_timing()
     # one solve per sample (and one at the upright for the integration check)
     assert timing["count"] == traj.t.size + 1 and 0 < timing["median_s"] <= timing["p99_s"]
+    assert len(mpc.solve_cpu_times) == timing["count"] and timing["cpu_median_s"] > 0
     assert mpc.failures == 0 and mpc.describe()["solve_timing"] == timing
 
 
@@ -99,6 +100,8 @@ def test_solve_timing_of_no_solves_and_of_some():
     assert t["median_s"] == pytest.approx(1e-3) and t["p99_s"] == pytest.approx(1e-2)
     assert t["meets_200_hz"] is False  # the slowest tenth takes 10 ms, beyond a 5 ms sample
     assert solve_timing([1e-3] * 100)["meets_200_hz"] is True
+    both = solve_timing([1e-2] * 10, [1e-3] * 10)  # waited for a core: CPU time fits
+    assert both["meets_200_hz"] is False and both["cpu_meets_200_hz"] is True
 
 
 def test_bad_mpc_options_are_one_line_errors():

@@ -17,19 +17,21 @@ from twr.plants.model import THETA, THETADOT, XDOT, X
 __all__ = ["RecedingHorizon", "solve_timing", "check_horizon"]
 
 
-def solve_timing(times) -> dict:
-    """Median and 99th percentile (s) of solve times, their count, and whether the p99 fits a
-    200 Hz loop (below its 5 ms period)."""
-    times = np.asarray(times, dtype=float)
-    if times.size == 0:
-        return {"count": 0, "median_s": None, "p99_s": None, "meets_200_hz": None}
-    p99 = float(np.percentile(times, 99))
-    return {
-        "count": int(times.size),
-        "median_s": float(np.median(times)),
-        "p99_s": p99,
-        "meets_200_hz": bool(p99 < DEFAULT_CONTROL_PERIOD),
-    }
+def solve_timing(times, cpu_times=None) -> dict:
+    """Median and 99th percentile (s) of the solves' wall times, their count, and whether the
+    p99 fits a 200 Hz loop (below its 5 ms period); with ``cpu_times`` the same of the solving
+    thread's CPU time (``cpu_median_s``, ``cpu_p99_s``, ``cpu_meets_200_hz``), which leaves out
+    the time the thread waited for a core on a busy machine."""
+    out = {}
+    for prefix, values in (("", times), ("cpu_", cpu_times)):
+        if values is None:
+            continue
+        values = np.asarray(values, dtype=float)
+        p99 = float(np.percentile(values, 99)) if values.size else None
+        out[f"{prefix}median_s"] = float(np.median(values)) if values.size else None
+        out[f"{prefix}p99_s"] = p99
+        out[f"{prefix}meets_200_hz"] = None if p99 is None else bool(p99 < DEFAULT_CONTROL_PERIOD)
+    return {"count": int(np.size(times)), **out}
 
 
 def check_horizon(value, name: str, high: int) -> int:
@@ -76,6 +78,7 @@ class RecedingHorizon:
         self.R = np.array([[finite_real(r, "r", "1/(N m)^2", positive=True)]])
         self.P = np.zeros((n, n))  # the subclass's terminal cost
         self.solve_times: list[float] = []
+        self.solve_cpu_times: list[float] = []
         self.failures = 0
 
     def start_memory(self, plan_size: int, start=None) -> None:
@@ -101,10 +104,12 @@ class RecedingHorizon:
         raise NotImplementedError
 
     def timed(self, solve, *args):
-        """``solve(*args)``, its wall time added to :attr:`solve_times`."""
-        start = time.perf_counter()
+        """``solve(*args)``, its wall time added to :attr:`solve_times` and the thread's CPU
+        time to :attr:`solve_cpu_times`."""
+        start, cpu = time.perf_counter(), time.thread_time()
         out = solve(*args)
         self.solve_times.append(time.perf_counter() - start)
+        self.solve_cpu_times.append(time.thread_time() - cpu)
         return out
 
     def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
@@ -130,8 +135,8 @@ class RecedingHorizon:
         return np.einsum("...i,ij,...j->...", z, self.P, z)
 
     def solve_timing(self) -> dict:
-        """:func:`solve_timing` of every solve so far."""
-        return solve_timing(self.solve_times)
+        """:func:`solve_timing` of every solve so far (wall and CPU time)."""
+        return solve_timing(self.solve_times, self.solve_cpu_times)
 
     def describe(self) -> dict:
         """The rule, its reference, the weights, horizon and limit, and the solve times."""
