@@ -127,6 +127,26 @@ def test_cascade_loops_sit_at_their_stated_poles(robot, plant):
     np.testing.assert_allclose(np.poly(outer), np.poly([-wv, -wv]), rtol=1e-9)
 
 
+def _cascade_loop(params, plant, set_point_on_p):
+    """The linear cascade on (xdot, theta, thetadot, I_th, I_v), 1/s: the I-PD of the rule or,
+    with ``set_point_on_p``, the textbook PID on theta - theta_r."""
+    g, m = design_cascade_gains(params, plant), upright_model(params, plant)
+    unit = np.eye(5)
+    tilt_command = -(g.kpv * unit[0] + g.kiv * unit[4])
+    error = unit[1] - tilt_command
+    torque = -(g.kp * (error if set_point_on_p else unit[1]) + g.kd * unit[2] + g.ki * unit[3])
+    return np.array(
+        [m.a_v * unit[1] + m.b_v * torque, unit[2], m.a * unit[1] + m.b * torque, error, unit[0]]
+    )
+
+
+@pytest.mark.parametrize(("robot", "plant"), CASES)
+def test_the_textbook_cascade_of_the_rule_is_unstable_and_the_i_pd_is_not(robot, plant):
+    params = preset(robot)
+    assert np.max(np.linalg.eigvals(_cascade_loop(params, plant, False)).real) < 0.0
+    assert np.max(np.linalg.eigvals(_cascade_loop(params, plant, True)).real) > 0.0
+
+
 def test_slow_model_is_the_holding_acceleration():
     # a tilt held still needs xddot = g tan(theta) on the paper's plant and M g l s / (M l c + k)
     # on the reaction plant (k = r (M+m) + I/r): g_eff is their slope at the upright

@@ -2,9 +2,14 @@
 plants, each says its rule and its reference, and the new entrants bring both robots back to
 the upright on both plants from a small tilt in the 200 Hz sampled loop."""
 
+import math
+import pathlib
+import re
+
 import numpy as np
 import pytest
 
+from twr.controllers.linear_model import upright_model
 from twr.controllers.sampled import DEFAULT_CONTROL_PERIOD
 from twr.design.entrants import ENTRANT_NAMES, design_entrant, entrant_designs
 from twr.params import preset
@@ -13,6 +18,7 @@ from twr.sim.batching import MemberwiseController, RobotBatch
 from twr.sim.loop import SimStatus
 from twr.sim.simulate import simulate
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 ROBOTS = ("paper", "hobby")
 PLANTS = ("paper", "reaction")
 #: The entrants run here (the nonlinear MPC has its own short test: IPOPT per sample is slow).
@@ -93,3 +99,25 @@ def test_new_entrants_bring_both_robots_back_to_the_upright(plant):
         assert abs(end[THETA]) < UPRIGHT_TILT, f"{who}: theta = {end[THETA]:.3g} rad"
         assert abs(end[THETADOT]) < 1e-2 * rate_scale, f"{who}: thetadot = {end[THETADOT]:.3g}"
         assert abs(end[XDOT]) < UPRIGHT_SPEED, f"{who}: xdot = {end[XDOT]:.3g} m/s"
+
+
+def test_the_numbers_docs_arena_quotes_are_current():
+    text = re.sub(r"\s+", " ", (ROOT / "docs" / "arena.md").read_text())
+    for robot in ROBOTS:
+        for plant in PLANTS:
+            row = re.search(rf"\| {robot}, {plant} \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \|", text)
+            assert row, f"docs/arena.md: no row for {robot}, {plant}"
+            model = upright_model(preset(robot), plant)
+            now = (model.unstable_pole, model.g_eff, model.speed_zero)
+            for quoted, value in zip(row.groups(), now, strict=True):
+                assert quoted == f"{value:.{len(quoted.split('.')[1])}f}", (robot, plant)
+    region = re.search(
+        r"theta_tilde = ([\d.]+) degrees for the paper's robot and ([\d.]+) for the hobby robot; "
+        r"from rest the certified set reaches ([\d.]+) and ([\d.]+) degrees",
+        text,
+    )
+    assert region, "docs/arena.md: the energy-shaping region sentence"
+    gains = [design_entrant("energy-shaping", preset(r)).gains for r in ROBOTS]
+    now = [math.degrees(g.theta_tilde) for g in gains]
+    now += [math.degrees(g.certified_rest_tilt()) for g in gains]
+    assert list(region.groups()) == [f"{v:.1f}" for v in now]

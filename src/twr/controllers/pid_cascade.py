@@ -12,8 +12,9 @@ Law, at each sample k (period h)::
 The pitch loop is an I-PD (set-point weights 0 on P and D, Astrom and Hagglund, Advanced PID
 Control, 2006, section 3.4): the tilt command enters through the integral only. With the
 command on P the speed error reaches the torque through kp at once, and b_v kp kpv, a positive
-loop through the wheels, is faster than the pitch loop (about 70 1/s for the paper's robot):
-the textbook PID cascade of this rule is unstable there, the I-PD is not.
+loop through the wheels, is faster than the pitch loop (54 1/s for the paper's robot): the
+textbook PID cascade of this rule is unstable on both presets and plants, the I-PD is not
+(tests/test_entrant_rules.py).
 
 Rule:
 
