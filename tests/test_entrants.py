@@ -9,6 +9,7 @@ import re
 import numpy as np
 import pytest
 
+from twr.controllers.base import ControlStatus
 from twr.controllers.linear_model import upright_model
 from twr.controllers.sampled import DEFAULT_CONTROL_PERIOD
 from twr.design.entrants import ENTRANT_NAMES, design_entrant, entrant_designs
@@ -58,6 +59,15 @@ def test_each_new_entrant_names_its_rule_and_reference(name):
         ctrl.reset()
 
 
+@pytest.mark.parametrize("name", ENTRANT_NAMES)
+def test_every_entrant_flags_a_non_finite_state(name):
+    law = design_entrant(name, preset("paper"), "reaction")
+    assert law.control_period in (None, DEFAULT_CONTROL_PERIOD)
+    out = law(np.array([[0.0, np.nan, 0.05, 0.0], [0.0, 0.0, 0.05, 0.0]]))
+    assert out.status.tolist() == [ControlStatus.NONFINITE, ControlStatus.OK]
+    assert out.torque[0] == 0.0 and np.isfinite(out.torque[1])
+
+
 def test_bad_names_and_options_are_one_line_errors():
     with pytest.raises(ValueError, match="entrant must be one of"):
         design_entrant("pid", preset("paper"))
@@ -69,6 +79,14 @@ def test_bad_names_and_options_are_one_line_errors():
         design_entrant("pole-placement", preset("paper"), ratio=-1.0)
     with pytest.raises(ValueError, match="plant must be one of"):
         design_entrant("lqr", preset("paper"), "cart")
+    with pytest.raises(ValueError, match="Q must be finite, symmetric and positive semidefinite"):
+        design_entrant("mpc-linear", preset("paper"), q=(1.0, -1.0, 1.0))
+    with pytest.raises(ValueError, match="R must be a finite number > 0"):
+        design_entrant("mpc-nonlinear", preset("paper"), r=0.0)
+    with pytest.raises(ValueError, match="tilt_limit must be a finite number > 0 rad"):
+        design_entrant("pid-cascade", preset("paper"), tilt_limit=float("nan"))
+    with pytest.raises(ValueError, match=r"tilt_bound must be in \(0, pi/2\) rad"):
+        design_entrant("sliding-mode", preset("paper"), tilt_bound=2.0)
 
 
 @pytest.mark.parametrize("plant", PLANTS)

@@ -77,7 +77,7 @@ def placed_gain(
 
 class PolePlacementController(LQRController):
     """T = -K z with K placed by the Bessel rule (:func:`design_pole_placement`); the
-    interface of :class:`twr.controllers.lqr.LQRController` (its C twin is the LQR's)."""
+    interface of :class:`twr.controllers.lqr.LQRController`."""
 
     def __init__(self, params, K, poles, ratio, *, include_position, plant):
         super().__init__(

@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
+from twr.controllers.lqr import _weights as lqr_weights
 from twr.controllers.sampled import DEFAULT_CONTROL_PERIOD, SampledMemory, control_period
 from twr.params import RobotParams, finite_real
 from twr.plants import Plant, get_plant
@@ -70,13 +71,9 @@ class RecedingHorizon:
         self.torque_limit = None
         if torque_limit is not None:
             self.torque_limit = finite_real(torque_limit, "torque_limit", "N m", positive=True)
-        n = 4 if self.include_position else 3
-        q = np.atleast_1d(np.asarray(q, dtype=float))
-        self.Q = np.diag(q) if q.ndim == 1 else q
-        if self.Q.shape != (n, n):
-            raise ValueError(f"q must have {n} diagonal entries; got shape {q.shape}")
-        self.R = np.array([[finite_real(r, "r", "1/(N m)^2", positive=True)]])
-        self.P = np.zeros((n, n))  # the subclass's terminal cost
+        # the LQR's checks: n diagonal entries or n x n, finite, PSD; r finite > 0
+        self.Q, self.R = lqr_weights(q, r, 4 if self.include_position else 3)
+        self.P = np.zeros_like(self.Q)  # the subclass's terminal cost
         self.solve_times: list[float] = []
         self.solve_cpu_times: list[float] = []
         self.failures = 0

@@ -45,6 +45,12 @@ from twr.plants import Plant, get_plant
 __all__ = ["ENTRANT_NAMES", "entrant_designs", "design_entrant"]
 
 
+def _continuous(law):
+    """``law`` with ``control_period = None``, as every entrant without memory has."""
+    law.control_period = None
+    return law
+
+
 def _lfb(law_plant: str):
     def design(
         params: RobotParams,
@@ -58,7 +64,7 @@ def _lfb(law_plant: str):
         get_plant(plant)
         tilt = None if theta_tilde_deg is None else math.radians(theta_tilde_deg)
         law = LFB_LAWS[law_plant]
-        return law.build(params, lfb_gains(params, preset, tilt, law_plant))
+        return _continuous(law.build(params, lfb_gains(params, preset, tilt, law_plant)))
 
     return design
 
@@ -66,7 +72,7 @@ def _lfb(law_plant: str):
 def _lqr(params: RobotParams, plant: str | Plant = "paper") -> Controller:
     """LQR on ``plant``'s linearisation with the default weights of the robot."""
     q, r = lqr_default_weights(params)
-    return LQRController.lqr(params, q=q, r=r, plant=plant)
+    return _continuous(LQRController.lqr(params, q=q, r=r, plant=plant))
 
 
 def _with_lqr_weights(design):
