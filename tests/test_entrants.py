@@ -14,7 +14,7 @@ from twr.controllers.linear_model import upright_model
 from twr.controllers.sampled import DEFAULT_CONTROL_PERIOD
 from twr.design.entrants import ENTRANT_NAMES, design_entrant, entrant_designs
 from twr.params import preset
-from twr.plants.model import THETA, THETADOT, XDOT
+from twr.plants.model import THETA, THETADOT, XDOT, dynamics
 from twr.sim.batching import MemberwiseController, RobotBatch
 from twr.sim.loop import SimStatus
 from twr.sim.simulate import simulate
@@ -139,3 +139,35 @@ def test_the_numbers_docs_arena_quotes_are_current():
     now = [math.degrees(g.theta_tilde) for g in gains]
     now += [math.degrees(g.certified_rest_tilt()) for g in gains]
     assert list(region.groups()) == [f"{v:.1f}" for v in now]
+
+
+def _loop_poles(params, law, plant, h=1e-6):
+    """Eigenvalues (1/s) of the continuous loop linearised by central differences."""
+    J = np.zeros((4, 4))
+    for j in range(4):
+        d = np.zeros(4)
+        d[j] = h
+        up = dynamics(params, d, law(d).torque, plant)
+        J[:, j] = (up - dynamics(params, -d, law(-d).torque, plant)) / (2 * h)
+    return np.linalg.eigvals(J)
+
+
+def test_the_mapped_energy_shaping_poles_docs_arena_quotes_are_current():
+    text = re.sub(r"\s+", " ", (ROOT / "docs" / "arena.md").read_text())
+    found = re.search(
+        r"moves from the Bessel poles to -([\d.]+), -([\d.]+) and -([\d.]+) \+- ([\d.]+)j 1/s for "
+        r"the paper's robot \(-([\d.]+), -([\d.]+), -([\d.]+) \+- ([\d.]+)j for the hobby robot\)",
+        text,
+    )
+    assert found, "docs/arena.md: the energy-shaping poles on the reaction plant"
+    quoted = found.groups()
+    for k, robot in enumerate(ROBOTS):
+        law = design_entrant("energy-shaping", preset(robot), "reaction")
+        poles = _loop_poles(preset(robot), law, "reaction")
+        assert np.all(poles.real < 0)
+        real = sorted(p for p in poles if abs(p.imag) < 1e-9)
+        pair = max(poles, key=lambda p: p.imag)
+        now = [-real[0].real, -real[1].real, -pair.real, pair.imag]
+        for text_value, value in zip(quoted[4 * k : 4 * k + 4], now, strict=True):
+            digits = len(text_value.split(".")[1]) if "." in text_value else 0
+            assert text_value == f"{value:.{digits}f}", (robot, text_value, value)
