@@ -11,7 +11,7 @@ reaction plant the same v is realised by that plant's PFL (q'' = v exactly), but
 the paper's pitch equation: it assumes the body's reaction -T does not change the pendulum
 (true for r/l -> 0); the tests measure what it does to the two robots.
 
-Closed loop (derived here; tests/test_energy_shaping.py checks it symbolically). Matching the
+Closed loop (derived here; tests/test_entrant_rules.py checks it symbolically). Matching the
 closed-loop Lagrangian with kinetic matrix [[m_a, kappa c], [kappa c, 1]] on (theta', e),
 e = q' - q'_ref, to the plant gives m_a = kappa^2 c^2 + lambda (1 + a - kappa c^2) with
 lambda a constant and the potential U = lambda (cos theta - 1) + eps/2 (q + (kappa - lambda)

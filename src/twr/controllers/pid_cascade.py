@@ -10,7 +10,7 @@ Law, at each sample k (period h)::
     I_v     += h e_v                 unless theta_r is clipped the same way, or T is clipped
 
 The pitch loop is an I-PD (set-point weights 0 on P and D, Astrom and Hagglund, Advanced PID
-Control, 2006, section 3.4): the tilt command enters through the integral only. With the
+Control, 2006): the tilt command enters through the integral only. With the
 command on P the speed error reaches the torque through kp at once, and b_v kp kpv, a positive
 loop through the wheels, is faster than the pitch loop (54 1/s for the paper's robot): the
 textbook PID cascade of this rule is unstable on both presets and plants, the I-PD is not
@@ -26,7 +26,7 @@ Rule:
   the PI puts s^2 + g_eff kpv s + g_eff kiv at the double pole -w_v, kpv = 2 w_v / g_eff,
   kiv = w_v^2 / g_eff, with w_v = min(w, z) / separation (separation = 5): bandwidth
   separation from the inner loop and a fifth of the right-half-plane zero z of the speed
-  response (Skogestad and Postlethwaite, Multivariable Feedback Control, 2005, section 5.6:
+  response (Skogestad and Postlethwaite, Multivariable Feedback Control, 2005, ch. 5:
   a real RHP zero z bounds the bandwidth below about z/2).
 
 The step is a pure function of (state, memory, constants) (:func:`cascade_step`), for a C
@@ -57,13 +57,13 @@ __all__ = [
     "DEFAULT_TILT_LIMIT",
 ]
 
-#: Largest tilt command of the speed loop, rad (15 degrees): a hobby robot's usual clamp.
+#: Largest tilt command of the speed loop, rad (15 degrees).
 DEFAULT_TILT_LIMIT = math.radians(15.0)
 
 REFERENCE = (
     "Astrom and Hagglund, Advanced PID Control (ISA, 2006): I-PD set-point weighting and "
     "anti-windup by conditional integration; Skogestad and Postlethwaite, Multivariable "
-    "Feedback Control (2005), 5.6: bandwidth below a right-half-plane zero"
+    "Feedback Control (2005), ch. 5: bandwidth below a right-half-plane zero"
 )
 
 

@@ -2,7 +2,7 @@
 linearisation in regular form, the switching gain from a bound on the model error over a
 stated region of the state.
 
-Regular form (Utkin, Sliding Modes in Control and Optimization, 1992, ch. 7; the linear rows
+Regular form (Utkin, Sliding Modes in Control and Optimization, 1992; the linear rows
 of :mod:`.linear_model`): w = (xdot - xdot_ref) - m thetadot with m = b_v / b is not driven by
 the torque (w' = g_eff theta on the linearisation), so (w, theta) is the unactuated part and
 thetadot the actuated one. The sliding variable (rad/s) is
@@ -60,7 +60,7 @@ REFERENCE = (
     "Utkin, Sliding Modes in Control and Optimization (Springer, 1992): regular form; Slotine "
     "and Li, Applied Nonlinear Control (1991), ch. 7: boundary layer and the gain from the "
     "model-error bound; Huang, Guan, Matsuno, Fukuda and Sekiyama, IEEE Trans. Robotics 26 "
-    "(2010) 750-758: SMC of wheeled inverted pendulums"
+    "(2010): SMC of wheeled inverted pendulums"
 )
 #: Points per axis of the grid the model-error bound is taken on.
 GRID_POINTS = 101
