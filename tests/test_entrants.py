@@ -5,6 +5,8 @@ the upright on both plants from a small tilt in the 200 Hz sampled loop."""
 import math
 import pathlib
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -171,3 +173,20 @@ def test_the_mapped_energy_shaping_poles_docs_arena_quotes_are_current():
         for text_value, value in zip(quoted[4 * k : 4 * k + 4], now, strict=True):
             digits = len(text_value.split(".")[1]) if "." in text_value else 0
             assert text_value == f"{value:.{digits}f}", (robot, text_value, value)
+
+
+def test_the_registry_needs_no_mpc_solver_until_an_mpc_is_designed():
+    # without the arena extra every other entrant is designed; an MPC says what to install
+    code = (
+        "import sys; sys.modules['casadi'] = None; sys.modules['osqp'] = None\n"
+        "from twr.design.entrants import design_entrant\n"
+        "from twr.params import preset\n"
+        "design_entrant('sliding-mode', preset('hobby'), 'reaction')\n"
+        "try:\n"
+        "    design_entrant('mpc-nonlinear', preset('hobby'))\n"
+        "except ModuleNotFoundError as exc:\n"
+        "    print(exc)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "needs CasADi: pip install 'twr[arena]' (casadi is not installed)" in done.stdout

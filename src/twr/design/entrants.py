@@ -26,6 +26,7 @@ and reset it before each run (:mod:`twr.controllers.sampled`); the others have
 
 from __future__ import annotations
 
+import importlib
 import inspect
 import math
 from collections.abc import Callable
@@ -33,8 +34,6 @@ from collections.abc import Callable
 from twr.controllers.base import Controller
 from twr.controllers.energy_shaping import design_energy_shaping
 from twr.controllers.lqr import LQRController
-from twr.controllers.mpc_linear import design_linear_mpc
-from twr.controllers.mpc_nonlinear import design_nonlinear_mpc
 from twr.controllers.pid_cascade import design_pid_cascade
 from twr.controllers.pole_placement import design_pole_placement
 from twr.controllers.sliding_mode import design_sliding_mode
@@ -75,15 +74,25 @@ def _lqr(params: RobotParams, plant: str | Plant = "paper") -> Controller:
     return _continuous(LQRController.lqr(params, q=q, r=r, plant=plant))
 
 
-def _with_lqr_weights(design):
+def _mpc(module: str, function: str, package: str):
+    """The MPC design ``module.function`` with the LQR entrant's weights by default. Its module
+    is imported when the entrant is designed: its solver (``package``) comes with the ``arena``
+    extra, and the other entrants need none of it."""
+
     def with_weights(params: RobotParams, plant: str | Plant = "paper", **options) -> Controller:
+        try:
+            design = getattr(importlib.import_module(f"twr.controllers.{module}"), function)
+        except ModuleNotFoundError as exc:
+            raise ModuleNotFoundError(
+                f"the {module.replace('_', ' ')} entrant needs {package}: pip install "
+                f"'twr[arena]' ({exc.name} is not installed)"
+            ) from None
         q, r = lqr_default_weights(params)
         options.setdefault("q", q)
         options.setdefault("r", r)
         return design(params, plant, **options)
 
-    with_weights.__doc__ = design.__doc__
-    with_weights.__wrapped__ = design
+    with_weights.__doc__ = f"{module}.{function} with the LQR entrant's weights."
     return with_weights
 
 
@@ -95,8 +104,8 @@ _DESIGNS: dict[str, Callable[..., Controller]] = {
     "pid-cascade": design_pid_cascade,
     "sliding-mode": design_sliding_mode,
     "energy-shaping": design_energy_shaping,
-    "mpc-linear": _with_lqr_weights(design_linear_mpc),
-    "mpc-nonlinear": _with_lqr_weights(design_nonlinear_mpc),
+    "mpc-linear": _mpc("mpc_linear", "design_linear_mpc", "OSQP"),
+    "mpc-nonlinear": _mpc("mpc_nonlinear", "design_nonlinear_mpc", "CasADi"),
 }
 
 #: The entrants' stable names, in the order of docs/arena.md.
