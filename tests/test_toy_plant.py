@@ -22,7 +22,18 @@ from tolerances import (
 from twr import design, preset, robot, simulate
 from twr.analysis import margins, sos_region
 from twr.analysis.region import empirical_roa
+from twr.controllers import (
+    energy_shaping,
+    mpc_linear,
+    mpc_nonlinear,
+    pid_cascade,
+    pole_placement,
+    receding_horizon,
+    sliding_mode,
+)
+from twr.controllers.linear_model import upright_model
 from twr.controllers.lqr import LQRController, lqr_gain, reduced_linearisation
+from twr.design import entrants
 from twr.firmware.complementary import estimator_files
 from twr.firmware.config import config_header
 from twr.firmware.export import export_c
@@ -202,6 +213,94 @@ REFUSALS = {
 }
 
 
+# the arena's entrants: every design rule reads the linearisation
+_CASCADE = pid_cascade.design_cascade_gains(PARAMS)
+_SLIDING = sliding_mode.design_sliding_gains(PARAMS)
+_SHAPING = energy_shaping.design_energy_gains(PARAMS)
+_Q, _R = design.lqr_default_weights(PARAMS)
+REFUSALS.update(
+    {
+        "twr.controllers.linear_model.upright_model": lambda: upright_model(PARAMS, TOY),
+        "twr.controllers.pole_placement.pole_placement_poles": (
+            lambda: pole_placement.pole_placement_poles(PARAMS, TOY)
+        ),
+        "twr.controllers.pole_placement.placed_gain": lambda: pole_placement.placed_gain(
+            PARAMS, [-1, -2, -3, -4], plant=TOY
+        ),
+        "twr.controllers.pole_placement.design_pole_placement": (
+            lambda: pole_placement.design_pole_placement(PARAMS, TOY)
+        ),
+        "twr.controllers.pole_placement.PolePlacementController.__init__": (
+            lambda: pole_placement.PolePlacementController(
+                PARAMS, np.ones(4), [-1, -2, -3, -4], 1.0, include_position=True, plant=TOY
+            ).closed_loop_eigenvalues()
+        ),
+        "twr.controllers.pid_cascade.design_cascade_gains": (
+            lambda: pid_cascade.design_cascade_gains(PARAMS, TOY)
+        ),
+        "twr.controllers.pid_cascade.design_pid_cascade": (
+            lambda: pid_cascade.design_pid_cascade(PARAMS, TOY)
+        ),
+        "twr.controllers.sliding_mode.design_sliding_gains": (
+            lambda: sliding_mode.design_sliding_gains(PARAMS, TOY)
+        ),
+        "twr.controllers.sliding_mode.design_sliding_mode": (
+            lambda: sliding_mode.design_sliding_mode(PARAMS, TOY)
+        ),
+        "twr.controllers.energy_shaping.design_energy_gains": (
+            lambda: energy_shaping.design_energy_gains(PARAMS, TOY)
+        ),
+        "twr.controllers.energy_shaping.design_energy_shaping": (
+            lambda: energy_shaping.design_energy_shaping(PARAMS, TOY)
+        ),
+        # the law realises its wheel acceleration through the plant's PFL, which the toy lacks
+        "twr.controllers.energy_shaping.EnergyShapingController.__init__": (
+            lambda: energy_shaping.EnergyShapingController(PARAMS, _SHAPING, plant=TOY)(STATE)
+        ),
+        "twr.controllers.mpc_linear.LinearMPCController.__init__": (
+            lambda: mpc_linear.LinearMPCController(PARAMS, _Q, _R, plant=TOY)
+        ),
+        "twr.controllers.mpc_linear.design_linear_mpc": lambda: mpc_linear.design_linear_mpc(
+            PARAMS, TOY, q=_Q, r=_R
+        ),
+        "twr.controllers.mpc_nonlinear.NonlinearMPCController.__init__": (
+            lambda: mpc_nonlinear.NonlinearMPCController(PARAMS, _Q, _R, plant=TOY)
+        ),
+        "twr.controllers.mpc_nonlinear.design_nonlinear_mpc": (
+            lambda: mpc_nonlinear.design_nonlinear_mpc(PARAMS, TOY, q=_Q, r=_R)
+        ),
+        "twr.design.entrants.design_entrant": lambda: entrants.design_entrant(
+            "pole-placement", PARAMS, TOY
+        ),
+    }
+)
+
+
+def test_the_entrants_parts_that_need_accelerations_only_work_for_the_toy():
+    # the sliding-mode law's model error is measured on the plant's own accelerations
+    g = _SLIDING
+    theta, rate = np.array([0.1, -0.2]), np.array([0.3, 0.5])
+    f_n, g_n = sliding_mode.surface_rates(PARAMS, TOY, g.c0, g.c1, g.speed_mix, theta, rate)
+    xdd0, tdd0 = _cart_pole(PARAMS, theta, rate, 0.0)
+    np.testing.assert_allclose(f_n, (1 - g.c0 * g.speed_mix) * tdd0 + g.c0 * xdd0 + g.c1 * rate)
+    delta, gamma = sliding_mode.model_error(
+        PARAMS, TOY, g.c0, g.c1, g.speed_mix, g.theta_gain, g.b, theta, rate
+    )
+    np.testing.assert_allclose(gamma, g_n / g.b)
+    margin = sliding_mode.reaching_margin(PARAMS, TOY, g, theta, rate)
+    np.testing.assert_allclose(margin[..., 0], gamma * g.K - delta)
+    # the laws that hold their plant only for reports take it as it is
+    for law in (
+        pid_cascade.PIDCascadeController(PARAMS, _CASCADE, plant=TOY),
+        sliding_mode.SlidingModeController(PARAMS, g, plant=TOY),
+    ):
+        assert law.plant is TOY and np.isfinite(law(STATE).torque)
+    horizon = receding_horizon.RecedingHorizon(
+        PARAMS, _Q, _R, plant=TOY, horizon=5, period=0.01, torque_limit=None
+    )
+    assert horizon.plant is TOY
+
+
 def _mujoco_robot():
     pytest.importorskip("mujoco")
     from twr.sim.mujoco import MujocoRobot
@@ -238,6 +337,12 @@ COVERED = {
     "twr.robot.Robot.__init__",
     "twr.robot.Robot.on",
     "twr.analysis.region.empirical_roa",
+    "twr.controllers.sliding_mode.surface_rates",
+    "twr.controllers.sliding_mode.model_error",
+    "twr.controllers.sliding_mode.reaching_margin",
+    "twr.controllers.pid_cascade.PIDCascadeController.__init__",
+    "twr.controllers.sliding_mode.SlidingModeController.__init__",
+    "twr.controllers.receding_horizon.RecedingHorizon.__init__",
     "twr.interop.control.plant_system",
     "twr.interop.control.closed_loop",
     *(
