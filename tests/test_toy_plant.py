@@ -4,6 +4,7 @@ it with an error naming it. None falls back on the paper's formulas."""
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import math
@@ -24,6 +25,7 @@ from twr.analysis import margins, sos_region
 from twr.analysis.region import empirical_roa
 from twr.controllers import (
     energy_shaping,
+    linear_model,
     mpc_linear,
     mpc_nonlinear,
     pid_cascade,
@@ -31,7 +33,6 @@ from twr.controllers import (
     receding_horizon,
     sliding_mode,
 )
-from twr.controllers.linear_model import upright_model
 from twr.controllers.lqr import LQRController, lqr_gain, reduced_linearisation
 from twr.design import entrants
 from twr.firmware.complementary import estimator_files
@@ -218,40 +219,32 @@ _CASCADE = pid_cascade.design_cascade_gains(PARAMS)
 _SLIDING = sliding_mode.design_sliding_gains(PARAMS)
 _SHAPING = energy_shaping.design_energy_gains(PARAMS)
 _Q, _R = design.lqr_default_weights(PARAMS)
+# the design functions (params, plant, ...) of the entrants' rules
 REFUSALS.update(
     {
-        "twr.controllers.linear_model.upright_model": lambda: upright_model(PARAMS, TOY),
-        "twr.controllers.pole_placement.pole_placement_poles": (
-            lambda: pole_placement.pole_placement_poles(PARAMS, TOY)
-        ),
+        f"{module.__name__}.{name}": functools.partial(getattr(module, name), PARAMS, TOY)
+        for module, name in (
+            (linear_model, "upright_model"),
+            (pole_placement, "pole_placement_poles"),
+            (pole_placement, "design_pole_placement"),
+            (pid_cascade, "design_cascade_gains"),
+            (pid_cascade, "design_pid_cascade"),
+            (sliding_mode, "design_sliding_gains"),
+            (sliding_mode, "design_sliding_mode"),
+            (energy_shaping, "design_energy_gains"),
+            (energy_shaping, "design_energy_shaping"),
+        )
+    }
+)
+REFUSALS.update(
+    {
         "twr.controllers.pole_placement.placed_gain": lambda: pole_placement.placed_gain(
             PARAMS, [-1, -2, -3, -4], plant=TOY
-        ),
-        "twr.controllers.pole_placement.design_pole_placement": (
-            lambda: pole_placement.design_pole_placement(PARAMS, TOY)
         ),
         "twr.controllers.pole_placement.PolePlacementController.__init__": (
             lambda: pole_placement.PolePlacementController(
                 PARAMS, np.ones(4), [-1, -2, -3, -4], 1.0, include_position=True, plant=TOY
             ).closed_loop_eigenvalues()
-        ),
-        "twr.controllers.pid_cascade.design_cascade_gains": (
-            lambda: pid_cascade.design_cascade_gains(PARAMS, TOY)
-        ),
-        "twr.controllers.pid_cascade.design_pid_cascade": (
-            lambda: pid_cascade.design_pid_cascade(PARAMS, TOY)
-        ),
-        "twr.controllers.sliding_mode.design_sliding_gains": (
-            lambda: sliding_mode.design_sliding_gains(PARAMS, TOY)
-        ),
-        "twr.controllers.sliding_mode.design_sliding_mode": (
-            lambda: sliding_mode.design_sliding_mode(PARAMS, TOY)
-        ),
-        "twr.controllers.energy_shaping.design_energy_gains": (
-            lambda: energy_shaping.design_energy_gains(PARAMS, TOY)
-        ),
-        "twr.controllers.energy_shaping.design_energy_shaping": (
-            lambda: energy_shaping.design_energy_shaping(PARAMS, TOY)
         ),
         # the law realises its wheel acceleration through the plant's PFL, which the toy lacks
         "twr.controllers.energy_shaping.EnergyShapingController.__init__": (
