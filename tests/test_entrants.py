@@ -3,6 +3,7 @@ plants, each says its rule and its reference, and the new entrants bring both ro
 the upright on both plants from a small tilt in the 200 Hz sampled loop."""
 
 import importlib
+import json
 import math
 import pathlib
 import re
@@ -55,6 +56,7 @@ def test_each_new_entrant_names_its_rule_and_reference(name):
     ctrl = design_entrant(name, preset("hobby"), "reaction")
     described = ctrl.describe()
     assert described["rule"] and described["reference"]
+    json.dumps(described, allow_nan=False)  # strict JSON, for reports
     assert described["plant"] == "reaction"
     assert hasattr(ctrl, "control_period")
     if ctrl.control_period is not None:  # a law with memory can be reset

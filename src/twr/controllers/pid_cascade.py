@@ -166,6 +166,7 @@ class PIDCascadeController:
 
     def describe(self) -> dict:
         """The rule, its reference and the gains."""
+        limit = self.gains.torque_limit
         return {
             "law": "pitch I-PD inside a speed PI, sampled, conditional-integration anti-windup",
             "rule": (
@@ -176,6 +177,8 @@ class PIDCascadeController:
             "reference": REFERENCE,
             "plant": self.plant.name,
             **{k: float(v) for k, v in asdict(self.gains).items()},
+            # JSON has no infinity: no limit is None
+            "torque_limit": None if math.isinf(limit) else limit,
         }
 
     def __call__(self, state, speed_ref: float = 0.0) -> ControlOutput:
