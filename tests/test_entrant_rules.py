@@ -36,6 +36,7 @@ from twr.controllers.pole_placement import (
 from twr.controllers.sampled import DEFAULT_CONTROL_PERIOD
 from twr.controllers.sliding_mode import design_sliding_mode, reaching_margin
 from twr.params import preset
+from twr.plants import get_plant
 from twr.plants.model import THETA, dynamics
 from twr.sim.simulate import simulate
 
@@ -227,49 +228,83 @@ def test_sliding_gain_covers_the_model_error_over_the_region(robot, plant):
 # --- energy shaping -------------------------------------------------------------------------
 
 
+def _shaped_loop():
+    """The closed loop of the module docstring in the field of rational functions over Q of
+    the state, the constants and S = sin theta, C = cos theta (independent: the identity below
+    needs no S^2 + C^2 = 1): (the field's generators, E, y, v, theta'')."""
+    names = "theta thetap q e a kappa lambda eps kd rho e_ S C"
+    gens = sp.field(names, sp.QQ)[1:]
+    th, thp, q, e, a, kap, lam, eps, kd, rho, ee, s, c = gens
+    n, D = c + rho * ee, 1 + a + rho * c
+    mb = kap * n - rho
+    ma = mb**2 + lam * (D - n * mb)
+    h = (kap - lam) * (s + rho * ee * th) - rho * th
+    energy = (ma * thp**2 + 2 * mb * thp * e + e**2) / 2 + lam * (c - 1) + eps / 2 * (q + h) ** 2
+    y = (ma * thp + mb * e) * (-n / D) + mb * thp + e
+    v0 = -(mb * s * (1 + rho * thp**2) / D + _d_theta(mb, th, s, c) * thp**2 + eps * (q + h))
+    v = v0 * D / (D - n * mb) - kd * y
+    thpp = (s * (1 + rho * thp**2) - n * v) / D  # either plant's pitch under q'' = v
+    return gens, energy, y, v, thpp
+
+
+def _d_theta(f, th, s, c):
+    """d f / d theta with S = sin theta and C = cos theta."""
+    return f.diff(th) + f.diff(s) * c - f.diff(c) * s
+
+
 def test_energy_identity_holds_symbolically_and_in_the_code():
-    th, thp, q, e, a, kap, lam, eps, kd = sp.symbols("theta thetap q e a kappa lambda eps kd")
-    s, c = sp.sin(th), sp.cos(th)
-    ma = kap**2 * c**2 + lam * (1 + a - kap * c**2)
-    energy = sp.Rational(1, 2) * (ma * thp**2 + 2 * kap * c * thp * e + e**2)
-    energy += lam * (c - 1) + eps / 2 * (q + (kap - lam) * s) ** 2
-    y = (ma * thp + kap * c * e) * (-c / (1 + a)) + kap * c * thp + e
-    v0 = (kap * s * (thp**2 - c / (1 + a)) - eps * (q + (kap - lam) * s)) * (1 + a)
-    v = v0 / (1 + a - kap * c**2) - kd * y
-    thpp = (s - c * v) / (1 + a)  # the paper's plant under q'' = v (eqs. 7-8)
-    rate = sum(sp.diff(energy, x) * dx for x, dx in ((th, thp), (thp, thpp), (q, e), (e, v)))
-    assert sp.simplify(rate + kd * y**2) == 0
-    # the module's functions are these expressions
-    law = design_energy_shaping(preset("hobby"), "paper")
-    g = law.gains
-    values = {a: g.a, kap: g.kappa, lam: g.lam, eps: g.eps, kd: g.kd}
+    gens, energy, y, v, thpp = _shaped_loop()
+    th, thp, q, e, a, kap, lam, eps, kd, rho, ee, s, c = gens
+    rate = _d_theta(energy, th, s, c) * thp + energy.diff(thp) * thpp
+    rate += energy.diff(q) * e + energy.diff(e) * v
+    assert rate + kd * y**2 == 0  # dE/dtau = -kd y^2, exactly
+    # the pitch equation is the plants' own (eq. 8 at rho = 0, the reaction plant's PFL) and
+    # the module's functions are these expressions, for the designs of both plants
+    names = sp.symbols("theta thetap q e a kappa lambda eps kd rho e_ S C")
+    functions = {
+        key: sp.lambdify(names, element.as_expr(), "numpy")
+        for key, element in (("E", energy), ("y", y), ("v", v), ("thpp", thpp))
+    }
+    params = preset("hobby")
     rng = np.random.default_rng(3)
-    pts = rng.uniform(-0.2, 0.2, (4, 20))
-    for expr, fn in ((energy, closed_loop_energy), (v, energy_law_v)):
-        f = sp.lambdify((q, e, th, thp), expr.subs(values), "numpy")
-        np.testing.assert_allclose(fn(*pts, g), f(*pts), rtol=EQUIVALENT_FORMULATIONS)
-    f = sp.lambdify((e, th, thp), y.subs(values), "numpy")
-    np.testing.assert_allclose(passive_output(*pts[1:], g), f(*pts[1:]), rtol=1e-9)
+    q_, e_, th_, thp_ = rng.uniform(-0.2, 0.2, (4, 20))
+    for plant in ("paper", "reaction"):
+        g = design_energy_shaping(params, plant).gains
+        at = (th_, thp_, q_, e_, g.a, g.kappa, g.lam, g.eps, g.kd, g.rho, g.e)
+        at += (np.sin(th_), np.cos(th_))
+        v_num = energy_law_v(q_, e_, th_, thp_, g)
+        _, want = get_plant(plant).pfl_accelerations(params, th_, thp_, v_num)
+        same = dict(rtol=EQUIVALENT_FORMULATIONS)
+        np.testing.assert_allclose(functions["thpp"](*at), want, **same)
+        np.testing.assert_allclose(v_num, functions["v"](*at), **same)
+        np.testing.assert_allclose(
+            closed_loop_energy(q_, e_, th_, thp_, g), functions["E"](*at), **same
+        )
+        np.testing.assert_allclose(passive_output(e_, th_, thp_, g), functions["y"](*at), **same)
 
 
 @pytest.mark.parametrize("include_position", [True, False])
-@pytest.mark.parametrize("robot", ["paper", "hobby"])
-def test_energy_shaping_linear_loop_is_the_pole_placement_one(robot, include_position):
+@pytest.mark.parametrize(("robot", "plant"), CASES)
+def test_energy_shaping_linear_loop_is_the_pole_placement_one(robot, plant, include_position):
     params = preset(robot)
-    law = design_energy_shaping(params, "paper", include_position=include_position)
-    J = _loop_jacobian(params, law, "paper")
+    law = design_energy_shaping(params, plant, include_position=include_position)
+    J = _loop_jacobian(params, law, plant)
     if not include_position:
         J = J[1:, 1:]  # x does not enter the law
-    want = pole_placement_poles(params, "paper", include_position=include_position)
+    want = pole_placement_poles(params, plant, include_position=include_position)
     _close_poles(np.linalg.eigvals(J), want, LINEARISED_POLES)
 
 
-def test_energy_shaping_region_and_guard():
+@pytest.mark.parametrize("plant", ["paper", "reaction"])
+def test_energy_shaping_region_and_guard(plant):
     params = preset("paper")
-    law = design_energy_shaping(params, "paper")
+    law = design_energy_shaping(params, plant)
     g = law.gains
     tilt = g.theta_tilde
-    assert math.cos(tilt) ** 2 * g.kappa == pytest.approx(1 + g.a, rel=SAME_FORMULA)
+    assert tilt < math.pi / 2 and abs(g.shaping_margin(tilt)) < 1e-12
+    assert np.all(g.shaping_margin(np.linspace(-0.999, 0.999, 101) * tilt) < 0)
+    if plant == "paper":  # rho = 0: arccos(sqrt((1+a)/kappa))
+        assert math.cos(tilt) ** 2 * g.kappa == pytest.approx(1 + g.a, rel=SAME_FORMULA)
     assert law([0.0, 0.0, tilt, 0.0]).status == ControlStatus.SINGULAR
     assert law([0.0, 0.0, 0.9 * tilt, 0.0]).status == ControlStatus.OK
     with pytest.raises(ValueError, match="speed_ref = 0"):
@@ -280,7 +315,7 @@ def test_energy_shaping_region_and_guard():
         rng.uniform(-1, 1, 5000), rng.uniform(-1, 1, 5000), tilt, rng.uniform(-1, 1, 5000), g
     )
     assert np.min(edge) >= g.certified_level
-    best_q = -(g.kappa - g.lam) * math.sin(tilt)
+    best_q = -((g.kappa - g.lam) * (math.sin(tilt) + g.rho * g.e * tilt) - g.rho * tilt)
     assert closed_loop_energy(best_q, 0.0, tilt, 0.0, g) == pytest.approx(g.certified_level)
     rest = g.certified_rest_tilt()
     assert closed_loop_energy(0.0, 0.0, rest, 0.0, g) == pytest.approx(g.certified_level)
@@ -288,12 +323,12 @@ def test_energy_shaping_region_and_guard():
 
 def test_shaped_energy_does_not_rise_along_the_continuous_loop():
     params = preset("hobby")
-    law = design_energy_shaping(params, "paper")
+    law = design_energy_shaping(params, "reaction")
     traj = simulate(
-        params=params, controller=law, initial_state=[0.02, 0.0, 0.1, 0.0], t_final=0.5,
-        dt=1e-3, engine="numpy",
+        params=params, controller=law, plant="reaction", initial_state=[0.02, 0.0, 0.1, 0.0],
+        t_final=0.5, dt=1e-3, engine="numpy",
     )  # fmt: skip
     energy = traj.lyapunov
     assert traj.status == 0 and energy[-1] < 0.05 * energy[0]
     assert np.max(np.diff(energy)) <= SHAPED_ENERGY_INCREASE * energy[0]
-    assert abs(traj.state[-1, THETA]) < 0.5 * 0.1
+    assert np.max(np.abs(traj.state[:, THETA])) < law.gains.theta_tilde  # inside the region

@@ -17,7 +17,7 @@ from twr.controllers.linear_model import upright_model
 from twr.controllers.sampled import DEFAULT_CONTROL_PERIOD
 from twr.design.entrants import ENTRANT_NAMES, design_entrant, entrant_designs
 from twr.params import preset
-from twr.plants.model import THETA, THETADOT, XDOT, dynamics
+from twr.plants.model import THETA, THETADOT, XDOT
 from twr.sim.batching import MemberwiseController, RobotBatch
 from twr.sim.loop import SimStatus
 from twr.sim.simulate import simulate
@@ -29,17 +29,15 @@ PLANTS = ("paper", "reaction")
 RUN = ("pole-placement", "pid-cascade", "sliding-mode", "energy-shaping", "mpc-linear")
 #: Start: 0.1 rad (5.7 degrees) of tilt at rest.
 TILT0 = 0.1
-#: Horizon of the runs, s: the slowest linear mode among them, the energy-shaping law's on the
-#: reaction plant (-0.95 +- 3.45j 1/s on the paper's robot: the law assumes the paper's pitch
-#: equation), decays by e^-2.9 in it.
+#: Horizon of the runs, s: every law's linear loop is at least as fast as the cascade's speed
+#: loop, -0.64 1/s on the paper's robot on the reaction plant, which a tilt barely excites.
 HORIZON = 3.0
 #: Integration step, s: one per control period (RK4 of the plant under a held torque; its
 #: fastest open-loop mode, the unstable pole near 9 1/s, has |lambda| dt = 0.05).
 DT = DEFAULT_CONTROL_PERIOD
-#: On the way back at the end: |theta| and the pitch rate below a tenth of the start's scale
-#: (TILT0 rad, TILT0 sqrt(g/l) rad/s; the slowest mode leaves 6 % of the tilt) and the speed
-#: below 1 cm/s.
-UPRIGHT_TILT = 0.1 * TILT0
+#: Back at the upright: |theta| and the pitch rate below 1 % of the start's scale (TILT0 rad,
+#: TILT0 sqrt(g/l) rad/s) and the speed below 1 cm/s.
+UPRIGHT_TILT = 1e-2 * TILT0
 UPRIGHT_SPEED = 1e-2
 
 
@@ -119,7 +117,7 @@ def test_new_entrants_bring_both_robots_back_to_the_upright(plant):
         end = traj.state[i, -1]
         rate_scale = TILT0 / preset(robot).time_scale
         assert abs(end[THETA]) < UPRIGHT_TILT, f"{who}: theta = {end[THETA]:.3g} rad"
-        assert abs(end[THETADOT]) < 0.1 * rate_scale, f"{who}: thetadot = {end[THETADOT]:.3g}"
+        assert abs(end[THETADOT]) < 1e-2 * rate_scale, f"{who}: thetadot = {end[THETADOT]:.3g}"
         assert abs(end[XDOT]) < UPRIGHT_SPEED, f"{who}: xdot = {end[XDOT]:.3g} m/s"
 
 
@@ -134,47 +132,17 @@ def test_the_numbers_docs_arena_quotes_are_current():
             for quoted, value in zip(row.groups(), now, strict=True):
                 assert quoted == f"{value:.{len(quoted.split('.')[1])}f}", (robot, plant)
     region = re.search(
-        r"theta_tilde = ([\d.]+) degrees for the paper's robot and ([\d.]+) for the hobby robot; "
-        r"from rest the certified set reaches ([\d.]+) and ([\d.]+) degrees",
+        r"theta_tilde = ([\d.]+) degrees for the paper's robot and ([\d.]+) for the hobby robot "
+        r"on the paper's plant, ([\d.]+) and ([\d.]+) on the reaction plant; from rest the "
+        r"certified set reaches ([\d.]+) and ([\d.]+) degrees \(paper's plant\), ([\d.]+) and "
+        r"([\d.]+) \(reaction\)",
         text,
     )
     assert region, "docs/arena.md: the energy-shaping region sentence"
-    gains = [design_entrant("energy-shaping", preset(r)).gains for r in ROBOTS]
+    gains = [design_entrant("energy-shaping", preset(r), p).gains for p in PLANTS for r in ROBOTS]
     now = [math.degrees(g.theta_tilde) for g in gains]
     now += [math.degrees(g.certified_rest_tilt()) for g in gains]
     assert list(region.groups()) == [f"{v:.1f}" for v in now]
-
-
-def _loop_poles(params, law, plant, h=1e-6):
-    """Eigenvalues (1/s) of the continuous loop linearised by central differences."""
-    J = np.zeros((4, 4))
-    for j in range(4):
-        d = np.zeros(4)
-        d[j] = h
-        up = dynamics(params, d, law(d).torque, plant)
-        J[:, j] = (up - dynamics(params, -d, law(-d).torque, plant)) / (2 * h)
-    return np.linalg.eigvals(J)
-
-
-def test_the_mapped_energy_shaping_poles_docs_arena_quotes_are_current():
-    text = re.sub(r"\s+", " ", (ROOT / "docs" / "arena.md").read_text())
-    found = re.search(
-        r"moves from the Bessel poles to -([\d.]+), -([\d.]+) and -([\d.]+) \+- ([\d.]+)j 1/s for "
-        r"the paper's robot \(-([\d.]+), -([\d.]+), -([\d.]+) \+- ([\d.]+)j for the hobby robot\)",
-        text,
-    )
-    assert found, "docs/arena.md: the energy-shaping poles on the reaction plant"
-    quoted = found.groups()
-    for k, robot in enumerate(ROBOTS):
-        law = design_entrant("energy-shaping", preset(robot), "reaction")
-        poles = _loop_poles(preset(robot), law, "reaction")
-        assert np.all(poles.real < 0)
-        real = sorted(p for p in poles if abs(p.imag) < 1e-9)
-        pair = max(poles, key=lambda p: p.imag)
-        now = [-real[0].real, -real[1].real, -pair.real, pair.imag]
-        for text_value, value in zip(quoted[4 * k : 4 * k + 4], now, strict=True):
-            digits = len(text_value.split(".")[1]) if "." in text_value else 0
-            assert text_value == f"{value:.{digits}f}", (robot, text_value, value)
 
 
 def test_the_registry_needs_no_mpc_solver_until_an_mpc_is_designed(monkeypatch):

@@ -231,6 +231,7 @@ REFUSALS.update(
             (pid_cascade, "design_pid_cascade"),
             (sliding_mode, "design_sliding_gains"),
             (sliding_mode, "design_sliding_mode"),
+            (energy_shaping, "plant_groups"),
             (energy_shaping, "design_energy_gains"),
             (energy_shaping, "design_energy_shaping"),
         )
