@@ -42,14 +42,20 @@ def accelerations_of(plant: str | Plant):
 
 
 def contact_forces(params: RobotParams, state, torque, plant: str | Plant = "paper"):
-    """(F_t, F_n) in N at physical states (..., 4) under total torque ``torque`` (N m)."""
+    """(F_t, F_n) in N at physical states (..., 4) under total torque ``torque`` (N m).
+
+    On a plant on a slope (:mod:`twr.plants.slope`) they are along and normal to the floor:
+    the body's angle to the floor's normal is theta + slope, and gravity has the components
+    g sin(slope) down the floor and g cos(slope) into it."""
     state = np.asarray(state, dtype=float)
     th, thd = state[..., THETA], state[..., THETADOT]
-    xdd, thdd = accelerations_of(plant)(params, th, thd, torque)
+    plant = get_plant(plant)
+    xdd, thdd = plant.accelerations(params, th, thd, torque)
     M, m, l, g = params.M, params.m, params.l, params.g
-    s, c = np.sin(th), np.cos(th)
-    f_t = (M + m) * xdd + M * l * (c * thdd - s * thd * thd)
-    f_n = (M + m) * g - M * l * (s * thdd + c * thd * thd)
+    slope = plant.slope
+    s, c = np.sin(th + slope), np.cos(th + slope)
+    f_t = (M + m) * xdd + M * l * (c * thdd - s * thd * thd) + (M + m) * g * math.sin(slope)
+    f_n = (M + m) * g * math.cos(slope) - M * l * (s * thdd + c * thd * thd)
     return f_t, f_n
 
 

@@ -87,6 +87,9 @@ class Plant:
     rest_pieces : (params, theta) -> (J, K)
         At thetadot = 0 and thetaddot = -alpha: xddot = (M g l s + alpha J) / K, the pieces
         of the closed-form friction bound (docs/reaction-plant.md, 7).
+    slope : float
+        Inclination of the floor it runs on, rad (+ rising forward); 0 for a flat floor.
+        A plant on a slope is made by :func:`twr.plants.slope.on_slope`.
     """
 
     name: str
@@ -105,6 +108,7 @@ class Plant:
     power: Callable | None = None
     holding_torque: Callable | None = None
     rest_pieces: Callable | None = None
+    slope: float = 0.0
     missing: frozenset[str] = field(init=False, default=frozenset())
 
     def __post_init__(self):

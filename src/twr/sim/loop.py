@@ -24,7 +24,9 @@ from twr.hardware.motor import MotorModel
 from twr.hardware.sensing import SensorModel
 from twr.params import RobotParams
 from twr.plants import Plant, get_plant
+from twr.plants.impulse import Push, apply_push
 from twr.plants.model import THETA
+from twr.plants.slope import check_slope, on_slope
 
 __all__ = [
     "SimStatus",
@@ -142,6 +144,14 @@ class LoopSpec:
         instant; needs ``control_period`` and an ``estimator``.
     estimator : Estimator or None
         Turns the readings into the state the controller sees (:mod:`twr.hardware.estimators`).
+    slope : float
+        Inclination of the floor, rad (+ rising forward), within
+        :data:`twr.plants.slope.MAX_SLOPE_DEG`: the spec's plant becomes that plant on the
+        slope (:func:`twr.plants.slope.on_slope`; the numpy and DOP853 engines run it).
+    push : Push or None
+        A horizontal impulse on the body (:class:`twr.plants.impulse.Push`) at a time that is
+        a multiple of ``dt`` before ``t_final``: the velocities jump at that step (the numpy
+        and DOP853 engines).
     """
 
     params: RobotParams
@@ -161,6 +171,8 @@ class LoopSpec:
     motor: MotorModel | None = None
     instruments: Instruments | None = None
     estimator: Estimator | None = None
+    slope: float = 0.0
+    push: Push | None = None
 
     def __post_init__(self) -> None:
         def put(name, value):
@@ -226,6 +238,41 @@ class LoopSpec:
         if self.motor is not None:
             self.motor.check_robot(self.params)
         self._check_feedback()
+        self._check_disturbances()
+
+    def _check_disturbances(self) -> None:
+        slope = check_slope(self.slope)
+        object.__setattr__(self, "slope", slope)
+        if slope != 0.0:
+            if self.instruments is not None:
+                raise ValueError(
+                    "slope with instruments is not modelled (the accelerometer and the Kalman "
+                    "design assume a flat floor): give slope = 0 or no instruments"
+                )
+            object.__setattr__(self, "plant", on_slope(self.plant, slope))
+        push = self.push
+        if push is None:
+            return
+        if not isinstance(push, Push):
+            raise ValueError(f"push must be a twr.plants.impulse.Push; got {push!r}")
+        self.plant.require("body_reaction", "a push")
+        if not isinstance(self.params, RobotParams):
+            raise ValueError("a push needs one robot (RobotParams), not a batch of plants")
+        step = round(push.time / self.dt)
+        if push.time >= self.t_final or not math.isclose(step * self.dt, push.time, abs_tol=1e-12):
+            raise ValueError(
+                f"push time must be a multiple of dt = {self.dt:g} s in [0, t_final = "
+                f"{self.t_final:g} s); got {push.time:g}"
+            )
+
+    @property
+    def push_step(self) -> int | None:
+        """The integration step at whose start the push strikes (None without one)."""
+        return None if self.push is None else int(round(self.push.time / self.dt))
+
+    def pushed(self, state: np.ndarray) -> np.ndarray:
+        """The states (..., 4) just after the spec's push."""
+        return apply_push(self.params, state, self.push, self.plant.slope)
 
     def _check_feedback(self) -> None:
         instruments, estimator = self.instruments, self.estimator

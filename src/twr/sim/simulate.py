@@ -82,8 +82,9 @@ def simulate(*, initial_state, method: str = "rk4", engine: str = "auto", **loop
         The loop, the keywords of :class:`~twr.sim.loop.LoopSpec` (documented there, validated
         by it): ``params``, ``controller`` and ``t_final``, and optionally ``dt``, ``plant``,
         ``speed_ref``, ``torque_limit``, ``control_period``, ``sensor``, ``record_every``,
-        ``fall_angle``, ``rtol``, ``atol``, ``threads``, ``motor``, ``instruments`` and
-        ``estimator``. The motor and the estimator run with ``method="rk4"`` only.
+        ``fall_angle``, ``rtol``, ``atol``, ``threads``, ``motor``, ``instruments``,
+        ``estimator``, ``slope`` and ``push``. The motor and the estimator run with
+        ``method="rk4"`` only.
 
     Returns
     -------
@@ -270,11 +271,13 @@ def resolve_engine(engine: str, spec: LoopSpec) -> str:
     one_robot = isinstance(spec.params, RobotParams)  # libtwr runs one plant per call
     if engine == "auto":
         usable = one_robot and libtwr.usable(spec.controller, spec.plant, spec.estimator)
-        return "c" if usable else "numpy"
+        return "c" if usable and spec.push is None else "numpy"
     if engine == "c":
         reason = libtwr.unsupported(spec.controller, spec.plant, spec.estimator)
         if not reason and not one_robot:
             reason = "engine='c' runs one robot (RobotParams), not a batch of plants; use 'numpy'"
+        if not reason and spec.push is not None:
+            reason = "engine='c' runs no push; use 'numpy' or 'auto'"
         if reason:
             raise ValueError(reason)
     return engine
@@ -308,6 +311,8 @@ def _trajectory(result, spec: LoopSpec, method: str, engine: str, check=None) ->
         instruments=None if spec.instruments is None else asdict(spec.instruments),
         estimator=None if spec.estimator is None else _described(spec.estimator),
         fall_angle=spec.fall_angle,
+        slope=spec.slope,
+        push=None if spec.push is None else asdict(spec.push),
         params=spec.params.to_dict(),
     )
     return Trajectory(

@@ -4,6 +4,7 @@ The readable reference of the fixed-step method; the C engine (:mod:`twr.sim.eng
 repeats its operation order. The law is evaluated at every RK4 stage (continuous) or held
 over each control period (sampled, with the spec's sensor model, or its instruments read
 through its estimator), and each member ends with its own :class:`~twr.sim.loop.SimStatus`.
+A push (``spec.push``) makes the velocities jump at the start of its step.
 With a motor (:mod:`twr.hardware.motor`) the held command is the driver's voltage and the torque
 follows from it at every stage. The C engine repeats this loop with the hardware in
 :mod:`twr.sim.engines.libtwr_sensed`.
@@ -87,7 +88,10 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
         delay_line = DelayLine(0 if sensor is None else sensor.delay_periods, idle)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         start = terminal_status(x, fall_angle)
+        push_step = spec.push_step
         for k in range(n_steps + 1):
+            if k == push_step:  # the velocities jump before anything sees this step's state
+                x = np.where(alive[:, None], spec.pushed(x), x)
             if k == 0:
                 status[start != 0] = start[start != 0]
                 end_step[start != 0] = 0

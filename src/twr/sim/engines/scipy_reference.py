@@ -1,7 +1,8 @@
 """The reference engine: scipy's adaptive DOP853 per member at tight tolerances.
 
 Independent of the fixed-step engines (a different integrator, with the fall and the LFB's
-singularity as terminal events), it is what their accuracy is measured against.
+singularity as terminal events), it is what their accuracy is measured against. A push
+(``spec.push``) ends a segment at its time and the next one starts from the jumped state.
 """
 
 from __future__ import annotations
@@ -37,10 +38,11 @@ def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
     noise = (
         None if spec.sensor is None else spec.sensor.noise(n, spec.n_steps // spec.hold_steps + 1)
     )
+    start = x0 if spec.push_step != 0 else spec.pushed(x0)  # a push at t = 0 is in the start
     for i in range(n):
-        member = _integrate_member(loop, x0[i], None if noise is None else noise[i])
+        member = _integrate_member(loop, start[i], None if noise is None else noise[i])
         status[i], end_time[i] = member.code, member.end_time
-        states[i, 0] = x0[i]  # the first sample is the start, as in RK4, however the run ends
+        states[i, 0] = start[i]  # the first sample is the start, as in RK4, however it ends
         if member.fine:
             fine = (np.concatenate(c) for c in zip(*member.fine, strict=True))
             m = series_metrics(*fine, spec.speed_ref, **step_observers(spec))
@@ -119,8 +121,12 @@ def _integrate_member(loop: _Loop, y0: np.ndarray, noise) -> _Member:
     t0 = 0.0
     if spec.sensor is not None:
         delay_line = DelayLine(spec.sensor.delay_periods, (0.0, False, int(ControlStatus.OK)))
+    push_time = None if spec.push is None or spec.push_step == 0 else spec.push.time
     for seg in range(loop.n_segments):
         t1 = loop.t_final if seg == loop.n_segments - 1 else (seg + 1) * loop.segment
+        last = seg == loop.n_segments - 1
+        if push_time is not None and abs(push_time - t0) < 1e-12:  # before the law samples
+            y = spec.pushed(y)
         held = sat = None
         if spec.hold_steps is not None:
             if spec.sensor is None:
@@ -131,17 +137,26 @@ def _integrate_member(loop: _Loop, y0: np.ndarray, noise) -> _Member:
                 member.end(sim_status(ctrl), t0)
                 member.fine.append((np.array([t0]), y[None, :], np.array([np.nan])))
                 break
-        y = _segment(loop, member, y, t0, t1, seg, held, sat)
+        if push_time is not None and t0 + 1e-12 < push_time < t1 - 1e-12:  # split at it
+            y = _segment(loop, member, y, t0, push_time, False, held, sat, open_end=True)
+            if y is None:
+                break
+            y, t0 = spec.pushed(y), push_time
+        y = _segment(loop, member, y, t0, t1, last, held, sat)
         if y is None:
             break
         t0 = t1
     return member
 
 
-def _segment(loop: _Loop, member: _Member, y, t0: float, t1: float, seg: int, held, sat):
+def _segment(
+    loop: _Loop, member: _Member, y, t0: float, t1: float, last: bool, held, sat, open_end=False
+):
     """One segment [t0, t1] from ``y`` (with the torque ``held``, or the law at every
     evaluation when None): its samples and step-grid values added to ``member``; the state at
-    t1, or None when the member ended in it."""
+    t1, or None when the member ended in it. ``last``: the run's last segment (its end is a
+    step of the grid); ``open_end``: t1 is not sampled (a push strikes there, and the
+    sample at t1 is the state after it)."""
     spec, t_rec = loop.spec, loop.t_rec
     params, plant = spec.params, spec.plant
     if held is None:
@@ -153,7 +168,7 @@ def _segment(loop: _Loop, member: _Member, y, t0: float, t1: float, seg: int, he
         def rhs(_t, s):
             return dynamics(params, s, held, plant)
 
-    mask = (t_rec >= t0 - 1e-12) & (t_rec <= t1 + 1e-12)
+    mask = (t_rec >= t0 - 1e-12) & (t_rec < t1 - 1e-12 if open_end else t_rec <= t1 + 1e-12)
     if member.ts:
         mask &= t_rec > member.ts[-1][-1] + 1e-12
     with np.errstate(all="ignore"), warnings.catch_warnings():
@@ -171,7 +186,7 @@ def _segment(loop: _Loop, member: _Member, y, t0: float, t1: float, seg: int, he
         )
     fired = [k for k, te in enumerate(sol.t_events) if te.size]
     if sol.sol is not None and sol.status >= 0:  # a failed run has no dense output
-        _step_grid(loop, member, sol, fired, t0, t1, seg == loop.n_segments - 1, held)
+        _step_grid(loop, member, sol, fired, t0, t1, last, held)
     # a failed first step leaves lists: the same arrays, empty
     sol_t = np.asarray(sol.t, dtype=float)
     sol_y = np.asarray(sol.y, dtype=float).reshape(STATE_SIZE, sol_t.size)
