@@ -6,7 +6,7 @@ with one line, and never to a traceback. The table is read from the parser itsel
 option added tomorrow is probed the day it is added.
 
 The commands run in-process on short runs; those that compile, start servers or clusters or
-run many experiments (sil, web, sweep, reproduce, experiment, bench) are probed at the parser
+run many experiments (sil, web, sweep, reproduce, experiment, bench, arena) are probed at the parser
 only: their accepted values are checked by their own tests."""
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ PARSE_ONLY = {
     "reproduce": [],
     "experiment": ["T"],
     "bench": ["roa"],
+    "arena": ["--quick"],
 }
 
 

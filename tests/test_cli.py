@@ -205,6 +205,7 @@ ALL_COMMANDS = [
     "sil",
     "bench",
     "sweep",
+    "arena",
     "animate",
     "compare",
     "contact",

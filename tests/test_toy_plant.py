@@ -22,6 +22,7 @@ from tolerances import (
 from twr import design, preset, robot, simulate
 from twr.analysis import margins, sos_region
 from twr.analysis.region import empirical_roa
+from twr.arena.entrants import design_lqr
 from twr.controllers.lqr import LQRController, lqr_gain, reduced_linearisation
 from twr.firmware.complementary import estimator_files
 from twr.firmware.config import config_header
@@ -31,6 +32,8 @@ from twr.hardware import contact, estimators
 from twr.hardware.instruments import Instruments
 from twr.interop import control as interop
 from twr.plants import Plant, get_plant, model
+from twr.plants.impulse import Push
+from twr.plants.slope import on_slope
 from twr.sim import slip
 from twr.sim.c.binding import rk4_batch, rollout_final
 from twr.sim.c.reaction import rk4_step_of
@@ -199,6 +202,11 @@ REFUSALS = {
     "twr.sim.simulate.simulate": lambda: simulate(
         params=PARAMS, controller=FREE, initial_state=STATE, t_final=0.1, plant=TOY, engine="c"
     ),
+    "twr.plants.slope.on_slope": lambda: on_slope(TOY, 0.1),
+    "twr.sim.loop.LoopSpec.__init__": lambda: simulate(
+        params=PARAMS, controller=FREE, initial_state=STATE, t_final=0.1, plant=TOY, push=Push(1.0)
+    ),
+    "twr.arena.entrants.design_lqr": lambda: design_lqr(PARAMS, TOY),
 }
 
 
@@ -271,6 +279,12 @@ ELSEWHERE = {
     "twr.experiments.friction.bound_largest_start": "mu_lower_bound (above)",
     "twr.analysis.sos_region.SosCertificate.__init__": "the record certify_lqr (above) returns",
     "twr.interop.sweep.spec.SweepSpec.__init__": "a plant of PLANT_NAMES, checked when read",
+    # the arena's LFB entrants are one law each, designed on its own equations whatever the
+    # plant it runs on; its runs go through twr.simulate and run_slip (above)
+    "twr.arena.entrants.design_lfb_paper": "the paper's law on the paper's equations",
+    "twr.arena.entrants.design_lfb_reaction_law": "the reaction law on the reaction equations",
+    "twr.arena.plugins.build_plugin": "hands the plant to the user's class",
+    "twr.arena.runs.Setup.__init__": "a record; its runs go through simulate (above)",
 }
 
 

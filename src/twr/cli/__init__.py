@@ -24,6 +24,7 @@ COMMANDS = (
     "sil_cmd",
     "bench_cmd",
     "sweep_cmd",
+    "arena_cmd",
     "animate_cmd",
     "compare_cmd",
     "contact_cmd",
@@ -66,7 +67,7 @@ def as_typed(message: str, command_parser) -> str:
 
 
 #: Options whose value is a comma-separated list of numbers that may start with a minus sign.
-NUMBER_LIST_OPTIONS = ("--K", "--q", "--noise")
+NUMBER_LIST_OPTIONS = ("--K", "--q", "--noise", "--push")
 
 
 def join_number_lists(argv: list[str]) -> list[str]:

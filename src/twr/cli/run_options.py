@@ -1,5 +1,6 @@
 """Command-line options of a closed-loop run: start state, horizon, step, torque limit,
-sampling, feedback path (noise, delay) and integration method."""
+sampling, feedback path (noise, delay), integration method, and the disturbances (a push, a
+slope)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ import math
 
 from twr.cli.common import CliError, number
 from twr.hardware.sensing import MAX_DELAY_PERIODS, SensorModel
+from twr.plants.impulse import MAX_HEIGHT, MAX_IMPULSE, Push
+from twr.plants.slope import MAX_SLOPE_DEG
 from twr.util.provenance import provenance
 
 __all__ = [
@@ -18,6 +21,9 @@ __all__ = [
     "run_kwargs",
     "start_state",
     "run_inputs",
+    "add_disturbance_options",
+    "disturbance_kwargs",
+    "parse_push",
 ]
 
 
@@ -232,3 +238,48 @@ def _typed_noise(noise):
         return None
     _, v, p, r = noise
     return {"speed_m_s": v, "pitch_deg": math.degrees(p), "pitch_rate_deg_s": math.degrees(r)}
+
+
+_PUSH_FORM = (
+    f"J[@T[,H]]: impulse J in [-{MAX_IMPULSE:g}, {MAX_IMPULSE:g}] N s, time T >= 0 s "
+    f"(default 0), height H in [0, {MAX_HEIGHT:g}] m above the axle (default: the centre of mass)"
+)
+
+
+def parse_push(text: str) -> Push:
+    """A :class:`~twr.plants.impulse.Push` from ``J[@T[,H]]`` (see :data:`_PUSH_FORM`)."""
+    impulse, _, rest = text.partition("@")
+    time, _, height = rest.partition(",")
+    try:
+        values = [float(impulse), float(time) if time else 0.0, float(height) if height else None]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {_PUSH_FORM}; got {text!r}") from None
+    try:
+        return Push(*values)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} ({text!r})") from None
+
+
+def add_disturbance_options(p) -> None:
+    """--push J[@T[,H]] and --slope DEG."""
+    g = p.add_argument_group("disturbances (the numpy and DOP853 engines)")
+    g.add_argument(
+        "--push",
+        type=parse_push,
+        default=None,
+        metavar="J[@T[,H]]",
+        help=f"a horizontal push on the body: {_PUSH_FORM}; T a multiple of --dt",
+    )
+    g.add_argument(
+        "--slope",
+        type=number(-MAX_SLOPE_DEG, MAX_SLOPE_DEG, unit="deg", low_open=False, high_open=False),
+        default=0.0,
+        metavar="DEG",
+        help="the floor inclined by DEG degrees, + rising forward (default 0); the pitch is "
+        "still measured from the vertical",
+    )
+
+
+def disturbance_kwargs(args) -> dict:
+    """The :func:`twr.simulate` keywords of :func:`add_disturbance_options`."""
+    return {"push": args.push, "slope": math.radians(args.slope)}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 
 from twr.analysis.margins import controller_margins
 from twr.analysis.metrics import SUMMARY_LABELS, summary
@@ -23,7 +24,14 @@ from twr.cli.controller_options import (
     start_outside_certified_tilt,
 )
 from twr.cli.hardware_options import add_hardware_options, hardware_inputs, hardware_kwargs
-from twr.cli.run_options import add_run_options, run_inputs, run_kwargs, start_state
+from twr.cli.run_options import (
+    add_disturbance_options,
+    add_run_options,
+    disturbance_kwargs,
+    run_inputs,
+    run_kwargs,
+    start_state,
+)
 from twr.figures.plotting import figure_png, plot_transient
 from twr.sim.simulate import ENGINES, simulate
 from twr.util.outputs import check_output_folder, command_output
@@ -48,6 +56,7 @@ def register(sub) -> None:
     add_lfb_options(p)
     add_lqr_options(p)
     add_run_options(p)
+    add_disturbance_options(p)
     add_hardware_options(p)
     p.add_argument(
         "--engine",
@@ -82,7 +91,7 @@ def run(args) -> int:
     state0 = start_state(args)
     outside = start_outside_certified_tilt(controller, state0, args.speed_ref)
     hardware = hardware_kwargs(args, robot)
-    run_args = {**run_kwargs(args, robot), **hardware}
+    run_args = {**run_kwargs(args, robot), **hardware, **disturbance_kwargs(args)}
     traj = simulate(
         params=params, controller=controller, initial_state=state0, engine=args.engine, **run_args
     )
@@ -101,6 +110,8 @@ def run(args) -> int:
     report["inputs"] = run_inputs(args, robot, [controller])
     report["inputs"]["hardware"] = hardware_inputs(args, hardware)
     report["inputs"]["run"]["engine"] = args.engine
+    report["inputs"]["run"]["slope_deg"] = args.slope
+    report["inputs"]["run"]["push"] = None if args.push is None else asdict(args.push)
     report["engine"] = traj.meta["engine"]
     if out is not None:
         report["out"] = str(out)
