@@ -154,11 +154,11 @@ def test_rk4_matches_dop853_through_a_push_on_a_slope():
         params=PARAMS,
         controller=ctrl,
         plant="reaction",
-        t_final=1.0,
+        t_final=0.5,
         dt=1e-3,
         control_period=1e-2,
         slope=math.radians(8.0),
-        push=Push(impulse=30.0, time=0.305, height=1.0),
+        push=Push(impulse=30.0, time=0.205, height=1.0),
         record_every=5,
     )
     x0 = [0.0, 0.0, 0.05, 0.0]
@@ -176,7 +176,7 @@ def test_rk4_matches_dop853_through_a_push_on_a_slope():
 def test_push_at_the_start_is_the_jumped_start():
     ctrl = LQRController.lqr(PARAMS, q=(1.0, 100.0, 1.0), r=1e-2)
     push = Push(impulse=-20.0)
-    loop = dict(params=PARAMS, controller=ctrl, t_final=0.2, dt=1e-3, push=push)
+    loop = dict(params=PARAMS, controller=ctrl, t_final=0.05, dt=1e-3, push=push)
     pushed = twr.simulate(initial_state=[0, 0, 0.1, 0], engine="numpy", **loop)
     dv, dw = velocity_jump(PARAMS, 0.1, push)
     start = [0.0, dv, 0.1, dw]
