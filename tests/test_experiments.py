@@ -26,6 +26,7 @@ EXPECTED = {
     "M": ["starts_deg", "85", "86", "28", "lfb_reaction_gains"],
     "F": ["mu", "engines", "paper_starts", "bound_reaction_largest_start_deg"],
     "H": ["plant", "supply_voltages_V", "motor_view", "estimators", "stall_current_A"],
+    "A": ["leaderboard", "lfb_standing", "success_rule", "score_rule", "arenas", "size"],
 }
 
 

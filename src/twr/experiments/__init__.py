@@ -67,6 +67,7 @@ CATALOGUE = (
     ("M", "model-mismatch", "mismatch"),
     ("F", "friction-and-slip", "friction"),
     ("H", "hobby-robot-hardware", "hobby"),
+    ("A", "arena-leaderboard", "arena"),
 )
 #: Experiment ids in report order.
 ORDER = tuple(ident for ident, _, _ in CATALOGUE)
