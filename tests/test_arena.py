@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -15,8 +16,9 @@ import numpy as np
 import pytest
 
 from twr.arena import QUICK, run_arena
-from twr.arena.entrants import get_entrant
+from twr.arena.entrants import _LOG_SCALE, design_lqr, entrants_of, get_entrant
 from twr.arena.kinds import KIND_NAMES
+from twr.arena.plugins import Guarded, PluginFault
 from twr.arena.protocol import outcome
 from twr.arena.run import PARTS
 from twr.arena.runs import Setup
@@ -191,3 +193,49 @@ def test_twr_arena_command_line(tmp_path, capsys):
         assert main(["arena", "--quick", *bad]) == 2
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1
+
+
+def test_a_run_that_spends_too_long_in_a_plugin_is_cut_off():
+    class Dawdles:
+        def __call__(self, state, speed_ref=0.0):
+            time.sleep(0.02)
+            return np.zeros(np.shape(state)[:-1])
+
+    law = Guarded(Dawdles(), "Dawdles (d.py)", step_limit_s=1.0, run_limit_s=0.1)
+    law.start_run()
+    with pytest.raises(PluginFault, match=r"^Dawdles \(d.py\): one run took more than the per-run"):
+        for _ in range(100):
+            law(np.zeros((1, 4)))
+    law.start_run()  # a new run has its own budget
+    assert law(np.zeros((2, 4))).torque.shape == (2,)
+
+
+def test_a_registry_of_design_functions_joins_the_arena():
+    joined = entrants_of({"lqr-again": design_lqr}, {"lqr-again": {"q_speed_scale": _LOG_SCALE}})
+    entrant = joined["lqr-again"]
+    assert entrant.rule == design_lqr.__doc__.strip().splitlines()[0]
+    assert entrant.tunables == {"q_speed_scale": _LOG_SCALE}
+    ctrl = entrant.design(ROBOT.params, ROBOT.plant)
+    assert np.array_equal(ctrl.K, get_entrant("lqr").design(ROBOT.params, ROBOT.plant).K)
+    assert entrants_of({"x": design_lqr})["x"].tunables == {}  # no options: not tuned
+
+
+def test_units_on_dask_are_the_units_here(tmp_path):
+    pytest.importorskip("distributed")
+    from twr.arena.run import _task_base, compute_unit
+    from twr.cli.arena_cmd import _dask_mapper
+    from twr.interop.sweep.run import open_client
+
+    (tmp_path / "zero.py").write_text(ZERO)
+    base = _task_base(ROBOT, TINY, 1.0, 60.0)
+    tasks = [{**base, "ref": f"{tmp_path / 'zero.py'}:Zero", "part": p, "options": {}}
+             for p in ("model", "delay")]  # fmt: skip
+    client, cluster = open_client("threads", 2)
+    try:
+        there = dict(_dask_mapper(client)(compute_unit, tasks))
+    finally:
+        client.close()
+        cluster.close()
+    for i, task in enumerate(tasks):
+        here = compute_unit(task)
+        assert there[i]["ok"] and there[i]["value"] == here["value"]

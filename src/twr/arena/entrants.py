@@ -33,6 +33,7 @@ __all__ = [
     "design_lfb_paper",
     "design_lfb_reaction_law",
     "design_lqr",
+    "entrants_of",
 ]
 
 
@@ -128,6 +129,19 @@ ENTRANTS: dict[str, Entrant] = {
         ),
     )
 }
+
+
+def entrants_of(designs: dict[str, Callable[..., Controller]], tunables=None) -> dict:
+    """Entrants from a registry of design functions (name -> ``design(params, plant,
+    **options)``): each rule the first line of its function's docstring, its tunable options
+    those ``tunables[name]`` gives (none otherwise: its tuned entry is its designed one). A
+    registry of laws joins the arena as ``ENTRANTS.update(entrants_of(registry))``."""
+    tunables = tunables or {}
+    out = {}
+    for name, design in designs.items():
+        doc = (design.__doc__ or name).strip().splitlines()[0]
+        out[name] = Entrant(name, design, doc, dict(tunables.get(name, {})))
+    return out
 
 
 def get_entrant(name: str) -> Entrant:

@@ -13,6 +13,7 @@ with ``error``, one line, and the others go on.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
@@ -88,6 +89,13 @@ def _build(task: dict, setup: Setup, options: dict):
 def compute_unit(task: dict) -> dict:
     """One unit of work (plain data in, plain data out, so it runs on any Dask worker):
     ``{"ok": True, "value": ...}`` or ``{"ok": False, "error": one line}``."""
+    start = time.perf_counter()
+    result = _compute(task)
+    result["seconds"] = time.perf_counter() - start  # wall time here, on this machine's load
+    return result
+
+
+def _compute(task: dict) -> dict:
     setup = _setup(task)
     part, options = task["part"], task["options"]
     try:
@@ -225,6 +233,8 @@ def run_arena(
         "seeds": {"noise": SEED, "tuning": TUNING_SEED},
         "size": size.to_dict(),
         "limits": {"step_s": step_limit_s, "run_s": run_limit_s},
+        # the wall time of every unit when it was computed (stored ones included), s
+        "unit_seconds": sum(r.get("seconds", 0.0) for r in results + results2),
         "entries": entries,
     }
 

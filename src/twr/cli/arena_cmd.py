@@ -131,11 +131,16 @@ def _dask_mapper(client):
 
 
 def _grid_lines(result) -> list[str]:
+    """Each kind's grid, and the engines its runs took (over every entry)."""
     size = sizes(result["size"]["quick"])
     lines = []
     for kind in KIND_NAMES:
         labels = ", ".join(point_label(kind, p) for p in points(kind, size))
-        lines.append(f"  {kind}: {labels}")
+        engines = sorted(
+            {e for entry in result["entries"] if not entry.get("error")
+             for e in entry["grids"][kind].get("engines", [])}
+        )  # fmt: skip
+        lines.append(f"  {kind} [{', '.join(engines) or 'not run'}]: {labels}")
     return lines
 
 
@@ -183,7 +188,7 @@ def run(args) -> int:
     )
     print(result["success_rule"])
     print(result["score_rule"])
-    print("grids:")
+    print("grids [engines]:")
     print("\n".join(_grid_lines(result)))
 
     def rank(entry):
