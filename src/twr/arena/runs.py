@@ -3,8 +3,9 @@ run per grid point of a perturbation kind (:mod:`twr.arena.kinds`), each judged 
 :func:`twr.arena.protocol.outcome`.
 
 The C engine runs what it implements (the built-in LFB and LQR laws on a flat floor, with
-the noise, delay, instruments and motors); pushes, slopes, torque noise, model error (one
-batch of perturbed robots) and every plug-in run on the numpy engine, and floor friction on
+the noise, delay, instruments and motors, and the model error, one run per perturbed robot);
+pushes, slopes, torque noise and every plug-in run on the numpy engine (a plug-in's model
+error as one batch of the perturbed robots), and floor friction on
 the slip model (DOP853, the law evaluated continuously): each kind's result names its engine.
 """
 
@@ -26,6 +27,7 @@ from twr.plants import Plant
 from twr.plants.impulse import Push
 from twr.robot import Robot
 from twr.sim.batching import RobotBatch
+from twr.sim.engines import libtwr
 from twr.sim.simulate import simulate
 from twr.sim.slip import run_slip
 
@@ -135,12 +137,19 @@ def run_kind(ctrl, setup: Setup, kind: str) -> dict:
 
 
 def _model_runs(ctrl, setup: Setup, grid, x0):
-    """The perturbed robots as one batch (the numpy engine runs a batch of plants)."""
+    """The perturbed robots: one C run each where libtwr implements the law, otherwise one
+    numpy batch of them all (the numpy engine runs a batch of plants)."""
     params = setup.params
     robots = [
         replace(params, **{p["parameter"]: getattr(params, p["parameter"]) * p["factor"]})
         for p in grid
     ]
+    if libtwr.usable(ctrl, setup.plant):
+        results = []
+        for robot in robots:
+            traj = simulate(initial_state=x0, controller=ctrl, **setup.loop(params=robot))
+            results.append(_outcomes(traj)[0])
+        return results, [traj.meta["engine"]]
     loop = setup.loop(params=RobotBatch.of(robots))
     start_run(ctrl)
     traj = simulate(initial_state=np.tile(x0, (len(robots), 1)), controller=ctrl, **loop)
