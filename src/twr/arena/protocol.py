@@ -126,7 +126,7 @@ FULL = Sizes(
     start_fractions=(0.25, 0.5, 0.75, 1.0),
     limit_tilt_deg=20.0,
     tuning_candidates=24,
-    tuning_starts_deg=(5.0, 15.0),  # inside the reach the torque limit leaves every law
+    tuning_starts_deg=(5.0, 15.0),  # the limit leaves the laws a reach of 13-20 deg
     cost_calls=2001,
     quick=False,
 )
