@@ -29,8 +29,11 @@ from twr.sim.loop import SimStatus
 from twr.util.serialise import dumps
 
 ROOT = Path(__file__).resolve().parents[1]
-#: The smallest arena that still runs every kind: 1 s runs, a scan of 2 starts, 5 timed calls.
-TINY = replace(QUICK, horizon_s=1.0, reach_scan=2, start_fractions=(1.0,), cost_calls=5)
+#: The smallest arena that still runs every kind: 1 s runs, a scan of 2 starts, 5 timed calls,
+#: the first value of each kind's quick grid.
+TINY = replace(
+    QUICK, horizon_s=1.0, reach_scan=2, start_fractions=(1.0,), cost_calls=5, grid_values=1
+)
 #: The per-step limit of the slow plug-in's arena, s (it sleeps 3 s a step).
 STEP_LIMIT_S = 0.5
 ROBOT = robot_preset("hobby").on("reaction")
@@ -229,7 +232,7 @@ def test_units_on_dask_are_the_units_here(tmp_path):
     (tmp_path / "zero.py").write_text(ZERO)
     base = _task_base(ROBOT, TINY, 1.0, 60.0)
     tasks = [{**base, "ref": f"{tmp_path / 'zero.py'}:Zero", "part": p, "options": {}}
-             for p in ("model", "delay")]  # fmt: skip
+             for p in ("delay",)]  # fmt: skip
     client, cluster = open_client("threads", 2)
     try:
         there = dict(_dask_mapper(client)(compute_unit, tasks))

@@ -99,7 +99,7 @@ _BY_NAME = {k.name: k for k in KINDS}
 def points(kind: str, size: Sizes) -> list[dict]:
     """The grid of ``kind`` at the arena's size: a list of JSON-able points."""
     k = _BY_NAME[kind]
-    values = k.quick_values if size.quick else k.values
+    values = (k.quick_values if size.quick else k.values)[: size.grid_values]
     if kind == "model":
         return [{"parameter": p, "factor": f} for p in MODEL_PARAMETERS for f in values]
     if kind == "motor":

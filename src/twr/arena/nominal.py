@@ -31,11 +31,14 @@ def torque_limit(setup: Setup) -> float:
     return float(setup.plant.holding_torque(setup.params, tilt))
 
 
-def largest_recovered_tilt(ctrl, setup: Setup, limit: float | None = None) -> dict:
-    """The reach (deg), its resolution, the runs it took and the scan's tilts."""
+def largest_recovered_tilt(ctrl, setup: Setup, limit: float | None = None, seen=None) -> dict:
+    """The reach (deg), its resolution, the runs it took and the scan's tilts; ``seen``
+    (a dict) collects each run's row by its tilt, for the starts to reuse."""
     size = setup.size
+    seen = {} if seen is None else seen
     scan = np.linspace(MAX_TILT_DEG / size.reach_scan, MAX_TILT_DEG, size.reach_scan)
     rows = run_starts(ctrl, setup, scan, limit)
+    seen.update({row["tilt_deg"]: row for row in rows})
     ok = [r["outcome"] == "success" for r in rows]
     runs = len(rows)
     if all(ok):
@@ -51,7 +54,9 @@ def largest_recovered_tilt(ctrl, setup: Setup, limit: float | None = None) -> di
     while high - low > size.reach_resolution_deg:
         mid = 0.5 * (low + high)
         runs += 1
-        if run_starts(ctrl, setup, [mid], limit)[0]["outcome"] == "success":
+        row = run_starts(ctrl, setup, [mid], limit)[0]
+        seen[row["tilt_deg"]] = row
+        if row["outcome"] == "success":
             low = mid
         else:
             high = mid
@@ -67,13 +72,18 @@ _METRICS = {
 }
 
 
-def _start_rows(ctrl, setup: Setup, reach: float, limit: float | None) -> list[dict]:
-    tilts = [f * reach for f in setup.size.start_fractions if f * reach > 0.0]
+def _start_rows(ctrl, setup: Setup, reach: float, limit: float | None, seen: dict) -> list:
+    """The metrics of the starts at the sizes' fractions of ``reach``; a start the reach's
+    search ran already (in ``seen``) is not run again (the same run gives the same row)."""
+    tilts = [float(f * reach) for f in setup.size.start_fractions if f * reach > 0.0]
     if not tilts:
         return []
+    missing = [t for t in tilts if t not in seen]
+    if missing:
+        seen.update({row["tilt_deg"]: row for row in run_starts(ctrl, setup, missing, limit)})
     cut = 0.8 * setup.size.horizon_s  # times in the last 20 % of the horizon read "more than"
     rows = []
-    for row in run_starts(ctrl, setup, tilts, limit):
+    for row in (seen[t] for t in tilts):
         out = {"tilt_deg": row["tilt_deg"], "outcome": row["outcome"]}
         out.update({name: row[key] for name, key in _METRICS.items()})
         for name in ("settling_time_pitch_s", "settling_time_speed_s"):
@@ -87,10 +97,11 @@ def nominal_metrics(ctrl, setup: Setup) -> dict:
     """The reach and the starts' metrics without a torque limit and with the nominal one."""
     out = {}
     for name, limit in (("unlimited", None), ("limited", torque_limit(setup))):
-        reach = largest_recovered_tilt(ctrl, setup, limit)
+        seen = {}
+        reach = largest_recovered_tilt(ctrl, setup, limit, seen)
         out[name] = {
             "torque_limit_Nm": limit,
             **reach,
-            "starts": _start_rows(ctrl, setup, reach["reach_deg"], limit),
+            "starts": _start_rows(ctrl, setup, reach["reach_deg"], limit, seen),
         }
     return out

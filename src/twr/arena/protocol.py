@@ -111,6 +111,8 @@ class Sizes:
     cost_calls: int
     #: Whether the grids are the quick ones (:mod:`twr.arena.kinds`).
     quick: bool
+    #: Only the first this many values of each kind's grid (None: all of them; for tests).
+    grid_values: int | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
