@@ -21,7 +21,8 @@ from twr.arena.kinds import KIND_NAMES
 from twr.arena.run import entry_line
 from twr.experiments import ExperimentResult, register
 from twr.figures.plotting import subplots
-from twr.robot import robot_preset
+from twr.params import RobotParams
+from twr.robot import Robot, robot_preset
 
 __all__ = ["run", "plot", "caption", "standing"]
 
@@ -58,6 +59,16 @@ def standing(arena: dict, law: str = "lfb") -> dict:
     return out
 
 
+def _robots(scenario: dict) -> list[Robot]:
+    """The scenario's preset robots, or the one robot given (``twr experiment A --robot``:
+    its parameters only, so the motor kind does not apply to it)."""
+    given = scenario.get("robot")
+    if given is None:
+        return [robot_preset(name) for name in scenario["arena"]["robots"]]
+    params = RobotParams(**{k: v for k, v in given.items() if k != "plant"})
+    return [Robot(params, source="the given robot")]
+
+
 def run(scenario: dict, quick: bool) -> ExperimentResult:
     """Every (robot, plant) arena of the scenario."""
     spec = scenario["arena"]
@@ -67,9 +78,9 @@ def run(scenario: dict, quick: bool) -> ExperimentResult:
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context) if workers > 1 else _Here() as pool:
         mapper = _pool_mapper(pool) if workers > 1 else None
-        for robot_name in spec["robots"]:
+        for base in _robots(scenario):
             for plant in spec["plants"]:
-                robot = robot_preset(robot_name).on(plant)
+                robot = base.on(plant)
                 kwargs = {"mapper": mapper} if mapper else {}
                 arenas.append(run_arena(list(spec["entrants"]), robot, size, progress=False,
                                         tune_laws=spec["tune"], **kwargs))  # fmt: skip
