@@ -134,7 +134,7 @@ FULL = Sizes(
 )
 
 QUICK = Sizes(
-    horizon_s=3.0,
+    horizon_s=3.0,  # a smoke run: too short for the LFB laws on the paper's robot to settle
     dt_s=5e-3,
     control_period_s=5e-3,
     start_tilt_deg=10.0,

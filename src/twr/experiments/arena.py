@@ -46,15 +46,17 @@ def _label(entry: dict) -> str:
 
 
 def standing(arena: dict, law: str = "lfb") -> dict:
-    """Where the entries whose name starts with ``law`` stand in one arena's leaderboard:
-    their rank (1 = best) among the scored entries, their score, and the best entry."""
+    """Where the entries whose name starts with ``law`` stand in one arena's leaderboard: each
+    one's rank (1 + the number of entries that score higher, so ties share a rank) among the
+    scored entries and its score, and the best entries (all of those with the top score)."""
     scored = [e for e in arena["entries"] if e.get("robustness_score") is not None]
-    ranked = sorted(scored, key=lambda e: -e["robustness_score"])
-    out = {"best": _label(ranked[0]) if ranked else None,
-           "best_score": ranked[0]["robustness_score"] if ranked else math.nan,
-           "entries": len(ranked)}  # fmt: skip
-    for rank, entry in enumerate(ranked, 1):
+    scores = [e["robustness_score"] for e in scored]
+    top = max(scores, default=math.nan)
+    out = {"best": [_label(e) for e in scored if e["robustness_score"] == top],
+           "best_score": top, "entries": len(scored)}  # fmt: skip
+    for entry in sorted(scored, key=lambda e: -e["robustness_score"]):
         if entry["controller"].startswith(law):
+            rank = 1 + sum(s > entry["robustness_score"] for s in scores)
             out[_label(entry)] = {"rank": rank, "score": entry["robustness_score"]}
     return out
 
@@ -182,7 +184,8 @@ def caption(m: dict) -> str:
     for key, stand in m["lfb_standing"].items():
         lfb = [f"{name} rank {v['rank']} of {stand['entries']} ({v['score']:.3f})"
                for name, v in stand.items() if isinstance(v, dict)]  # fmt: skip
-        parts.append(f"{key}: best {stand['best']} ({stand['best_score']:.3f}); "
+        best = ", ".join(stand["best"]) or "none"
+        parts.append(f"{key}: best {best} ({stand['best_score']:.3f}); "
                      + ("; ".join(lfb) or "no LFB entry scored"))  # fmt: skip
     return (
         f"A, the arena's leaderboard (robustness_score, {m['score_rule']}; {m['success_rule']}; "
