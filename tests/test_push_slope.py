@@ -2,6 +2,7 @@
 jump against the angular momentum about the contact point, the statics of standing on a
 slope, and RK4 against DOP853 through a push on a slope."""
 
+import json
 import math
 
 import numpy as np
@@ -231,3 +232,18 @@ def test_c_engine_refuses_a_push_and_a_slope():
         twr.simulate(engine="c", push=Push(1.0), **base)
     with pytest.raises(ValueError, match="engine='c' implements the plants"):
         twr.simulate(engine="c", slope=0.1, **base)
+
+
+def test_twr_simulate_push_and_slope(capsys):
+    from twr.cli import main
+
+    argv = ["simulate", "--controller", "lqr", "--pitch0", "5", "--t-final", "0.1",
+            "--push", "-5@0.05,0.5", "--slope", "3", "--json"]  # fmt: skip
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["inputs"]["run"]["push"] == {"impulse": -5.0, "time": 0.05, "height": 0.5}
+    assert out["inputs"]["run"]["slope_deg"] == 3.0 and out["engine"] == "numpy"
+    with pytest.raises(SystemExit) as exit_:  # the option's own type refuses it
+        main(["simulate", "--controller", "lqr", "--pitch0", "5", "--push", "1@-1"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "--push: push time must be a finite number >= 0 s" in err
