@@ -8,7 +8,14 @@ from pathlib import Path
 from twr.arena import ENTRANTS, entry_line, run_arena, sizes
 from twr.arena.kinds import KIND_NAMES, point_label, points
 from twr.arena.plugins import RUN_LIMIT_S, STEP_LIMIT_S, load_plugin
-from twr.cli.common import CliError, add_plant_option, number, output_folder, print_json
+from twr.cli.common import (
+    CliError,
+    add_dask_options,
+    add_plant_option,
+    number,
+    output_folder,
+    print_json,
+)
 from twr.params import PRESETS
 from twr.robot import load_robot, robot_preset
 from twr.util.outputs import check_output_folder, locked
@@ -67,18 +74,11 @@ def register(sub) -> None:
     )
     p.add_argument("--out", metavar="DIR", default=None, help=f"store units and {RESULT_FILE}")
     p.add_argument("--resume", action="store_true", help="reuse the finished units of --out")
-    p.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="threads|processes|ADDRESS",
-        help="run the units on Dask: a local cluster of processes or threads, or a scheduler "
+    add_dask_options(
+        p,
+        None,
+        "run the units on Dask: a local cluster of processes or threads, or a scheduler "
         "address tcp://host:port (default: here, one after the other)",
-    )
-    p.add_argument(
-        "--workers",
-        type=number(1, 256, low_open=False, high_open=False, integer=True),
-        default=2,
-        help="workers of a local Dask cluster (default 2)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print JSON for scripts")

@@ -25,6 +25,7 @@ __all__ = [
     "robot_from_args",
     "output_folder",
     "output_file",
+    "add_dask_options",
 ]
 
 
@@ -187,3 +188,20 @@ def _nearest_existing(path: Path) -> Path:
     while not path.exists():
         path = path.parent
     return path
+
+
+def add_dask_options(parser: argparse.ArgumentParser, default: str | None, what: str) -> None:
+    """Add --scheduler (``default``; the help's first words ``what``) and --workers (of a
+    local cluster, default 2) to ``parser``: the Dask options of twr sweep and twr arena."""
+    parser.add_argument(
+        "--scheduler",
+        default=default,
+        metavar="threads|processes|ADDRESS",
+        help=what,
+    )
+    parser.add_argument(
+        "--workers",
+        type=number(1, 256, low_open=False, high_open=False, integer=True),
+        default=2,
+        help="workers of the local cluster (default 2)",
+    )

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from twr.cli.common import CliError, number, output_folder, print_json
+from twr.cli.common import CliError, add_dask_options, output_folder, print_json
 
 
 def register(sub) -> None:
@@ -19,18 +19,10 @@ def register(sub) -> None:
     )
     p.add_argument("spec", metavar="SPEC.toml", help="the sweep specification")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
-    p.add_argument(
-        "--scheduler",
-        default="processes",
-        metavar="threads|processes|ADDRESS",
-        help="a local cluster of processes (default) or threads, or a scheduler address "
-        "tcp://host:port",
-    )
-    p.add_argument(
-        "--workers",
-        type=number(1, 256, low_open=False, high_open=False, integer=True),
-        default=2,
-        help="workers of the local cluster (default 2)",
+    add_dask_options(
+        p,
+        "processes",
+        "a local cluster of processes (default) or threads, or a scheduler address tcp://host:port",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--json", action="store_true", help="print JSON for scripts")
