@@ -20,7 +20,7 @@ from twr.arena.entrants import _LOG_SCALE, design_lqr, entrants_of, get_entrant
 from twr.arena.kinds import KIND_NAMES
 from twr.arena.plugins import Guarded, PluginFault
 from twr.arena.protocol import outcome
-from twr.arena.run import PARTS
+from twr.arena.run import PARTS, serial_mapper
 from twr.arena.runs import Setup
 from twr.arena.tuning import TUNING_SEED, tune
 from twr.cli import main
@@ -173,6 +173,16 @@ def test_a_stored_arena_resumes_without_recomputing(tmp_path):
     assert dumps(again["entries"]) == dumps(first["entries"])  # NaN as null on both sides
     with pytest.raises(ValueError, match="give --resume"):
         run_arena(contenders, ROBOT, TINY, out=out, progress=False)
+    # an edited plug-in is another law: its units run again
+    (tmp_path / "zero.py").write_text(ZERO + "# edited\n")
+    computed = []
+
+    def counting(fn, tasks):
+        computed.extend(tasks)
+        return serial_mapper(fn, tasks)
+
+    run_arena(contenders, ROBOT, TINY, out=out, resume=True, mapper=counting, progress=False)
+    assert len(computed) == len(PARTS)
     with pytest.raises(ValueError, match="another setup"):
         run_arena(contenders, ROBOT, replace(TINY, horizon_s=2.0), out=out, progress=False)
 

@@ -12,10 +12,12 @@ with ``error``, one line, and the others go on.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -160,7 +162,19 @@ def _task_base(robot: Robot, size: Sizes, step_limit_s: float, run_limit_s: floa
 
 
 def _key(task: dict) -> dict:
-    return {k: task[k] for k in ("ref", "part", "options")}
+    """What a stored unit is found by: the contender, the part, the options, and for a
+    plug-in the SHA-256 of its file (an edited law is run again)."""
+    return {k: task[k] for k in ("ref", "part", "options", "source")}
+
+
+def _source(c: Contender) -> str:
+    if not c.plugin:
+        return ""  # a built-in law is the code, whose version the store's setup holds
+    path = c.ref.rpartition(":")[0]
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:  # reported by the probe
+        return ""
 
 
 def run_arena(
@@ -185,14 +199,20 @@ def run_arena(
         setup_key = {k: v for k, v in base.items() if k not in ("robot",)}
         store = UnitStore(out, {**setup_key, "version": version}, resume)
     contenders = [Contender(c) for c in contenders]
+    sources = {c.ref: _source(c) for c in contenders}
     faults = {}  # a plug-in that fails its probe runs no unit
     for c in contenders:
         if c.plugin:
-            checked = probe({**base, "ref": c.ref, "part": "probe", "options": {}})
+            checked = probe({**base, "ref": c.ref, "part": "probe", "options": {}, "source": ""})
             if not checked["ok"]:
                 faults[c.ref] = checked
     live = [c for c in contenders if c.ref not in faults]
-    phase1 = [{**base, "ref": c.ref, "part": p, "options": {}} for c in live for p in PARTS]
+    base = {**base, "source": ""}
+    phase1 = [
+        {**base, "ref": c.ref, "part": p, "options": {}, "source": sources[c.ref]}
+        for c in live
+        for p in PARTS
+    ]
     if tune_laws:
         phase1 += [
             {**base, "ref": c.ref, "part": "tuning", "options": {}} for c in live if not c.plugin
