@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from twr.arena import QUICK, run_arena
+from twr.arena.cost import step_times
 from twr.arena.entrants import _LOG_SCALE, design_lqr, entrants_of, get_entrant
 from twr.arena.kinds import KIND_NAMES
 from twr.arena.plugins import Guarded, PluginFault
@@ -252,3 +253,19 @@ def test_units_on_dask_are_the_units_here(tmp_path):
     for i, task in enumerate(tasks):
         here = compute_unit(task)
         assert there[i]["ok"] and there[i]["value"] == here["value"]
+
+
+def test_a_plugin_is_timed_without_its_guard_and_a_late_failure_is_one_line():
+    class Tires:
+        calls = 0
+
+        def __call__(self, state, speed_ref=0.0):
+            self.calls += 1
+            if self.calls > 5:
+                raise RuntimeError("tired\nof it")
+            return np.zeros(np.shape(state)[:-1])
+
+    with pytest.raises(PluginFault, match=r"^Tires \(t.py\): raised RuntimeError: tired$"):
+        step_times(Guarded(Tires(), "Tires (t.py)", 1.0, 60.0), 50)
+    timed = step_times(Guarded(lambda s, r=0.0: np.zeros(np.shape(s)[:-1]), "L", 1.0, 60.0), 7)
+    assert timed["calls"] == 7 and timed["c"] is None  # the time itself is never asserted

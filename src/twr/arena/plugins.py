@@ -35,6 +35,7 @@ __all__ = [
     "STEP_LIMIT_S",
     "RUN_LIMIT_S",
     "start_run",
+    "first_line",
 ]
 
 #: Longest one call of a plug-in may take, s: 200 periods of a 200 Hz loop, so that a busy
@@ -48,7 +49,8 @@ class PluginFault(Exception):
     """A plug-in law misbehaved; the message is one line naming it and what it did."""
 
 
-def _first_line(exc: BaseException) -> str:
+def first_line(exc: BaseException) -> str:
+    """``Type: the first line of its message``, for a report of one line."""
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
@@ -75,7 +77,7 @@ def load_plugin(spec: str):
         module = importlib.util.module_from_spec(module_spec)
         module_spec.loader.exec_module(module)
     except Exception as exc:  # any failure of the user's file is its own fault
-        what = f"importing it raised {_first_line(exc)}"
+        what = f"importing it raised {first_line(exc)}"
         raise PluginFault(f"{plugin_name(spec)}: {what}") from None
     law = getattr(module, cls, None)
     if not callable(law):
@@ -89,7 +91,7 @@ def build_plugin(spec: str, params, plant, step_limit_s=STEP_LIMIT_S, run_limit_
     try:
         inner = law(params, plant)
     except Exception as exc:  # the user's constructor
-        what = f"constructing it raised {_first_line(exc)}"
+        what = f"constructing it raised {first_line(exc)}"
         raise PluginFault(f"{plugin_name(spec)}: {what}") from None
     return Guarded(inner, plugin_name(spec), step_limit_s, run_limit_s)
 
@@ -153,7 +155,7 @@ class Guarded:
         except _Timeout:
             out = None
         except Exception as exc:  # the user's law
-            raise self._fault(f"raised {_first_line(exc)}") from None
+            raise self._fault(f"raised {first_line(exc)}") from None
         took = time.perf_counter() - start
         if out is None or took > limit:
             if limit < self.step_limit_s:

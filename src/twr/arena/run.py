@@ -113,7 +113,7 @@ def _compute(task: dict) -> dict:
             describe = None if Contender(task["ref"]).plugin else getattr(ctrl, "describe", None)
             value["design"] = describe() if callable(describe) else None
         elif part == "cost":
-            value = step_times(ctrl, setup.size.cost_calls)
+            value = step_times(ctrl, setup.size.cost_calls, task["run_limit_s"])
         else:
             why = kind_applies(part, setup)
             value = (
