@@ -23,6 +23,7 @@ from twr.arena.plugins import Guarded, PluginFault
 from twr.arena.protocol import outcome
 from twr.arena.run import PARTS, serial_mapper
 from twr.arena.runs import Setup
+from twr.arena.store import UnitStore
 from twr.arena.tuning import TUNING_SEED, tune
 from twr.cli import main
 from twr.robot import robot_preset
@@ -269,3 +270,35 @@ def test_a_plugin_is_timed_without_its_guard_and_a_late_failure_is_one_line():
         step_times(Guarded(Tires(), "Tires (t.py)", 1.0, 60.0), 50)
     timed = step_times(Guarded(lambda s, r=0.0: np.zeros(np.shape(s)[:-1]), "L", 1.0, 60.0), 7)
     assert timed["calls"] == 7 and timed["c"] is None  # the time itself is never asserted
+
+
+def test_a_stored_unit_keeps_not_applicable_as_none(tmp_path):
+    store = UnitStore(tmp_path, {"setup": 1}, resume=False)
+    store.put({"ref": "x"}, {"ok": True, "value": {"score": None, "t": math.nan}})
+    assert store.get({"ref": "x"}) == {"ok": True, "value": {"score": None, "t": None}}
+
+
+def test_experiment_a_reads_a_cached_result_whose_nulls_are_nan():
+    """A cached result reads every null back as NaN: a kind that does not apply and an entry
+    whose law failed stay out of the standing and the figures."""
+    from twr.experiments import ExperimentResult
+    from twr.experiments.arena import caption, plot, standing
+
+    def entry(name, score, kinds):
+        grids = {k: {"score": math.nan, "not_applicable": "no motor"} for k in KIND_NAMES}
+        grids.update({k: {"score": 1.0, "labels": ["a"], "outcomes": ["success"]} for k in kinds})
+        return {"controller": name, "variant": "designed", "robustness_score": score,
+                "scores": {k: grids[k]["score"] for k in KIND_NAMES}, "grids": grids}  # fmt: skip
+
+    arena = {"entries": [entry("lqr", 1.0, ["delay"]), entry("lfb-paper", 1.0, ["model"]),
+                         {"controller": "Bad (b.py)", "variant": "designed", "error": "raised",
+                          "robustness_score": math.nan}]}  # fmt: skip
+    stand = standing(arena)
+    assert stand["entries"] == 2 and stand["best"] == ["lqr (designed)", "lfb-paper (designed)"]
+    assert stand["lfb-paper (designed)"]["rank"] == 1  # a tie shares the rank
+    key = "hobby on paper"
+    m = {"arenas": [arena], "leaderboard": {key: {}}, "score_rule": "mean",
+         "success_rule": "ok", "size": {"horizon_s": 1.0}, "lfb_standing": {key: stand}}  # fmt: skip
+    figures = plot(ExperimentResult("A", m, {}))
+    assert [f for f, _, _ in figures] == ["a_leaderboard.png", "a_radar_0.png", "a_curves_0.png"]
+    assert "nan" not in caption(m)

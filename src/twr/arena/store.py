@@ -55,8 +55,8 @@ class UnitStore:
         path = self.units / f"{unit_digest(key)}.json"
         if not path.is_file():
             return None
-        try:
-            saved = read_json(path)
+        try:  # null stays None: "not applicable" must not come back as a NaN score
+            saved = json.loads(path.read_text())
         except (OSError, ValueError):  # a damaged file is recomputed
             return None
         return saved["result"] if saved.get("key") == json.loads(json.dumps(key)) else None

@@ -41,6 +41,11 @@ def _workers(asked: int) -> int:
     return max(1, min(int(asked), cores))
 
 
+def _missing(value) -> bool:
+    """None, or NaN (a cached result reads every null back as NaN)."""
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
 def _label(entry: dict) -> str:
     return f"{entry['controller']} ({entry['variant']})"
 
@@ -49,7 +54,7 @@ def standing(arena: dict, law: str = "lfb") -> dict:
     """Where the entries whose name starts with ``law`` stand in one arena's leaderboard: each
     one's rank (1 + the number of entries that score higher, so ties share a rank) among the
     scored entries and its score, and the best entries (all of those with the top score)."""
-    scored = [e for e in arena["entries"] if e.get("robustness_score") is not None]
+    scored = _scored(arena)
     scores = [e["robustness_score"] for e in scored]
     top = max(scores, default=math.nan)
     out = {"best": [_label(e) for e in scored if e["robustness_score"] == top],
@@ -118,7 +123,8 @@ class _Here:
 
 
 def _scored(arena: dict) -> list[dict]:
-    return [e for e in arena["entries"] if e.get("robustness_score") is not None]
+    """The entries with a score (not those whose law failed)."""
+    return [e for e in arena["entries"] if not _missing(e.get("robustness_score"))]
 
 
 def plot(result: ExperimentResult):
@@ -144,7 +150,7 @@ def plot(result: ExperimentResult):
                              subplot_kw={"projection": "polar"})  # fmt: skip
         angles = np.linspace(0, 2 * np.pi, len(KIND_NAMES), endpoint=False)
         for ax, entry in zip(axes[0], entries, strict=True):
-            values = [np.nan if entry["scores"][k] is None else entry["scores"][k]
+            values = [np.nan if _missing(entry["scores"][k]) else entry["scores"][k]
                       for k in KIND_NAMES]  # fmt: skip
             closed = np.append(values, values[0])
             ax.plot(np.append(angles, angles[0]), closed, "o-")
@@ -161,7 +167,7 @@ def plot(result: ExperimentResult):
         for ax, kind in zip(axes.flat, KIND_NAMES, strict=True):
             for j, entry in enumerate(entries):
                 grid = entry["grids"][kind]
-                if grid.get("score") is None:
+                if _missing(grid.get("score")):
                     continue
                 ok = [o == "success" for o in grid["outcomes"]]
                 ax.plot(range(len(ok)), np.array(ok) + 0.04 * j, "o-", ms=3, label=_label(entry))
@@ -185,7 +191,8 @@ def caption(m: dict) -> str:
         lfb = [f"{name} rank {v['rank']} of {stand['entries']} ({v['score']:.3f})"
                for name, v in stand.items() if isinstance(v, dict)]  # fmt: skip
         best = ", ".join(stand["best"]) or "none"
-        parts.append(f"{key}: best {best} ({stand['best_score']:.3f}); "
+        top = "none" if _missing(stand["best_score"]) else f"{stand['best_score']:.3f}"
+        parts.append(f"{key}: best {best} ({top}); "
                      + ("; ".join(lfb) or "no LFB entry scored"))  # fmt: skip
     return (
         f"A, the arena's leaderboard (robustness_score, {m['score_rule']}; {m['success_rule']}; "
