@@ -297,8 +297,14 @@ def test_experiment_a_reads_a_cached_result_whose_nulls_are_nan():
     assert stand["entries"] == 2 and stand["best"] == ["lqr (designed)", "lfb-paper (designed)"]
     assert stand["lfb-paper (designed)"]["rank"] == 1  # a tie shares the rank
     key = "hobby on paper"
-    m = {"arenas": [arena], "leaderboard": {key: {}}, "score_rule": "mean",
-         "success_rule": "ok", "size": {"horizon_s": 1.0}, "lfb_standing": {key: stand}}  # fmt: skip
+    m = {
+        "arenas": [arena],
+        "leaderboard": {key: {}},
+        "score_rule": "mean",
+        "success_rule": "ok",
+        "size": {"horizon_s": 1.0},
+        "lfb_standing": {key: stand},
+    }
     figures = plot(ExperimentResult("A", m, {}))
     assert [f for f, _, _ in figures] == ["a_leaderboard.png", "a_radar_0.png", "a_curves_0.png"]
     assert "nan" not in caption(m)
