@@ -36,8 +36,6 @@ ROOT = Path(__file__).resolve().parents[1]
 TINY = replace(
     QUICK, horizon_s=1.0, reach_scan=2, start_fractions=(1.0,), cost_calls=5, grid_values=1
 )
-#: The per-step limit of the slow plug-in's arena, s (it sleeps 3 s a step).
-STEP_LIMIT_S = 0.5
 ROBOT = robot_preset("hobby").on("reaction")
 
 ZERO = """
@@ -52,7 +50,7 @@ BAD = {
     "Raises": ("raise RuntimeError('no gains\\nsecond line')", "raised RuntimeError: no gains"),
     "Nan": ("return np.full(np.shape(state)[:-1], np.nan)", "returned a non-finite torque"),
     "Shape": ("return np.zeros(3)", "returned a torque of shape (3,)"),
-    "Slow": ("time.sleep(3.0); return np.zeros(np.shape(state)[:-1])", "per-step limit 0.5 s"),
+    "Slow": ("time.sleep(3.0); return np.zeros(np.shape(state)[:-1])", "per-step limit 1 s"),
 }
 
 
@@ -80,9 +78,8 @@ def arena(tmp_path_factory):
         (folder / f"{cls.lower()}.py").write_text(_bad_file(cls, body))
     plugins = [f"{folder / 'my_law.py'}:MyLQR", f"{folder / 'zero.py'}:Zero"]
     plugins += [f"{folder / (c.lower() + '.py')}:{c}" for c in BAD]
-    result = run_arena(
-        ["lqr", *plugins], ROBOT, TINY, tune_laws=False, progress=False, step_limit_s=STEP_LIMIT_S
-    )
+    # the default per-step limit, 1 s: far above a call's 0.1 ms, so a busy host cannot trip it
+    result = run_arena(["lqr", *plugins], ROBOT, TINY, tune_laws=False, progress=False)
     return {e["controller"]: e for e in result["entries"]}, result
 
 
