@@ -26,6 +26,8 @@ from twr.controllers.lfb import (
     theta_tilde,
 )
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
+from twr.controllers.lfb_turning import LFBTurningController
+from twr.controllers.lqr_turning import LQRTurningController
 from twr.params import RobotParams
 from twr.plants import Plant, get_plant
 
@@ -52,6 +54,10 @@ __all__ = [
     "slowest_rate",
     "tradeoff_curve",
     "PAPER_THETA_TILDE_DEG",
+    "default_yaw_gain",
+    "lfb_turning",
+    "lqr_turning_default_weights",
+    "lqr_turning",
 ]
 
 #: Default certified tilt of the gain presets, degrees, for the command line, the page and the
@@ -388,3 +394,51 @@ def tradeoff_curve(
     out["theta_tilde_deg"] = tt
     out["theta0_deg"] = np.maximum(tt - margin_deg, 0.5 * tt)
     return out
+
+
+# --- the turning plant ------------------------------------------------------------------------
+
+
+def default_yaw_gain(params: RobotParams) -> float:
+    """Rate of the turning LFB's yaw-rate loop, 1/s: the robot's natural rate sqrt(g/l) (7.2 /s
+    for the paper's robot, 10.5 /s for the hobby robot), the scale its pitch moves on."""
+    return 1.0 / params.time_scale
+
+
+def lfb_turning(
+    params: RobotParams,
+    theta_tilde: float | None = None,
+    *,
+    gains: LFBGains | None = None,
+    yaw_gain: float | None = None,
+    variant: str = "turning",
+) -> LFBTurningController:
+    """The turning LFB law (:mod:`twr.controllers.lfb_turning`): the reaction law's designed
+    gains for ``theta_tilde`` (rad; default :data:`DEFAULT_REACTION_THETA_TILDE_DEG`), or the
+    ``gains`` given, and the yaw-rate loop at ``yaw_gain`` (1/s; default
+    :func:`default_yaw_gain`)."""
+    if gains is None:
+        gains = lfb_gains(params, DEFAULT_GAIN_PRESET, theta_tilde, "reaction")
+    if yaw_gain is None:
+        yaw_gain = default_yaw_gain(params)
+    return LFBTurningController(params, gains, yaw_gain, variant=variant)
+
+
+def lqr_turning_default_weights(
+    params: RobotParams, theta_tilde: float | None = None
+) -> tuple[tuple[float, float, float, float], float]:
+    """(diagonal of Q on (v - v_ref, theta, thetadot, psidot - psidot_ref), R per wheel) of the
+    default turning LQR: the planar default weights (:func:`lqr_default_weights`), the yaw
+    rate's by Bryson's rule on sqrt(g/l), and R = 2 r per wheel, so that its T channel is the
+    planar default LQR of the reaction plant (:mod:`twr.controllers.lqr_turning`)."""
+    q, r = lqr_default_weights(params, theta_tilde)
+    return (*q, params.time_scale**2), 2.0 * r
+
+
+def lqr_turning(params: RobotParams, q=None, r: float | None = None) -> LQRTurningController:
+    """The turning LQR of the weights ``q`` (4) and ``r`` (per wheel), each defaulting to
+    :func:`lqr_turning_default_weights`."""
+    q_default, r_default = lqr_turning_default_weights(params)
+    return LQRTurningController.lqr(
+        params, q_default if q is None else q, r_default if r is None else r
+    )
