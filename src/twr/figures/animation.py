@@ -24,7 +24,17 @@ from twr.plants.model import THETA, XDOT
 from twr.sim.simulate import Trajectory, load_npz
 from twr.util.serialise import atomic_path
 
-__all__ = ["FORMATS", "FPS_RANGE", "SPEED_RANGE", "load_run", "frame_times", "check_output", "save"]
+__all__ = [
+    "FORMATS",
+    "FPS_RANGE",
+    "SPEED_RANGE",
+    "load_run",
+    "frame_times",
+    "check_output",
+    "check_rates",
+    "write_frames",
+    "save",
+]
 
 #: Output formats by file suffix.
 FORMATS = (".gif", ".mp4")
@@ -148,6 +158,15 @@ def save(
     Each frame is drawn once, straight into the writer (a FuncAnimation would draw it twice).
     """
     path = check_output(path)
+    check_rates(fps, speed, max_frames)
+    frames = frame_times(traj, fps, speed, max_frames)
+    fig, update = _figure(traj, params)
+    return write_frames(fig, update, frames, path, fps)
+
+
+def check_rates(fps: float, speed: float, max_frames: int) -> None:
+    """A ``ValueError`` naming ``fps`` (frames/s), ``speed`` (simulated s per video s) or
+    ``max_frames`` outside its range (:data:`FPS_RANGE`, :data:`SPEED_RANGE`, >= 2)."""
     for name, value, (low, high), unit in (
         ("fps", fps, FPS_RANGE, "frames/s"),
         ("speed", speed, SPEED_RANGE, "s/s"),
@@ -159,8 +178,13 @@ def save(
             )
     if not (isinstance(max_frames, int) and max_frames >= 2):
         raise ValueError(f"max_frames must be an integer >= 2; got {max_frames!r}")
-    frames = frame_times(traj, fps, speed, max_frames)
-    fig, update = _figure(traj, params)
+
+
+def write_frames(fig: Figure, update, frames, path: str | Path, fps: float) -> int:
+    """Draw ``update(k)`` for each sample index of ``frames`` on ``fig`` straight into the
+    writer of ``path``'s format (:func:`check_output`), written to a temporary name and
+    renamed; returns the number of frames."""
+    path = check_output(path)
     if path.suffix.lower() == ".gif":
         writer = animation.PillowWriter(fps=fps)
     else:

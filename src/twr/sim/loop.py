@@ -34,6 +34,11 @@ __all__ = [
     "EngineResult",
     "saturate",
     "terminal_status",
+    "positive_number",
+    "number_in_range",
+    "checked_grid",
+    "checked_record_every",
+    "checked_multiple",
 ]
 
 
@@ -73,7 +78,9 @@ def sim_status(control_status):
 MAX_STEPS = 10**12
 
 
-def _positive(name: str, value, unit: str) -> float:
+def positive_number(name: str, value, unit: str) -> float:
+    """``value`` as a float when it is a finite number > 0 (True is not 1, "1" is not 1);
+    otherwise a ``ValueError`` naming ``name`` and its ``unit``."""
     # a number only: True is not 1 and "1" is not 1
     real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
     number = float(value) if real else math.nan
@@ -90,13 +97,52 @@ MAX_THREADS = 64
 ATOL_RANGE = (0.0, 1.0)
 
 
-def _in_range(name: str, value, low: float, high: float) -> float:
+def number_in_range(name: str, value, low: float, high: float) -> float:
+    """``value`` as a float when it is a finite number in [low, high]; otherwise a
+    ``ValueError`` naming ``name`` and the range."""
     number = math.nan
     if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
         number = float(value)
     if not (math.isfinite(number) and low <= number <= high):
         raise ValueError(f"{name} must be a finite number in [{low:g}, {high:g}]; got {value!r}")
     return number
+
+
+def checked_grid(t_final, dt) -> tuple[float, float]:
+    """(t_final, dt) in s: finite numbers > 0, dt at most t_final, t_final a whole multiple of
+    dt and at most :data:`MAX_STEPS` steps; otherwise a ``ValueError`` naming the field."""
+    t_final = positive_number("t_final", t_final, "s")
+    dt = positive_number("dt", dt, "s")
+    if dt > t_final:
+        raise ValueError(f"dt must be at most t_final = {t_final} s; got {dt}")
+    steps = t_final / dt
+    if not steps <= MAX_STEPS:
+        raise ValueError(
+            f"dt = {dt:g} s makes t_final / dt = {steps:.3g} steps, more than "
+            f"{MAX_STEPS:.0e}: give a larger dt or a shorter t_final"
+        )
+    if not math.isclose(round(steps) * dt, t_final, rel_tol=1e-9):
+        raise ValueError(
+            f"t_final must be a whole multiple of dt = {dt:g} s (it would end at "
+            f"{round(steps) * dt:.6g} s); got {t_final:g}"
+        )
+    return t_final, dt
+
+
+def checked_record_every(every) -> int:
+    """``every`` when it is an integer >= 1; otherwise a ``ValueError`` naming record_every."""
+    if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
+        raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
+    return int(every)
+
+
+def checked_multiple(name: str, period: float, dt: float) -> int:
+    """The steps of dt (s) in ``period`` (s) when it is a positive multiple of it; otherwise a
+    ``ValueError`` naming ``name``."""
+    hold = int(round(period / dt))
+    if hold < 1 or not math.isclose(hold * dt, period, rel_tol=1e-9):
+        raise ValueError(f"{name} must be a positive multiple of dt = {dt} s; got {period}")
+    return hold
 
 
 @dataclass(frozen=True)
@@ -166,34 +212,20 @@ class LoopSpec:
         def put(name, value):
             object.__setattr__(self, name, value)
 
-        put("t_final", _positive("t_final", self.t_final, "s"))
-        put("dt", _positive("dt", self.dt, "s"))
-        if self.dt > self.t_final:
-            raise ValueError(f"dt must be at most t_final = {self.t_final} s; got {self.dt}")
-        steps = self.t_final / self.dt
-        if not steps <= MAX_STEPS:
-            raise ValueError(
-                f"dt = {self.dt:g} s makes t_final / dt = {steps:.3g} steps, more than "
-                f"{MAX_STEPS:.0e}: give a larger dt or a shorter t_final"
-            )
-        if not math.isclose(round(steps) * self.dt, self.t_final, rel_tol=1e-9):
-            raise ValueError(
-                f"t_final must be a whole multiple of dt = {self.dt:g} s (it would end at "
-                f"{round(steps) * self.dt:.6g} s); got {self.t_final:g}"
-            )
+        t_final, dt = checked_grid(self.t_final, self.dt)
+        put("t_final", t_final)
+        put("dt", dt)
         put("plant", get_plant(self.plant))
         if self.torque_limit is not None:
-            put("torque_limit", _positive("torque_limit", self.torque_limit, "N m"))
+            put("torque_limit", positive_number("torque_limit", self.torque_limit, "N m"))
         value = self.speed_ref
         real = isinstance(value, int | float | np.integer | np.floating)
         speed = float(value) if real and not isinstance(value, bool) else math.nan
         if not math.isfinite(speed):
             raise ValueError(f"speed_ref must be a finite number (m/s); got {value!r}")
         put("speed_ref", speed)
-        every = self.record_every
-        if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
-            raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
-        put("fall_angle", _positive("fall_angle", self.fall_angle, "rad"))
+        checked_record_every(self.record_every)
+        put("fall_angle", positive_number("fall_angle", self.fall_angle, "rad"))
         threads = self.threads
         if not (
             isinstance(threads, int | np.integer)
@@ -201,19 +233,15 @@ class LoopSpec:
             and 1 <= threads <= MAX_THREADS
         ):
             raise ValueError(f"threads must be an integer in [1, {MAX_THREADS}]; got {threads!r}")
-        put("rtol", _in_range("rtol", self.rtol, *RTOL_RANGE))
-        put("atol", _in_range("atol", self.atol, *ATOL_RANGE))
+        put("rtol", number_in_range("rtol", self.rtol, *RTOL_RANGE))
+        put("atol", number_in_range("atol", self.atol, *ATOL_RANGE))
         if self.control_period is not None:
-            period = _positive("control_period", self.control_period, "s")
+            period = positive_number("control_period", self.control_period, "s")
             if period > self.t_final:
                 raise ValueError(
                     f"control_period must be at most t_final = {self.t_final:g} s; got {period:g}"
                 )
-            hold = int(round(period / self.dt))
-            if hold < 1 or not math.isclose(hold * self.dt, period, rel_tol=1e-9):
-                raise ValueError(
-                    f"control_period must be a positive multiple of dt = {self.dt} s; got {period}"
-                )
+            checked_multiple("control_period", period, self.dt)
             put("control_period", period)
         if self.sensor is not None and self.control_period is None:
             raise ValueError("sensor needs a sampled controller: give control_period (s)")

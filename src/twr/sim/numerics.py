@@ -30,6 +30,8 @@ __all__ = [
     "closed_loop_jacobian",
     "IntegrationCheck",
     "rk4_unstable_modes",
+    "unstable_modes",
+    "central_jacobian",
     "StiffnessMonitor",
     "stiff_steps",
     "STIFF_LIMIT",
@@ -75,10 +77,17 @@ def closed_loop_jacobian(spec, n_members: int) -> np.ndarray:
             torque = spec.saturate(spec.controller(x, spec.speed_ref).torque)[0]
         return dynamics(spec.params, x, torque, spec.plant)
 
-    jac = np.empty((n_members, STATE_SIZE, STATE_SIZE))
-    for j in range(STATE_SIZE):
+    return central_jacobian(rates, x0)
+
+
+def central_jacobian(rates, x0: np.ndarray) -> np.ndarray:
+    """d rates / d state (n, m, m) at the states ``x0`` (n, m) by central differences, the
+    step relative to each state component (at least 1 in its unit)."""
+    n, size = x0.shape
+    jac = np.empty((n, size, size))
+    for j in range(size):
         h = _JACOBIAN_STEP * max(1.0, abs(x0[0, j]))
-        step = np.zeros(STATE_SIZE)
+        step = np.zeros(size)
         step[j] = h
         jac[:, :, j] = (rates(x0 + step) - rates(x0 - step)) / (2.0 * h)
     return jac
@@ -110,24 +119,32 @@ class IntegrationCheck:
 def rk4_unstable_modes(spec, n_members: int) -> IntegrationCheck:
     """Which members' linearised loops RK4 cannot integrate at ``spec.dt`` (see the module)."""
     with np.errstate(all="ignore"):  # gains beyond double precision give no linearisation
-        jac = closed_loop_jacobian(spec, n_members).reshape(n_members, STATE_SIZE * STATE_SIZE)
+        jac = closed_loop_jacobian(spec, n_members)
+    return unstable_modes(jac, spec.dt)
+
+
+def unstable_modes(jacobians: np.ndarray, dt: float) -> IntegrationCheck:
+    """Which of the closed-loop Jacobians (n_members, m, m) (1/s, of any loop) have a decaying
+    mode outside RK4's stability region at the step ``dt`` (s)."""
+    n_members, size = jacobians.shape[0], jacobians.shape[1]
+    jac = jacobians.reshape(n_members, size * size)
     # a member whose linearisation is not finite is run as it is (its run says what happens)
     jac = np.where(np.isfinite(jac).all(axis=1)[:, None], jac, np.nan)
     # members that share a plant and a law share a matrix: one eigenvalue problem each
     unique, index = np.unique(jac, axis=0, return_inverse=True)
-    lam = np.full((unique.shape[0], STATE_SIZE), np.nan, dtype=complex)
+    lam = np.full((unique.shape[0], size), np.nan, dtype=complex)
     ok = np.isfinite(unique).all(axis=1)
     with np.errstate(all="ignore"):
-        lam[ok] = np.linalg.eigvals(unique[ok].reshape(-1, STATE_SIZE, STATE_SIZE))
+        lam[ok] = np.linalg.eigvals(unique[ok].reshape(-1, size, size))
     lam = lam[index.reshape(-1)]
     finite = np.isfinite(lam).all(axis=1)
     lam = np.where(np.isfinite(lam), lam, 0.0)
     decaying = lam.real < 0.0
     with np.errstate(over="ignore", invalid="ignore"):  # |lambda dt| near 1e308: inf grows
-        grows = rk4_amplification(lam * spec.dt) > _GROWTH
+        grows = rk4_amplification(lam * dt) > _GROWTH
     unstable = finite & np.any(decaying & grows, axis=1)
-    fastest = np.max(np.abs(lam), axis=1) * spec.dt
-    return IntegrationCheck(unstable, fastest, spec.dt)
+    fastest = np.max(np.abs(lam), axis=1) * dt
+    return IntegrationCheck(unstable, fastest, dt)
 
 
 def stiff_steps(x, k1, k2, k3, dt: float) -> np.ndarray:

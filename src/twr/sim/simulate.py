@@ -36,6 +36,7 @@ __all__ = [
     "Trajectory",
     "simulate",
     "simulate_spec",
+    "as_batch",
     "simulate_substepped",
     "MAX_SUBSTEPS",
     "STATUS_MESSAGES",
@@ -127,13 +128,7 @@ def simulate_spec(
     engine whole. Returns a :class:`~twr.sim.trajectory.Trajectory` (a batch for (N, 4)
     ``initial_state``)."""
     _check_choices(method, engine)
-    x0 = np.asarray(initial_state, dtype=float)
-    single = x0.ndim == 1
-    x0 = np.atleast_2d(x0)
-    if x0.ndim != 2 or x0.shape[1] != STATE_SIZE:
-        raise ValueError(
-            f"initial_state must have shape (4,) or (N, 4); got {np.shape(initial_state)}"
-        )
+    x0, single = as_batch(initial_state, STATE_SIZE)
     check = None
     if method == "rk4":
         engine = resolve_engine(engine, spec)
@@ -155,6 +150,19 @@ def simulate_spec(
         result = scipy_reference.run(x0, spec)
     traj = _trajectory(result, spec, method, engine, check)
     return traj[0] if single else traj
+
+
+def as_batch(initial_state, size: int) -> tuple[np.ndarray, bool]:
+    """(states (N, size), whether one state was given) of ``initial_state`` (size,) or
+    (N, size); a ``ValueError`` naming it for any other shape."""
+    x0 = np.asarray(initial_state, dtype=float)
+    single = x0.ndim == 1
+    x0 = np.atleast_2d(x0)
+    if x0.ndim != 2 or x0.shape[1] != size:
+        raise ValueError(
+            f"initial_state must have shape ({size},) or (N, {size}); got {np.shape(initial_state)}"
+        )
+    return x0, single
 
 
 def _refuse_unstable(x0: np.ndarray, spec: LoopSpec, unstable: np.ndarray, result=None):

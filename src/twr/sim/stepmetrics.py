@@ -47,6 +47,8 @@ __all__ = [
     "StepAccumulator",
     "series_metrics",
     "record_extras",
+    "TrapezoidIntegral",
+    "LyapunovTrack",
 ]
 
 #: Half-width of the settling band as a fraction of the transient (= metrics.SETTLING_BAND).
@@ -84,7 +86,7 @@ EXTRA_FIELDS = (
 FIELDS = C_FIELDS + EXTRA_FIELDS
 
 
-class _Integral:
+class TrapezoidIntegral:
     """Trapezoid of one signal per member over the points it is given."""
 
     def __init__(self, n: int):
@@ -121,6 +123,33 @@ class _Settling:
         self.settled = np.where(outside, np.nan, np.where(entered, t, self.settled))
 
 
+class LyapunovTrack:
+    """The start, the largest value and the largest rise between consecutive counted steps of
+    a Lyapunov function, per member (N)."""
+
+    def __init__(self, n: int):
+        self.start = np.full(n, np.nan)
+        self.previous = np.full(n, np.nan)
+        self.largest = np.full(n, np.nan)
+        self.rise = np.full(n, -np.inf)
+
+    def add(self, mask, v) -> None:
+        """Count the values ``v`` (N,) of the members in ``mask`` (non-finite ones skipped)."""
+        mask = mask & np.isfinite(v)
+        first = mask & np.isnan(self.start)
+        self.start = np.where(first, v, self.start)
+        rise = np.where(np.isnan(self.previous), -np.inf, v - self.previous)
+        self.rise = np.where(mask & ~first, np.maximum(self.rise, rise), self.rise)
+        self.largest = np.where(mask, np.fmax(self.largest, v), self.largest)
+        self.previous = np.where(mask, v, self.previous)
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        """(largest over start, largest rise): NaN where there is none."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(self.start > 0.0, self.largest / self.start, np.nan)
+        return ratio, np.where(np.isfinite(self.rise), self.rise, np.nan)
+
+
 class StepAccumulator:
     """The metrics of N members, updated one step at a time (vectorised over members)."""
 
@@ -135,16 +164,17 @@ class StepAccumulator:
     ):
         self.n, self.speed_ref = n, float(speed_ref)
         self.lyapunov, self.contact = lyapunov, contact
-        self.v_start = np.full(n, np.nan)
-        self.v_prev = np.full(n, np.nan)
-        self.v_max = np.full(n, np.nan)
-        self.v_rise = np.full(n, -np.inf)
+        self.v = LyapunovTrack(n)
         self.demand = np.full(n, np.nan)
         self.normal_min = np.full(n, np.nan)
         self.liftoff = np.full(n, np.nan)
         self.torque_prev = np.full(n, np.nan)
         self.variation = np.zeros(n)
-        self.ise_pitch, self.ise_speed, self.energy = _Integral(n), _Integral(n), _Integral(n)
+        self.ise_pitch, self.ise_speed, self.energy = (
+            TrapezoidIntegral(n),
+            TrapezoidIntegral(n),
+            TrapezoidIntegral(n),
+        )
         self.peaks = {k: np.zeros(n) for k in ("pitch", "speed", "speed_error", "torque")}
         self.past = np.zeros(n)
         self.start_sign = np.full(n, np.nan)
@@ -197,14 +227,7 @@ class StepAccumulator:
                 self._add_contact(t, tmask, x, torque)
 
     def _add_lyapunov(self, mask, x) -> None:
-        v = np.asarray(self.lyapunov(x), dtype=float).reshape(self.n)
-        mask = mask & np.isfinite(v)
-        first = mask & np.isnan(self.v_start)
-        self.v_start = np.where(first, v, self.v_start)
-        rise = np.where(np.isnan(self.v_prev), -np.inf, v - self.v_prev)
-        self.v_rise = np.where(mask & ~first, np.maximum(self.v_rise, rise), self.v_rise)
-        self.v_max = np.where(mask, np.fmax(self.v_max, v), self.v_max)
-        self.v_prev = np.where(mask, v, self.v_prev)
+        self.v.add(mask, np.asarray(self.lyapunov(x), dtype=float).reshape(self.n))
 
     def _add_contact(self, t, mask, x, torque) -> None:
         f_t, f_n = (np.asarray(f, dtype=float).reshape(self.n) for f in self.contact(x, torque))
@@ -231,10 +254,7 @@ class StepAccumulator:
             "settling_time_speed_s": self.speed_settling.settled,
             "span_s": self.span,
         }
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(self.v_start > 0.0, self.v_max / self.v_start, np.nan)
-        out["lyapunov_max_ratio"] = ratio
-        out["lyapunov_max_rise"] = np.where(np.isfinite(self.v_rise), self.v_rise, np.nan)
+        out["lyapunov_max_ratio"], out["lyapunov_max_rise"] = self.v.result()
         out["peak_friction_demand"] = self.demand
         out["min_normal_force_N"] = self.normal_min
         out["liftoff_time_s"] = self.liftoff

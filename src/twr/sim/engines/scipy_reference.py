@@ -18,7 +18,7 @@ from twr.sim.engines.observers import step_observers
 from twr.sim.loop import EngineResult, LoopSpec, SimStatus, sim_status, terminal_status
 from twr.sim.stepmetrics import FIELDS, series_metrics
 
-__all__ = ["run"]
+__all__ = ["run", "dop853", "terminal_events"]
 
 
 def run(x0: np.ndarray, spec: LoopSpec) -> EngineResult:
@@ -73,22 +73,48 @@ class _Loop:
         return float(torque[0]), bool(sat[0]), int(out.status[0])
 
     def _events(self) -> list:
-        fall_angle = self.spec.fall_angle
-
-        def fall_event(_t, y):
-            return fall_angle - abs(y[THETA])
-
-        fall_event.terminal = True
-        events = [fall_event]
         margin = getattr(self.spec.controller, "singularity_margin", None)
-        if margin is not None and self.spec.hold_steps is None:
+        return terminal_events(
+            self.spec.fall_angle, margin if self.spec.hold_steps is None else None
+        )
 
-            def singular_event(_t, y):
-                return float(margin(y))
 
-            singular_event.terminal = True
-            events.append(singular_event)
-        return events
+def dop853(rhs, t0: float, t1: float, y, t_eval, rtol: float, atol: float, events):
+    """solve_ivp's DOP853 of ``rhs`` over [t0, t1] (s) from ``y``, sampled at ``t_eval``
+    (clipped into the span), with a dense output and the terminal ``events``; a blow-up is not
+    a warning (its caller ends the member NONFINITE)."""
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return solve_ivp(
+            rhs,
+            (t0, t1),
+            y,
+            method="DOP853",
+            t_eval=np.clip(t_eval, t0, t1),
+            rtol=rtol,
+            atol=atol,
+            events=events,
+            dense_output=True,
+        )
+
+
+def terminal_events(fall_angle: float, margin=None) -> list:
+    """solve_ivp's terminal events: the fall (|theta| reaches ``fall_angle``, rad, first) and,
+    with the law's ``margin(state)`` function, its singularity guard (the margin reaching 0)."""
+
+    def fall_event(_t, y):
+        return fall_angle - abs(y[THETA])
+
+    fall_event.terminal = True
+    events = [fall_event]
+    if margin is not None:
+
+        def singular_event(_t, y):
+            return float(margin(y))
+
+        singular_event.terminal = True
+        events.append(singular_event)
+    return events
 
 
 class _Member:
@@ -156,19 +182,7 @@ def _segment(loop: _Loop, member: _Member, y, t0: float, t1: float, seg: int, he
     mask = (t_rec >= t0 - 1e-12) & (t_rec <= t1 + 1e-12)
     if member.ts:
         mask &= t_rec > member.ts[-1][-1] + 1e-12
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a blow-up ends as NONFINITE
-        sol = solve_ivp(
-            rhs,
-            (t0, t1),
-            y,
-            method="DOP853",
-            t_eval=np.clip(t_rec[mask], t0, t1),
-            rtol=spec.rtol,
-            atol=spec.atol,
-            events=loop.events,
-            dense_output=True,
-        )
+    sol = dop853(rhs, t0, t1, y, t_rec[mask], spec.rtol, spec.atol, loop.events)
     fired = [k for k, te in enumerate(sol.t_events) if te.size]
     if sol.sol is not None and sol.status >= 0:  # a failed run has no dense output
         _step_grid(loop, member, sol, fired, t0, t1, seg == loop.n_segments - 1, held)
