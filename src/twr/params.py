@@ -204,6 +204,8 @@ class RobotParams:
 
     def require_turning(self, user: str) -> None:
         """A ``ValueError`` naming the turning fields this robot lacks, which ``user`` needs."""
+        if None not in (self.d, self.Ixx, self.Izz, self.Iwd):  # the common case, cheaply
+            return
         missing = [k for k, v in self.turning_values().items() if v is None]
         if missing:
             specs = RobotParams.field_specs(turning=True)

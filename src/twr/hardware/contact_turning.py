@@ -72,12 +72,15 @@ class WheelForces:
         return self.normal_left + self.normal_right
 
 
-def wheel_forces(params: RobotParams, state, tau_L, tau_R) -> WheelForces:
+def wheel_forces(params: RobotParams, state, tau_L, tau_R, accelerations=None) -> WheelForces:
     """Each wheel's floor forces (N) at the turning plant's states (..., 6 or 8) under the motor
-    torques ``tau_L``, ``tau_R`` (N m), the accelerations from :func:`turning.accelerations`."""
+    torques ``tau_L``, ``tau_R`` (N m), the accelerations (vdot, thetaddot, psiddot) from
+    :func:`turning.accelerations`, or those given (a caller that has them already)."""
     params.require_turning("the turning contact forces")
     state = np.asarray(state, dtype=float)
-    vdot, thdd, psidd = turning.accelerations(params, state, tau_L, tau_R)
+    if accelerations is None:
+        accelerations = turning.accelerations(params, state, tau_L, tau_R)
+    vdot, thdd, psidd = accelerations
     v, th, thd, psid = state[..., V], state[..., THETA], state[..., THETADOT], state[..., PSIDOT]
     M, m, I, Ip, l, r, g, d = (
         getattr(params, k) for k in ("M", "m", "I", "Ip", "l", "r", "g", "d")

@@ -123,8 +123,11 @@ def derivatives(params: RobotParams, state, tau_L, tau_R) -> np.ndarray:
     vdot, thdd, psidd = accelerations(params, state, tau_L, tau_R)
     v, psi = state[..., V], state[..., PSI]
     parts = (v, vdot, state[..., THETADOT], thdd, state[..., PSIDOT], psidd)
-    pose = (v * np.cos(psi), v * np.sin(psi))
-    return np.stack(np.broadcast_arrays(*parts, *pose), axis=-1)
+    out = np.empty(np.broadcast_shapes(*(np.shape(a) for a in parts)) + (FULL_STATE_SIZE,))
+    for column, values in enumerate(parts):
+        out[..., column] = values
+    out[..., POSE_X], out[..., POSE_Y] = v * np.cos(psi), v * np.sin(psi)
+    return out
 
 
 def linearise(params: RobotParams) -> tuple[np.ndarray, np.ndarray]:
