@@ -22,6 +22,7 @@ from twr.sim.c.binding import rollout_final
 SIM = ["simulate", "--controller", "lfb", "--pitch0", "5", "--t-final", "1"]
 LQR = ["simulate", "--controller", "lqr", "--pitch0", "5", "--t-final", "1"]
 SAMPLED = [*SIM, "--control-period", "0.01"]
+SIM3D = ["simulate", "--model", "3d", "--t-final", "0.1"]
 
 # (command line, words the one error line must contain)
 CLI_CASES = [
@@ -61,6 +62,74 @@ CLI_CASES = [
     ([*SIM, "--method", "reference", "--engine", "numpy"], "--method reference is scipy's"),
     (["experiment", "E1", "--scenario", "."], "scenario file . is a folder"),
     (["experiment", "E1", "--scenario", "/dev/zero"], "scenario file /dev/zero does not exist or"),
+    (["simulate", "--model", "2.5d"], "argument --model: invalid choice: '2.5d'"),
+    (
+        [*SIM3D, "--speed-ref", "1", "--yaw-rate-ref", "7"],
+        "--yaw-rate-ref must be in (-6.31746, 6.31746)",
+    ),
+    ([*SIM3D, "--yaw-rate-ref", "nan"], "--yaw-rate-ref"),
+    ([*SIM, "--yaw-rate-ref", "1"], "--yaw-rate-ref is for --model 3d"),
+    (["simulate", "--controller", "lfb"], "--pitch0 is required with --model planar"),
+    (["simulate", "--pitch0", "5"], "--controller is required with --model planar"),
+    ([*SIM3D, "--engine", "c"], "--engine c runs the planar model"),
+    ([*SIM3D, "--plant", "paper"], "--plant paper has no 3-D model"),
+    ([*SIM3D, "--control-period", "0.01"], "--control-period is for --model planar"),
+    ([*SIM3D, "--motor"], "--motor is for --model planar"),
+    ([*SIM3D, "--ref-file", "no-such.csv"], "reference file no-such.csv does not exist"),
+    ([*SIM3D, "--ref-file", "p.csv", "--speed-ref", "1"], "--ref-file gives both references"),
+    ([*SIM3D, "--ref-file", "p.txt"], "reference file p.txt must end in .csv or .toml"),
+    (["drive", "circle"], "PATH must be one of ['figure-eight', 'lane-change'] or a .csv"),
+    (["drive", "no-such.csv"], "path file no-such.csv does not exist"),
+    (["drive", "lane-change", "--speed", "0"], "--speed"),
+    (["drive", "lane-change", "--speed", "9"], "--speed"),
+    (["drive", "lane-change", "--lookahead", "inf"], "--lookahead"),
+    (["drive", "lane-change", "--dt", "0.003"], "the tracker's period must be a positive multiple"),
+]
+
+# (path file name, text, words): each through `twr drive`
+PATH_FILES = [
+    ("one.csv", "x_m,y_m\n1,2\n", "must have at least 2 waypoints; got 1"),
+    ("nan.csv", "x_m,y_m\n0,0\nnan,1\n", "row 3: x_m must be a finite number; got 'nan'"),
+    (
+        "inf.toml",
+        "[path]\nx_m = [0.0, inf]\ny_m = [0.0, 1.0]\n",
+        "path.x_m[1] must be a finite number",
+    ),
+    ("same.csv", "x_m,y_m\n1,1\n1,1\n1,1\n", "all 3 waypoints are the same point"),
+    ("twice.csv", "x_m,y_m\n0,0\n1,0\n1,0\n2,0\n", "waypoints 2 and 3 are the same point"),
+    ("far.csv", "x_m,y_m\n0,0\n1e5,0\n", "waypoint 2 must be finite numbers in [-10000, 10000] m"),
+    ("header.csv", "x,y\n0,0\n1,0\n", "the first row must be the header x_m,y_m"),
+    ("short.csv", "x_m,y_m\n0,0\n1\n", "row 3: needs 2 values; got 1"),
+    ("empty.csv", "x_m,y_m\n", "has no rows of x_m, y_m"),
+    ("keys.toml", "[path]\nx_m = [0, 1]\n", "missing ['y_m']"),
+    ("lengths.toml", "[path]\nx_m = [0, 1]\ny_m = [0]\n", "must have one length; got x_m 2, y_m 1"),
+    ("table.toml", "x_m = [0, 1]\ny_m = [0, 1]\n", "must hold one table [path]"),
+]
+
+# (reference file name, text, words): each through `twr simulate --model 3d --ref-file`
+PROFILE_FILES = [
+    (
+        "lift.csv",
+        "t_s,speed_m_s,yaw_rate_rad_s\n0,0,0\n1,1,7\n",
+        "row 2: yaw rate must be in (-6.31746",
+    ),
+    ("ramp.csv", "t_s,speed_m_s,yaw_rate_rad_s\n0,0,13\n1,2,0\n", "rows 1-2: at t = 0.5 s"),
+    ("late.csv", "t_s,speed_m_s,yaw_rate_rad_s\n0.5,0,0\n", "the first time must be 0 s"),
+    (
+        "back.csv",
+        "t_s,speed_m_s,yaw_rate_rad_s\n0,0,0\n2,0,0\n1,0,0\n",
+        "row 3: times must increase",
+    ),
+    (
+        "fast.csv",
+        "t_s,speed_m_s,yaw_rate_rad_s\n0,60,0\n",
+        "speed must be in [-50, 50] m/s; got 60",
+    ),
+    (
+        "nan.toml",
+        "[profile]\nt_s = [0.0]\nspeed_m_s = [nan]\nyaw_rate_rad_s = [0.0]\n",
+        "profile.speed_m_s[0] must be a finite number",
+    ),
 ]
 
 # (robot file text, words): each through `twr params --file` and `twr simulate --file`
@@ -186,6 +255,38 @@ def test_a_bad_scenario_file_is_one_line_naming_the_entry(capsys, tmp_path, text
     assert code == 2, err
     _check_line(err, words, str(text))  # a nan the file holds may be quoted back
     assert err.count("scenario file") == 1
+
+
+@pytest.mark.parametrize(("name", "text", "words"), PATH_FILES, ids=[c[0] for c in PATH_FILES])
+def test_a_bad_path_file_is_one_line_naming_the_waypoint(capsys, tmp_path, name, text, words):
+    path = tmp_path / name
+    path.write_text(text)
+    code, err = _run(["drive", str(path), "--t-final", "0.1"], capsys)
+    assert code == 2, err
+    _check_line(err, words, text)
+    assert str(path) in err
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "words"), PROFILE_FILES, ids=[c[0] for c in PROFILE_FILES]
+)
+def test_a_bad_reference_file_is_one_line_naming_the_row(capsys, tmp_path, name, text, words):
+    path = tmp_path / name
+    path.write_text(text)
+    code, err = _run([*SIM3D, "--ref-file", str(path)], capsys)
+    assert code == 2, err
+    _check_line(err, words, text)
+    assert str(path) in err
+
+
+@pytest.mark.parametrize("command", ["drive", "simulate"])
+def test_a_planar_robot_file_is_refused_by_the_turning_commands(capsys, tmp_path, command):
+    robot = tmp_path / "robot.toml"
+    robot.write_text("[robot]\nM = 40.0\nm = 2.0\nI = 0.1\nIp = 1.0\nl = 0.2\nr = 0.2\n")
+    argv = ["drive", "lane-change"] if command == "drive" else SIM3D
+    code, err = _run([*argv, "--file", str(robot)], capsys)
+    assert code == 2, err
+    _check_line(err, "needs the turning parameters ['d', 'Ixx', 'Izz', 'Iwd']")
 
 
 @pytest.mark.parametrize("command", ["params", "simulate"])

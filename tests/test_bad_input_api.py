@@ -22,13 +22,20 @@ import twr.interop.gym
 from tools import require_tool
 from twr.analysis.region import empirical_roa, level_set_grid
 from twr.controllers.lfb_reaction import design_lfb_reaction
-from twr.design import design_lfb
+from twr.controllers.lfb_turning import LFBTurningController
+from twr.controllers.lqr_turning import LQRTurningController
+from twr.design import design_lfb, lfb_turning
 from twr.firmware.sil import sil_simulate
 from twr.firmware.sil_process import TimeLimits
 from twr.interop.gym import BalanceEnv, BalanceVectorEnv
 from twr.interop.sweep import parse_spec, run_rows, run_sweep
 from twr.sim import mujoco as mujoco_sim
 from twr.sim.c import binding
+from twr.sim.drive import drive_loop
+from twr.sim.paths import builtin_path
+from twr.sim.pursuit import PurePursuit, pursuit_for_robot
+from twr.sim.references import ConstantReference
+from twr.sim.turning_loop import TurningLoop
 
 P = twr.preset("paper")
 LQR = twr.LQRController.lqr(P)
@@ -75,6 +82,21 @@ FUNCTIONS.update({
     "LoopSpec": (twr.LoopSpec, {"params": P, "controller": LQR, "t_final": 0.05}),
     "design_lfb_reaction": (design_lfb_reaction, {"params": P, "theta_tilde_rad": 1.2}),
     "LFBController.in_region": (LFB.in_region, {"state": [0, 0, 0.1, 0]}),
+})  # fmt: skip
+TURNING_LAW = lfb_turning(P)
+EIGHT = builtin_path("figure-eight")
+FUNCTIONS.update({
+    "TurningLoop": (TurningLoop, {"params": P, "controller": TURNING_LAW, "t_final": 0.05}),
+    "ConstantReference": (ConstantReference, {}),
+    "PurePursuit": (PurePursuit, {"path": EIGHT, "speed": 0.5, "lookahead": 0.5,
+                                  "max_lateral_acceleration": 1.0}),
+    "pursuit_for_robot": (pursuit_for_robot, {"path": EIGHT, "params": P, "speed": 0.5}),
+    "drive_loop": (drive_loop, {"params": P, "controller": TURNING_LAW, "path": EIGHT,
+                                "speed": 0.5}),
+    "LFBTurningController": (LFBTurningController, {"params": P, "gains": TURNING_LAW.gains,
+                                                    "yaw_gain": 5.0}),
+    "LQRTurningController.lqr": (LQRTurningController.lqr, {"params": P, "q": (1, 1, 1, 1),
+                                                            "r": 1.0}),
 })  # fmt: skip
 #: The numbers of functions whose signature does not annotate them (libtwr's binding).
 UNANNOTATED = {

@@ -35,6 +35,7 @@ RUNS = {
     "export-c": ["--controller", "lfb", "--out", "{tmp}/fw"],
     "mujoco": ["--mu", "1", "--pitch0", "5", "--t-final", "0.05"],
     "animate": ["{run}", "--out", "{tmp}/a.gif", "--max-frames", "2"],
+    "drive": ["lane-change", "--t-final", "0.02"],
 }
 #: Commands probed at the parser only, with their required arguments.
 PARSE_ONLY = {

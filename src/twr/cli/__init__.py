@@ -27,6 +27,7 @@ COMMANDS = (
     "animate_cmd",
     "compare_cmd",
     "contact_cmd",
+    "drive_cmd",
     "mujoco_cmd",
 )
 

@@ -40,14 +40,18 @@ LQR_ONLY = ("q", "r")
 
 
 def add_controller_option(
-    parser: argparse.ArgumentParser, default: str | None = None, help: str = "the law"
+    parser: argparse.ArgumentParser,
+    default: str | None = None,
+    help: str = "the law",
+    *,
+    required: bool | None = None,
 ) -> None:
     """Add --controller lfb|lqr to ``parser``: required (the law is always named) unless the
-    command has a ``default`` law."""
+    command has a ``default`` law or says ``required=False`` (it checks the option itself)."""
     parser.add_argument(
         "--controller",
         choices=("lfb", "lqr"),
-        required=default is None,
+        required=default is None if required is None else required,
         default=default,
         help=help,
     )

@@ -55,9 +55,12 @@ def add_start_options(p: argparse.ArgumentParser, *, pitch_required: bool, pitch
     )
 
 
-def add_run_options(p) -> None:
-    """The start, horizon, step, limit, sampling, feedback-path and method options."""
-    add_start_options(p, pitch_required=True, pitch_help="initial pitch from the upright, degrees")
+def add_run_options(p, *, pitch_required: bool = True) -> None:
+    """The start, horizon, step, limit, sampling, feedback-path and method options (a command
+    that does without --pitch0 in some of its modes checks it itself)."""
+    add_start_options(
+        p, pitch_required=pitch_required, pitch_help="initial pitch from the upright, degrees"
+    )
     p.add_argument(
         "--x0",
         type=number(-1e6, 1e6, unit="m"),

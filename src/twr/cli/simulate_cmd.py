@@ -24,10 +24,15 @@ from twr.cli.controller_options import (
 )
 from twr.cli.hardware_options import add_hardware_options, hardware_inputs, hardware_kwargs
 from twr.cli.run_options import add_run_options, run_inputs, run_kwargs, start_state
-from twr.figures.plotting import figure_png, plot_transient
+from twr.cli.simulate_turning import (
+    add_turning_options,
+    check_planar_options,
+    run_turning,
+    write_run_files,
+)
+from twr.figures.plotting import plot_transient
 from twr.sim.simulate import ENGINES, simulate
-from twr.util.outputs import check_output_folder, command_output
-from twr.util.serialise import write_atomic, write_json
+from twr.util.outputs import check_output_folder
 
 #: The files of --out (a folder holding these only is a previous output of the command).
 OUTPUT_FILES = ("trajectory.csv", "trajectory.npz", "metrics.json", "figure.png")
@@ -40,15 +45,19 @@ def register(sub) -> None:
         help="simulate one closed-loop run",
         description="Simulate the paper's robot (or another) under the LFB or "
         "LQR controller designed for the plant; print metrics, write the trajectory (CSV, "
-        "NPZ) and a figure.",
+        "NPZ) and a figure. --model 3d runs the turning robot (docs/turning.md) tracking "
+        "--speed-ref and --yaw-rate-ref (or the profile of --ref-file).",
     )
-    add_controller_option(p)
+    add_controller_option(
+        p, required=False, help="the law (required with --model planar; --model 3d: default lfb)"
+    )
     add_robot_options(p)
     add_plant_option(p)
     add_lfb_options(p)
     add_lqr_options(p)
-    add_run_options(p)
+    add_run_options(p, pitch_required=False)
     add_hardware_options(p)
+    add_turning_options(p)
     p.add_argument(
         "--engine",
         choices=ENGINES,
@@ -68,6 +77,9 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Simulate, print the metrics table (or JSON) and write the files of --out."""
+    if args.model == "3d":
+        return run_turning(args, OUTPUT_FILES)
+    check_planar_options(args)
     if args.method == "reference" and args.engine != "auto":  # it would be ignored
         raise CliError(
             f"--engine {args.engine} picks the fixed-step RK4 (--method rk4); --method reference "
@@ -104,12 +116,8 @@ def run(args) -> int:
     report["engine"] = traj.meta["engine"]
     if out is not None:
         report["out"] = str(out)
-        with command_output(out, "simulate", OUTPUT_FILES) as staging:  # one set, or none
-            traj.to_csv(staging / "trajectory.csv")
-            traj.to_npz(staging / "trajectory.npz")
-            fig = plot_transient([traj], title=f"{controller.name} from {args.pitch0:g} deg")
-            write_atomic(staging / "figure.png", figure_png(fig, dpi=120))
-            write_json(staging / "metrics.json", {k: v for k, v in report.items() if k != "out"})
+        fig = plot_transient([traj], title=f"{controller.name} from {args.pitch0:g} deg")
+        write_run_files(out, OUTPUT_FILES, traj, fig, report, dpi=120)
     if args.json:
         print_json(report)
         return 0
