@@ -111,6 +111,17 @@ def test_a_wheel_off_the_floor_or_slipping_ends_the_run_at_that_step(method):
     run = simulate_turning(spec, _start(0.0, 1.0, spin), method=method)
     assert run.status == TurningStatus.LIFTED_OFF and run.end_time == 0.0
     assert run.metrics["liftoff_time_s"] == 0.0 and run.metrics["min_normal_force_N"] < 0.0
+    # told to go on, the equations run to the horizon and the lift-off is only recorded
+    onward = TurningLoop(
+        params=hobby,
+        controller=law,
+        t_final=0.05,
+        dt=1e-3,
+        reference=ConstantReference(1.0, 0.0),
+        end_at_contact_loss=False,
+    )
+    run = simulate_turning(onward, _start(0.0, 1.0, spin), method=method)
+    assert run.status == TurningStatus.COMPLETED and run.metrics["liftoff_time_s"] == 0.0
     slippery = TurningLoop(
         params=PAPER, controller=lqr_turning(PAPER), t_final=0.05, dt=1e-3, mu=0.05
     )

@@ -93,6 +93,10 @@ class TurningLoop:
     path : Path or None
         The path whose distance (the cross-track error) the metrics accumulate; a tracker's
         own path by default.
+    end_at_contact_loss : bool
+        Whether a wheel off the floor (or slipping, with ``mu``) ends the member (the default:
+        the rolling model is void there); False runs eqs. T1-T3 on regardless and only records
+        when it happened (``liftoff_time_s``, ``slip_time_s``), to study the equations.
     rtol, atol : float
         Tolerances of the DOP853 reference engine.
     """
@@ -107,6 +111,7 @@ class TurningLoop:
     fall_angle: float = math.pi / 2
     mu: float | None = None
     path: Path | None = None
+    end_at_contact_loss: bool = True
     rtol: float = 1e-10
     atol: float = 1e-12
 
@@ -144,6 +149,10 @@ class TurningLoop:
             put("path", self.reference.path)
         if self.path is not None and not isinstance(self.path, Path):
             raise ValueError(f"path must be a twr.sim.paths.Path; got {self.path!r}")
+        if not isinstance(self.end_at_contact_loss, bool):
+            raise ValueError(
+                f"end_at_contact_loss must be True or False; got {self.end_at_contact_loss!r}"
+            )
         put("rtol", number_in_range("rtol", self.rtol, *RTOL_RANGE))
         put("atol", number_in_range("atol", self.atol, *ATOL_RANGE))
 

@@ -160,7 +160,7 @@ class _Member:
         for j in range(len(ts)):
             torque = None if np.isnan(taus[j, 0]) else taus[j : j + 1]
             lifted, slipped = acc.add(ts[j], np.ones(1, bool), xs[j : j + 1], torque, rs[j : j + 1])
-            if lifted[0] or slipped[0]:
+            if self.spec.end_at_contact_loss and (lifted[0] or slipped[0]):
                 self.end(
                     TurningStatus.LIFTED_OFF if lifted[0] else TurningStatus.SLIPPED, float(ts[j])
                 )

@@ -108,7 +108,7 @@ def run(x0: np.ndarray, spec: TurningLoop) -> TurningResult:
                 torques[alive, j], saturated[alive, j] = tau[alive], sat[alive]
                 refs[keep, j] = r[keep]
             # a wheel off the floor or slipping: the model ends here, after this step's state
-            if np.any(lifted | slipped):
+            if spec.end_at_contact_loss and np.any(lifted | slipped):
                 end(lifted, TurningStatus.LIFTED_OFF, k)
                 end(slipped & ~lifted, TurningStatus.SLIPPED, k)
             if k == n_steps or not np.any(alive):
