@@ -83,7 +83,8 @@ CLI_CASES = [
     (["drive", "lane-change", "--speed", "0"], "--speed"),
     (["drive", "lane-change", "--speed", "9"], "--speed"),
     (["drive", "lane-change", "--lookahead", "inf"], "--lookahead"),
-    (["drive", "lane-change", "--dt", "0.003"], "the tracker's period must be a positive multiple"),
+    (["drive", "lane-change", "--dt", "0.5"], "--dt: must be in (0, 0.1] s"),
+    (["drive", "lane-change", "--t-final", "0.031"], "--t-final must be a whole multiple of --dt"),
 ]
 
 # (path file name, text, words): each through `twr drive`

@@ -4,12 +4,14 @@ its reduction to the reaction law without yaw, its certified sets; the turning L
 planar LQR beside a scalar yaw LQR."""
 
 import math
+import pathlib
+import re
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from tolerances import EQUIVALENT_FORMULATIONS, RICCATI_RESIDUAL, SAME_FORMULA
+from tolerances import EQUIVALENT_FORMULATIONS, QUOTED_LAST_DIGIT, RICCATI_RESIDUAL, SAME_FORMULA
 from twr import RobotParams, preset
 from twr.controllers import lfb_reaction
 from twr.controllers import lfb_turning as L
@@ -20,6 +22,7 @@ from twr.plants import turning
 from twr.plants.turning import PSIDOT, THETA, THETADOT, V
 
 PRESETS = ("paper", "hobby")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 # the normalised symbols of the law
 a, e, rho, kap, k1, kd, kv, kw = sp.symbols("a e rho kappa k1 kd kv kw", positive=True)
@@ -228,3 +231,32 @@ def test_describe_names_the_gains():
     assert set(lqr.describe()) == {"K_left", "K_right", "q", "r"}
     with pytest.raises(ValueError, match="K must be 2 x 4"):
         LQRTurningController(params, np.zeros((1, 4)))
+
+
+def _quoted(quote: str, value: float) -> bool:
+    decimals = len(quote.split(".")[1]) if "." in quote else 0
+    return abs(float(quote) - value) <= QUOTED_LAST_DIGIT * 10.0**-decimals
+
+
+def test_the_figures_docs_turning_quotes_of_the_laws():
+    """Sections 7 and 8 of docs/turning.md: the yaw gains, the LQR's poles, kappa and the
+    certificate's condition of both presets."""
+    text = re.sub(r"\s+", " ", (ROOT / "docs" / "turning.md").read_text())
+    num = r"([\d.]+)"
+    paper, hobby = preset("paper"), preset("hobby")
+    gains = re.search(rf"default_yaw_gain`: {num} s⁻¹ for the paper's robot, {num} s⁻¹", text)
+    assert _quoted(gains[1], default_yaw_gain(paper)) and _quoted(gains[2], default_yaw_gain(hobby))
+    poles = re.search(
+        r"closed-loop poles: ([−\d., ]+) s⁻¹ \(paper\), ([−\d., ]+) s⁻¹ \(hobby\)", text
+    )
+    for quote, params in zip(poles.groups(), (paper, hobby), strict=True):
+        computed = np.sort(-lqr_turning(params).closed_loop_eigenvalues().real)
+        quotes = [q.strip().replace("−", "") for q in quote.split(",")]
+        assert all(_quoted(q, v) for q, v in zip(quotes, computed, strict=True)), (quotes, computed)
+    kappas = re.search(rf"both presets: κ = {num} and {num}\)", text)
+    assert _quoted(kappas[1], L.kappa(paper)) and _quoted(kappas[2], L.kappa(hobby))
+    cond = re.search(
+        rf"`certificate_condition`: {num} for the paper's robot, {num} for the hobby", text
+    )
+    for quote, params in zip(cond.groups(), (paper, hobby), strict=True):
+        assert _quoted(quote, L.certificate_condition(lfb_turning(params).gains.k1, params))

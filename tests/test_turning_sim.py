@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tolerances import SAME_FORMULA, STEP_METRICS_RECORD, TURNING_RK4_VS_REFERENCE
+from tolerances import SAME_FORMULA, STEP_METRICS_RECORD, TURNING_RK4_VS_REFERENCE, V1_INCREASE
 from twr import preset
 from twr.controllers.lqr_turning import LQRTurningController
 from twr.design import lfb_turning, lqr_turning
@@ -171,3 +171,18 @@ def test_a_profile_is_interpolated_and_refused_where_it_lifts_a_wheel():
         ProfileReference([0.0, 1.0, 1.0], [0, 0, 0], [0, 0, 0])
     with pytest.raises(ValueError, match="the first time must be 0"):
         ProfileReference([0.5], [0], [0])
+
+
+def test_at_a_constant_yaw_rate_the_turning_lfbs_v1_never_rises_along_rk4():
+    """The certificate of section 8 along the integration: V1 at the yaw rate may rise by RK4's
+    local error only, from a start turning on the spot at 3 rad/s (and the start is certified)."""
+    law = lfb_turning(PAPER, math.radians(70))
+    spec = TurningLoop(params=PAPER, controller=law, t_final=0.3, dt=1e-3,
+                       reference=ConstantReference(0.0, 3.0))  # fmt: skip
+    start = _start(40.0, 0.2, 3.0)
+    assert law.in_region(start, 0.0, 3.0)
+    run = simulate_turning(spec, start)
+    assert run.status == TurningStatus.COMPLETED
+    assert run.metrics["lyapunov_max_ratio"] == 1.0
+    assert run.metrics["lyapunov_max_rise"] < V1_INCREASE
+    assert run.metrics["peak_pitch_rad"] < law.certified_tilt
