@@ -209,6 +209,7 @@ ALL_COMMANDS = [
     "compare",
     "contact",
     "mujoco",
+    "drive",
 ]
 
 

@@ -34,7 +34,7 @@ def _broken_figure(*args, **kwargs):
 
 @pytest.mark.parametrize(
     "argv, figure_png",
-    [(SIM, "twr.cli.simulate_cmd.figure_png"), (COMPARE, "twr.figures.plotting.figure_png")],
+    [(SIM, "twr.cli.simulate_turning.figure_png"), (COMPARE, "twr.figures.plotting.figure_png")],
 )
 def test_a_run_that_fails_while_writing_keeps_the_previous_set_whole(
     tmp_path, capsys, monkeypatch, argv, figure_png

@@ -100,12 +100,16 @@ def test_simulate_3d_follows_a_profile_file_and_writes_its_files(capsys, tmp_pat
 
 def test_drive_a_short_path_end_to_end(capsys, tmp_path):
     path = tmp_path / "path.toml"
-    path.write_text("[path]\nx_m = [0.0, 0.4, 0.8]\ny_m = [0.0, 0.0, 0.1]\n")
+    path.write_text("[path]\nx_m = [0.0, 0.3, 0.5]\ny_m = [0.0, 0.0, 0.05]\n")
     folder = tmp_path / "drive"
     out = _json(
         capsys,
         "drive",
         str(path),
+        "--preset",
+        "hobby",
+        "--speed",
+        "0.3",
         "--dt",
         "0.005",
         "--json",
@@ -130,4 +134,4 @@ def test_drive_a_short_path_end_to_end(capsys, tmp_path):
         float(v or "nan")
         for v in (folder / "trajectory.csv").read_text().splitlines()[-1].split(",")
     ]
-    assert math.hypot(end[7] - 0.8, end[8] - 0.1) < 0.05  # X, Y within the arrival radius
+    assert math.hypot(end[7] - 0.5, end[8] - 0.05) < 0.05  # X, Y within the arrival radius

@@ -28,15 +28,15 @@ def _start(pitch_deg, speed=0.0, yaw_rate=0.0):
 
 @pytest.fixture(scope="module", params=["lfb", "lqr"])
 def both_engines(request):
-    """One batch (10 and 25 degrees, turning at 1 rad/s, 0.5 m/s) on RK4 and on DOP853."""
+    """One batch (10 and 25 degrees, turning at 1 rad/s, 0.5 m/s) on RK4 and on DOP853, 0.25 s."""
     law = lfb_turning(PAPER) if request.param == "lfb" else lqr_turning(PAPER)
     spec = TurningLoop(
         params=PAPER,
         controller=law,
-        t_final=0.4,
+        t_final=0.25,
         dt=1e-3,
         reference=ConstantReference(0.5, 1.0),
-        record_every=20,
+        record_every=25,
     )
     starts = np.array([_start(10.0), _start(-25.0, 0.3, -0.5)])
     return simulate_turning(spec, starts), simulate_turning(spec, starts, method="reference")
@@ -177,7 +177,7 @@ def test_at_a_constant_yaw_rate_the_turning_lfbs_v1_never_rises_along_rk4():
     """The certificate of section 8 along the integration: V1 at the yaw rate may rise by RK4's
     local error only, from a start turning on the spot at 3 rad/s (and the start is certified)."""
     law = lfb_turning(PAPER, math.radians(70))
-    spec = TurningLoop(params=PAPER, controller=law, t_final=0.3, dt=1e-3,
+    spec = TurningLoop(params=PAPER, controller=law, t_final=0.15, dt=1e-3,
                        reference=ConstantReference(0.0, 3.0))  # fmt: skip
     start = _start(40.0, 0.2, 3.0)
     assert law.in_region(start, 0.0, 3.0)

@@ -227,7 +227,8 @@ QUOTED_LAST_DIGIT = 0.5 + 1e-9
 #: The pose of a steady turn integrated by DOP853 at rtol = atol = 1e-12 over one revolution,
 #: against the circle (m, relative to its radius): the integrator's error, well above rounding.
 TURNING_POSE = 1e-9
-#: RK4 at dt = 1 ms against DOP853 at rtol 1e-10 over 0.4 s of the turning loop (both laws,
-#: turning at 1 rad/s from 10 and 25 degrees), state units and relative to the largest torque:
-#: measured 3e-10 (LFB) and 7e-9 (LQR, whose faster modes carry more of RK4's C dt^4).
+#: RK4 at dt = 1 ms against DOP853 at rtol 1e-10 over 0.25 s of the turning loop (both laws,
+#: turning at 1 rad/s from 10 and 25 degrees), in state units, relative to the largest torque
+#: and for the step metrics: measured 7e-11 (LFB) and 3.4e-9 (LQR, whose faster modes carry
+#: more of RK4's C dt^4); over 1 s the LQR's reaches 7e-9.
 TURNING_RK4_VS_REFERENCE = 1e-7

@@ -22,7 +22,13 @@ from twr.sim.references import ConstantReference
 from twr.sim.turning import simulate_turning
 from twr.sim.turning_loop import TurningLoop, TurningStatus
 
-__all__ = ["CONVERGED_PITCH_DEG", "planar_boundary_starts", "invariance_at", "invariance_table"]
+__all__ = [
+    "CONVERGED_PITCH_DEG",
+    "planar_boundary_starts",
+    "invariance_at",
+    "invariance_table",
+    "largest_invariant_rate",
+]
 
 #: A run has converged when it completes its horizon with |theta| below this, degrees.
 CONVERGED_PITCH_DEG = 2.0
@@ -100,3 +106,16 @@ def invariance_at(
 def invariance_table(controller: LFBTurningController, yaw_rates, starts, **run) -> list[dict]:
     """:func:`invariance_at` at each of the ``yaw_rates`` (rad/s)."""
     return [invariance_at(controller, w, starts, **run) for w in yaw_rates]
+
+
+def largest_invariant_rate(
+    controller: LFBTurningController, starts, low: float, high: float, steps: int = 4, **run
+) -> tuple[float, float]:
+    """A bracket (rad/s) of the yaw rate past which the planar set stops being invariant from
+    ``starts``: bisection ``steps`` times between ``low`` (not left there) and ``high`` (left),
+    on :func:`invariance_at`'s largest planar V1/K above 1."""
+    for _ in range(steps):
+        mid = 0.5 * (low + high)
+        left = invariance_at(controller, mid, starts, **run)["max_planar_level_ratio"] > 1.0
+        low, high = (low, mid) if left else (mid, high)
+    return low, high

@@ -5,8 +5,6 @@ forces, and with --out writes the path and track figure, a top-down animation an
 
 from __future__ import annotations
 
-import math
-
 from twr.analysis.turning import drive_summary
 from twr.cli.common import (
     add_robot_options,
@@ -17,6 +15,7 @@ from twr.cli.common import (
     robot_from_args,
 )
 from twr.cli.controller_options import add_controller_option
+from twr.cli.run_options import add_t_final, add_torque_limit
 from twr.design import lfb_turning, lqr_turning
 from twr.figures.plotting import figure_png
 from twr.figures.turning_plots import plot_turning_run, save_drive_animation
@@ -63,13 +62,7 @@ def register(sub) -> None:
         help="the tracker's lookahead, m (default: the track width 2 d or 1 s of cruise, the "
         "longer)",
     )
-    p.add_argument(
-        "--torque-limit",
-        type=number(0, math.inf, unit="N m"),
-        default=None,
-        metavar="NM",
-        help="each motor's torque limit, N m (default none)",
-    )
+    add_torque_limit(p, "each motor's torque limit, N m (default none)")
     p.add_argument(
         "--mu",
         type=number(0, 10, unit="", high_open=False),
@@ -77,13 +70,7 @@ def register(sub) -> None:
         help="friction coefficient of the floor: the run ends when a wheel slips (default: "
         "the friction demand is only reported)",
     )
-    p.add_argument(
-        "--t-final",
-        type=number(0, 1e4, unit="s", high_open=False),
-        default=None,
-        metavar="S",
-        help="horizon, s (default: 1.5 times the path at the cruise speed, plus 10 s)",
-    )
+    add_t_final(p, None, "horizon, s (default: 1.5 times the path at the cruise speed, plus 10 s)")
     p.add_argument(
         "--dt",
         type=number(0, 0.1, unit="s", high_open=False),

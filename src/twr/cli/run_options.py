@@ -123,14 +123,15 @@ def add_run_options(p, *, pitch_required: bool = True) -> None:
     )
 
 
-def add_t_final(p, default: float) -> None:
-    """Add --t-final (the horizon, s, in (0, 1e4]) with the command's ``default`` to ``p``."""
+def add_t_final(p, default: float | None, text: str | None = None) -> None:
+    """Add --t-final (the horizon, s, in (0, 1e4]) with the command's ``default`` (None: the
+    command computes one, which ``text`` says) to ``p``."""
     p.add_argument(
         "--t-final",
         type=number(0, 1e4, unit="s", high_open=False),
         default=default,
         metavar="S",
-        help=f"horizon, s (default {default:g})",
+        help=text or f"horizon, s (default {default:g})",
     )
 
 
