@@ -112,14 +112,14 @@ PROFILE_FILES = [
     (
         "lift.csv",
         "t_s,speed_m_s,yaw_rate_rad_s\n0,0,0\n1,1,7\n",
-        "row 2: yaw rate must be in (-6.31746",
+        "point 2 (t = 1 s): yaw rate must be in (-6.31746",
     ),
-    ("ramp.csv", "t_s,speed_m_s,yaw_rate_rad_s\n0,0,13\n1,2,0\n", "rows 1-2: at t = 0.5 s"),
+    ("ramp.csv", "t_s,speed_m_s,yaw_rate_rad_s\n0,0,13\n1,2,0\n", "points 1-2: at t = 0.5 s"),
     ("late.csv", "t_s,speed_m_s,yaw_rate_rad_s\n0.5,0,0\n", "the first time must be 0 s"),
     (
         "back.csv",
         "t_s,speed_m_s,yaw_rate_rad_s\n0,0,0\n2,0,0\n1,0,0\n",
-        "row 3: times must increase",
+        "point 3: times must increase",
     ),
     (
         "fast.csv",

@@ -173,7 +173,9 @@ def test_the_planar_certified_set_lies_in_the_certified_set_of_every_turn(name):
     planar = law.planar.in_region(x[:, :4], 0.0)
     assert 20 < planar.sum() < 380  # both kinds are sampled
     for rate in (0.5, 3.0, -2.0):
-        x[:, PSIDOT] = rate
+        x[:, PSIDOT] = 0.0  # from no yaw, spun up to the rate by the yaw loop
+        assert np.all(law.in_region(x, 0.0, rate)[planar])
+        x[:, PSIDOT] = rate  # at the rate all along
         assert np.all(law.in_region(x, 0.0, rate)[planar])
     # the level grows with the slowest |yaw rate| of the transient; 0 when it changes sign
     assert law.omega1_level(2.0) > law.omega1_level(1.0) > law.omega1_level(0.0)

@@ -3,12 +3,15 @@ against the record and against contact_turning's own summary, and each way a run
 off the floor, a slip, a fall, a loop RK4 cannot integrate, the torque limit)."""
 
 import math
+import pathlib
+import re
 
 import numpy as np
 import pytest
 
 from tolerances import SAME_FORMULA, STEP_METRICS_RECORD, TURNING_RK4_VS_REFERENCE, V1_INCREASE
 from twr import preset
+from twr.analysis.turning_region import invariance_at, planar_boundary_starts
 from twr.controllers.lqr_turning import LQRTurningController
 from twr.design import lfb_turning, lqr_turning
 from twr.hardware.contact_turning import contact_summary, liftoff_turn_rate
@@ -18,6 +21,7 @@ from twr.sim.turning import simulate_turning
 from twr.sim.turning_loop import TurningLoop, TurningStatus
 
 PAPER = preset("paper")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _start(pitch_deg, speed=0.0, yaw_rate=0.0):
@@ -165,7 +169,7 @@ def test_a_profile_is_interpolated_and_refused_where_it_lifts_a_wheel():
     limit = liftoff_turn_rate(PAPER, 1.0)  # |v psidot| at lift-off, m/s^2
     # speed up while the yaw rate comes down: both ends are fine, the middle of the ramp is not
     ramp = ProfileReference([0.0, 1.0], [0.0, 2.0], [2.1 * limit, 0.0])
-    with pytest.raises(ValueError, match="rows 1-2: at t = 0.5 s"):
+    with pytest.raises(ValueError, match="points 1-2: at t = 0.5 s"):
         ramp.check(PAPER)
     with pytest.raises(ValueError, match="times must increase"):
         ProfileReference([0.0, 1.0, 1.0], [0, 0, 0], [0, 0, 0])
@@ -186,3 +190,17 @@ def test_at_a_constant_yaw_rate_the_turning_lfbs_v1_never_rises_along_rk4():
     assert run.metrics["lyapunov_max_ratio"] == 1.0
     assert run.metrics["lyapunov_max_rise"] < V1_INCREASE
     assert run.metrics["peak_pitch_rad"] < law.certified_tilt
+
+
+def test_the_yaw_rate_where_docs_turning_says_the_planar_set_is_left():
+    """Section 8's bracket for the paper's robot (the law designed for 70 degrees, its starts
+    at rest on the planar set's boundary): not left at its lower end, left at its upper end,
+    within the first 60 ms where it happens (tools/turning_invariance.py --bracket)."""
+    text = re.sub(r"\s+", " ", (ROOT / "docs" / "turning.md").read_text())
+    low, high = map(
+        float, re.search(r"planar set is left between ([\d.]+) and ([\d.]+) rad/s", text).groups()
+    )
+    law = lfb_turning(PAPER, math.radians(70))
+    start = planar_boundary_starts(law, 4)[:1]
+    assert invariance_at(law, low, start, t_final=0.06)["max_planar_level_ratio"] <= 1.0
+    assert invariance_at(law, high, start, t_final=0.06)["max_planar_level_ratio"] > 1.0

@@ -130,7 +130,8 @@ class ConstantReference:
 @dataclass(frozen=True, eq=False)
 class ProfileReference:
     """Speed (m/s) and yaw rate (rad/s) at the times ``t`` (s, from 0, increasing), linear
-    between them and held after the last (see the module)."""
+    between them and held after the last (see the module); its errors name a point by its
+    number, from 1 (a CSV file's errors of reading name its line)."""
 
     t: np.ndarray
     speed: np.ndarray
@@ -146,14 +147,14 @@ class ProfileReference:
         if not (len(t) == len(speed) == len(yaw) >= 1):
             raise ValueError(f"{where}: t, speed and yaw rate must have one length >= 1")
         for i in range(len(t)):
-            _checked_pair(speed[i], yaw[i], f"{where}, row {i + 1}:")
-            finite_real(t[i], f"{where}, row {i + 1}: t_s", "s")
+            _checked_pair(speed[i], yaw[i], f"{where}, point {i + 1}:")
+            finite_real(t[i], f"{where}, point {i + 1}: t_s", "s")
         if t[0] != 0.0:
             raise ValueError(f"{where}: the first time must be 0 s; got {t[0]:g}")
         if np.any(np.diff(t) <= 0.0):
             i = int(np.flatnonzero(np.diff(t) <= 0.0)[0])
             raise ValueError(
-                f"{where}, row {i + 2}: times must increase; got {t[i + 1]:g} after {t[i]:g}"
+                f"{where}, point {i + 2}: times must increase; got {t[i + 1]:g} after {t[i]:g}"
             )
         for name, value in (("t", t), ("speed", speed), ("yaw_rate", yaw)):
             value.setflags(write=False)
@@ -172,7 +173,8 @@ class ProfileReference:
         rows v psidot is a quadratic in time, checked at its largest |v psidot|."""
         limit = liftoff_product(params)
         for i in range(len(self.t)):
-            check_liftoff(params, self.speed[i], self.yaw_rate[i], f"{self.source}, row {i + 1}:")
+            where = f"{self.source}, point {i + 1} (t = {self.t[i]:g} s):"
+            check_liftoff(params, self.speed[i], self.yaw_rate[i], where)
         for i in range(len(self.t) - 1):
             v0, dv = self.speed[i], self.speed[i + 1] - self.speed[i]
             w0, dw = self.yaw_rate[i], self.yaw_rate[i + 1] - self.yaw_rate[i]
@@ -185,7 +187,7 @@ class ProfileReference:
                 t_x = self.t[i] + x * (self.t[i + 1] - self.t[i])
                 v_x, w_x = v0 + dv * x, w0 + dw * x
                 raise ValueError(
-                    f"{self.source}, rows {i + 1}-{i + 2}: at t = {t_x:.4g} s the interpolated "
+                    f"{self.source}, points {i + 1}-{i + 2}: at t = {t_x:.4g} s the interpolated "
                     f"speed {v_x:.4g} m/s and yaw rate {w_x:.4g} rad/s lift the inner wheel "
                     f"(|v psidot| must stay below {limit:.6g} m/s^2)"
                 )
