@@ -39,6 +39,7 @@ __all__ = [
     "checked_grid",
     "checked_record_every",
     "checked_multiple",
+    "StepGrid",
 ]
 
 
@@ -145,8 +146,27 @@ def checked_multiple(name: str, period: float, dt: float) -> int:
     return hold
 
 
+class StepGrid:
+    """The integration grid of a loop with ``t_final`` and ``dt`` (s) and ``record_every``."""
+
+    @property
+    def n_steps(self) -> int:
+        """Integration steps from 0 to ``t_final``."""
+        return int(round(self.t_final / self.dt))
+
+    @property
+    def n_records(self) -> int:
+        """Samples of the output (the initial one included)."""
+        return self.n_steps // self.record_every + 1
+
+    @property
+    def record_times(self) -> np.ndarray:
+        """Times of the output samples, s."""
+        return np.arange(self.n_records) * (self.dt * self.record_every)
+
+
 @dataclass(frozen=True)
-class LoopSpec:
+class LoopSpec(StepGrid):
     """One closed loop to simulate, validated on construction (SI units).
 
     Parameters
@@ -280,26 +300,11 @@ class LoopSpec:
             raise ValueError("an estimator needs one robot (RobotParams), not a batch of plants")
 
     @property
-    def n_steps(self) -> int:
-        """Integration steps from 0 to ``t_final``."""
-        return int(round(self.t_final / self.dt))
-
-    @property
     def hold_steps(self) -> int | None:
         """Integration steps per control period (None for a continuous law)."""
         if self.control_period is None:
             return None
         return int(round(self.control_period / self.dt))
-
-    @property
-    def n_records(self) -> int:
-        """Samples of the output (the initial one included)."""
-        return self.n_steps // self.record_every + 1
-
-    @property
-    def record_times(self) -> np.ndarray:
-        """Times of the output samples, s."""
-        return np.arange(self.n_records) * (self.dt * self.record_every)
 
     def saturate(self, torque):
         """(applied torque N m, whether the limit was active) for the law's torque."""

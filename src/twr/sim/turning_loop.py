@@ -26,6 +26,7 @@ from twr.sim.loop import (
     RTOL_RANGE,
     STATUS_MESSAGES,
     SimStatus,
+    StepGrid,
     checked_grid,
     checked_multiple,
     checked_record_every,
@@ -67,7 +68,7 @@ REFERENCES = (ConstantReference, ProfileReference, PurePursuit)
 
 
 @dataclass(frozen=True)
-class TurningLoop:
+class TurningLoop(StepGrid):
     """One closed loop of the turning plant, validated on construction (SI units).
 
     Parameters
@@ -157,25 +158,10 @@ class TurningLoop:
         put("atol", number_in_range("atol", self.atol, *ATOL_RANGE))
 
     @property
-    def n_steps(self) -> int:
-        """Integration steps from 0 to ``t_final``."""
-        return int(round(self.t_final / self.dt))
-
-    @property
     def hold_steps(self) -> int | None:
         """Integration steps per sample of a sampled reference (None for a time reference)."""
         period = self.reference.period
         return None if period is None else int(round(period / self.dt))
-
-    @property
-    def n_records(self) -> int:
-        """Samples of the output (the initial one included)."""
-        return self.n_steps // self.record_every + 1
-
-    @property
-    def record_times(self) -> np.ndarray:
-        """Times of the output samples, s."""
-        return np.arange(self.n_records) * (self.dt * self.record_every)
 
     def torques(self, states, speed_ref, yaw_rate_ref):
         """(torques (N, 2) N m after the limit, limit active (N, 2), the law's status (N,)) at
