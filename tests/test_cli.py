@@ -210,6 +210,7 @@ ALL_COMMANDS = [
     "compare",
     "contact",
     "mujoco",
+    "drive",
 ]
 
 

@@ -253,3 +253,8 @@ NMPC_VS_LINEAR = 1e-3
 #: Rise of the energy-shaping law's closed-loop energy between RK4 steps (1 ms), relative to
 #: its start: the law makes dE/dt = -kd y^2, so E may rise by the local truncation error only.
 SHAPED_ENERGY_INCREASE = 1e-9
+#: RK4 at dt = 1 ms against DOP853 at rtol 1e-10 over 0.25 s of the turning loop (both laws,
+#: turning at 1 rad/s from 10 and 25 degrees), in state units, relative to the largest torque
+#: and for the step metrics: measured 7e-11 (LFB) and 3.4e-9 (LQR, whose faster modes carry
+#: more of RK4's C dt^4); over 1 s the LQR's reaches 7e-9.
+TURNING_RK4_VS_REFERENCE = 1e-7

@@ -61,9 +61,12 @@ def add_start_options(p: argparse.ArgumentParser, *, pitch_required: bool, pitch
     )
 
 
-def add_run_options(p) -> None:
-    """The start, horizon, step, limit, sampling, feedback-path and method options."""
-    add_start_options(p, pitch_required=True, pitch_help="initial pitch from the upright, degrees")
+def add_run_options(p, *, pitch_required: bool = True) -> None:
+    """The start, horizon, step, limit, sampling, feedback-path and method options (a command
+    that does without --pitch0 in some of its modes checks it itself)."""
+    add_start_options(
+        p, pitch_required=pitch_required, pitch_help="initial pitch from the upright, degrees"
+    )
     p.add_argument(
         "--x0",
         type=number(-1e6, 1e6, unit="m"),
@@ -126,14 +129,15 @@ def add_run_options(p) -> None:
     )
 
 
-def add_t_final(p, default: float) -> None:
-    """Add --t-final (the horizon, s, in (0, 1e4]) with the command's ``default`` to ``p``."""
+def add_t_final(p, default: float | None, text: str | None = None) -> None:
+    """Add --t-final (the horizon, s, in (0, 1e4]) with the command's ``default`` (None: the
+    command computes one, which ``text`` says) to ``p``."""
     p.add_argument(
         "--t-final",
         type=number(0, 1e4, unit="s", high_open=False),
         default=default,
         metavar="S",
-        help=f"horizon, s (default {default:g})",
+        help=text or f"horizon, s (default {default:g})",
     )
 
 
