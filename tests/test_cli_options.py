@@ -31,9 +31,19 @@ def _definitions(flag: str) -> list[str]:
     return found
 
 
+#: Definitions of a shared flag with another meaning, each with its reason.
+OTHER_MEANINGS = {
+    # the arena's --controller names a plug-in file (FILE.py:Class, repeatable), as the issue
+    # of the arena asks; the built-in laws are its --entrants
+    "--controller": {"arena_cmd.py"},
+}
+
+
 @pytest.mark.parametrize("flag", SHARED)
 def test_a_shared_option_is_defined_once(flag):
-    assert len(_definitions(flag)) == 1, _definitions(flag)
+    other = OTHER_MEANINGS.get(flag, set())
+    found = [d for d in _definitions(flag) if d.split(":")[0] not in other]
+    assert len(found) == 1, found
 
 
 def test_contact_takes_the_robots_plant_by_default(capsys, tmp_path):
