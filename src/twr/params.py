@@ -13,6 +13,8 @@ import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
+import numpy as np
+
 __all__ = [
     "RobotParams",
     "PRESETS",
@@ -20,6 +22,10 @@ __all__ = [
     "load_params",
     "save_params",
     "check_fields",
+    "finite_real",
+    "whole_number",
+    "real_values",
+    "real_array",
     "table_values",
     "from_table",
     "HARDWARE_TABLES",
@@ -39,16 +45,89 @@ def _turning_spec(unit: str, doc: str, low: float, high: float):
     return field(default=None, compare=False, metadata=metadata)
 
 
-def finite_real(value, name: str, unit: str = "", *, positive: bool = False) -> float:
-    """``value`` as a float: a real number (a bool or a string is none), finite, and > 0 when
-    ``positive``; otherwise a ``ValueError`` naming ``name`` and its unit."""
+def finite_real(
+    value,
+    name: str,
+    unit: str = "",
+    *,
+    positive: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> float:
+    """``value`` as a float: a real number (a bool or a string is none), finite, > 0 when
+    ``positive`` and inside ``[low, high]`` when they are given; otherwise a ``ValueError``
+    naming ``name``, the allowed range and ``unit``. The one check of a real number at the
+    public boundary of the package."""
     number = math.nan
     if not isinstance(value, bool) and isinstance(value, numbers.Real):
-        number = float(value)
-    if not math.isfinite(number) or (positive and number <= 0.0):
-        need = "a finite number > 0" if positive else "a finite number"
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond any double
+            number = math.inf
+    inside = (
+        math.isfinite(number)
+        and (not positive or number > 0.0)
+        and (low is None or number >= low)
+        and (high is None or number <= high)
+    )
+    if not inside:
+        need = _real_range(positive, low, high)
         raise ValueError(f"{name} must be {need}{' ' + unit if unit else ''}; got {value!r}")
     return number
+
+
+def _real_range(positive: bool, low: float | None, high: float | None) -> str:
+    if high is not None and (positive or low is not None):
+        opening = "(0" if positive and (low is None or low <= 0.0) else f"[{low:g}"
+        return f"a finite number in {opening}, {high:g}]"
+    if high is not None:
+        return f"a finite number <= {high:g}"
+    if low is not None and not (positive and low <= 0.0):
+        return f"a finite number >= {low:g}"
+    return "a finite number > 0" if positive else "a finite number"
+
+
+def whole_number(value, name: str, *, low: int = 0, high: int | None = None) -> int:
+    """``value`` as an int: an integer (a bool, a float or a string is none) in ``[low,
+    high]`` (``high`` None: no upper bound); otherwise a ``ValueError`` naming ``name`` and
+    the range."""
+    integer = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if not (integer and low <= value and (high is None or value <= high)):
+        span = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ValueError(f"{name} must be an integer {span}; got {value!r}")
+    return int(value)
+
+
+def real_array(value, name: str, *, last: int | None = None, finite: bool = True) -> np.ndarray:
+    """``value`` as a float array: real numbers (no bool, string or None), finite when
+    ``finite``, whose last axis has ``last`` entries when given (a (4,) state or an (N, 4)
+    batch); otherwise a ``ValueError`` naming ``name``."""
+    real_values(value, name)
+    array = np.asarray(value, dtype=float)
+    if last is not None and (array.ndim == 0 or array.shape[-1] != last or array.size == 0):
+        raise ValueError(f"{name} must have shape ({last},) or (N, {last}); got {array.shape}")
+    if finite and not np.isfinite(array).all():
+        raise ValueError(f"{name} must be finite numbers; got {value!r}")
+    return array
+
+
+def real_values(value, name: str):
+    """``value`` itself when it is a real number or an array of them (of any shape; NaN and
+    inf entries pass, as numpy carries them); a bool, a string, None or any other object is a
+    ``ValueError`` naming ``name``. Cheap enough for the pure functions of states that the
+    engines call at every step."""
+    if type(value) is float or (isinstance(value, np.ndarray) and value.dtype.kind in "fiu"):
+        return value
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be real numbers; got {value!r}")
+    try:
+        kind = np.asarray(value).dtype.kind
+    except (ValueError, TypeError):  # ragged sequences
+        kind = "O"
+    if kind not in "fiu":
+        shown = repr(value) if len(repr(value)) <= 40 else f"{type(value).__name__} {kind!r}"
+        raise ValueError(f"{name} must be real numbers; got {shown}")
+    return value
 
 
 def check_fields(instance) -> None:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
-from twr.params import RobotParams, finite_real
+from twr.params import RobotParams, finite_real, real_array, real_values
 from twr.plants.model import THETA, THETADOT, XDOT, pfl_input, to_normalised_speed
 
 __all__ = [
@@ -58,6 +58,11 @@ DEFAULT_SINGULAR_GUARD = 1e-3
 #: Largest guard a law takes: |1 - k1 cos^2| and |P| are of order 1 near upright, so a guard
 #: of 1 or more would stop the law everywhere.
 MAX_SINGULAR_GUARD = 1.0
+
+
+#: Largest k1 the pure functions of the laws take: theta_tilde = arccos(1/sqrt(k1)) is within
+#: 1e-6 rad of 90 degrees there, and beyond it k1 (c + rho e)^2 of the reaction law overflows.
+MAX_K1 = 1e12
 
 
 @dataclass(frozen=True)
@@ -114,15 +119,23 @@ class LFBGains:
 
 def theta_tilde(k1: float) -> float:
     """theta_tilde = arccos(1/sqrt(k1)) (rad): gamma vanishes at |theta| = theta_tilde."""
-    return math.acos(1.0 / math.sqrt(k1))
+    return math.acos(1.0 / math.sqrt(finite_real(k1, "k1", low=1.0)))
+
+
+def _singular_guard(singular_guard) -> float:
+    """The law's guard as a float in (0, :data:`MAX_SINGULAR_GUARD`)."""
+    guard = finite_real(singular_guard, "singular_guard", positive=True)
+    if guard >= MAX_SINGULAR_GUARD:
+        raise ValueError(f"singular_guard must be in (0, {MAX_SINGULAR_GUARD:g}); got {guard!r}")
+    return guard
 
 
 def certified_tilt(k1: float, singular_guard: float = DEFAULT_SINGULAR_GUARD) -> float:
     """The tilt (rad) where the law stops acting: |1 - k1 cos^2 theta| reaches the guard at
     arccos(sqrt((1 + guard)/k1)), a little inside theta_tilde. The certified set ends there, so
     that every certified state is one the guarded law acts on. k1 must exceed 1 + the guard."""
-    if not (math.isfinite(singular_guard) and singular_guard > 0.0):
-        raise ValueError(f"singular_guard must be a finite number > 0; got {singular_guard!r}")
+    singular_guard = _singular_guard(singular_guard)
+    k1 = finite_real(k1, "k1")
     if not k1 > 1.0 + singular_guard:
         raise ValueError(
             f"k1 must be greater than {1.0 + singular_guard:.15g} (1 + the law's singularity "
@@ -147,25 +160,55 @@ def k1_for_theta_tilde(theta_tilde_rad: float) -> float:
     return 1.0 / math.cos(theta_tilde_rad) ** 2
 
 
+def check_law_arguments(states: dict, **constants) -> None:
+    """The checks of the pure functions' arguments at the public boundary: the state values
+    are real numbers (any shape; NaN goes through, as in numpy), k1 and a finite and > 0,
+    qp_ref finite."""
+    for name, value in states.items():
+        real_values(value, name)
+    for name, value in constants.items():
+        finite_real(value, name, positive=name != "qp_ref", high=MAX_K1 if name == "k1" else None)
+
+
 def V0(theta, thetap, k1: float, a: float):
     """Pitch Lyapunov function, eq. 10 (dimensionless)."""
+    check_law_arguments({"theta": theta, "thetap": thetap}, k1=k1, a=a)
+    return _v0(theta, thetap, k1, a)
+
+
+def _v0(theta, thetap, k1, a):
     c = np.cos(theta)
     return 0.5 * (k1 * c * c - 1.0) * thetap * thetap + (1.0 - c) / (1.0 + a)
 
 
 def beta(theta, thetap, a: float):
     """beta = sin(theta) (cos(theta)/(1+a) - theta'^2), eq. 11."""
+    check_law_arguments({"theta": theta, "thetap": thetap}, a=a)
+    return _beta(theta, thetap, a)
+
+
+def _beta(theta, thetap, a):
     return np.sin(theta) * (np.cos(theta) / (1.0 + a) - thetap * thetap)
 
 
 def gamma(theta, k1: float, a: float):
     """gamma = (1 - k1 cos^2 theta)/(1+a), eq. 11; negative inside |theta| < theta_tilde."""
+    check_law_arguments({"theta": theta}, k1=k1, a=a)
+    return _gamma(theta, k1, a)
+
+
+def _gamma(theta, k1, a):
     c = np.cos(theta)
     return (1.0 - k1 * c * c) / (1.0 + a)
 
 
 def W(qp, theta, thetap, k1: float, a: float, qp_ref: float = 0.0, variant: str = "corrected"):
     """Auxiliary variable of eq. 13, corrected (default) or as printed."""
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, k1=k1, a=a, qp_ref=qp_ref)
+    return _w(qp, theta, thetap, k1, a, qp_ref, variant)
+
+
+def _w(qp, theta, thetap, k1, a, qp_ref, variant):
     if variant == "corrected":
         return (qp - qp_ref) / (1.0 + a) + k1 * thetap * np.cos(theta)
     if variant == "printed":
@@ -175,15 +218,25 @@ def W(qp, theta, thetap, k1: float, a: float, qp_ref: float = 0.0, variant: str 
 
 def V1(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant="corrected"):
     """Full Lyapunov function, eq. 12: kd V0 + 1/2 kw W^2 (printed: kd V0 + 1/2 W^2)."""
-    w = W(qp, theta, thetap, gains.k1, a, qp_ref, variant)
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, a=a, qp_ref=qp_ref)
+    return _v1(qp, theta, thetap, gains, a, qp_ref, variant)
+
+
+def _v1(qp, theta, thetap, gains, a, qp_ref, variant):
+    w = _w(qp, theta, thetap, gains.k1, a, qp_ref, variant)
     kw = gains.kw if variant == "corrected" else 1.0
-    return gains.kd * V0(theta, thetap, gains.k1, a) + 0.5 * kw * w * w
+    return gains.kd * _v0(theta, thetap, gains.k1, a) + 0.5 * kw * w * w
 
 
 def Z(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant="corrected"):
     """Z = kd theta' cos(theta) + kw W, the factor with dV1/dtau = Z (k1 beta + v gamma);
     the paper's "W'" of eqs. 15-16. Printed variant: kd theta' cos(theta) + W/(1+a)."""
-    w = W(qp, theta, thetap, gains.k1, a, qp_ref, variant)
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, a=a, qp_ref=qp_ref)
+    return _z(qp, theta, thetap, gains, a, qp_ref, variant)
+
+
+def _z(qp, theta, thetap, gains, a, qp_ref, variant):
+    w = _w(qp, theta, thetap, gains.k1, a, qp_ref, variant)
     kw = gains.kw if variant == "corrected" else 1.0 / (1.0 + a)
     return gains.kd * thetap * np.cos(theta) + kw * w
 
@@ -191,9 +244,14 @@ def Z(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant
 def law_v(qp, theta, thetap, gains: LFBGains, a: float, qp_ref: float = 0.0, variant="corrected"):
     """Normalised acceleration command v = -(kv Z + k1 beta)/gamma, eq. 16 (no guard: the
     caller checks gamma; see :class:`LFBController`). The printed variant uses kv = 1."""
-    z = Z(qp, theta, thetap, gains, a, qp_ref, variant)
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, a=a, qp_ref=qp_ref)
+    return _law_v(qp, theta, thetap, gains, a, qp_ref, variant)
+
+
+def _law_v(qp, theta, thetap, gains, a, qp_ref, variant):
+    z = _z(qp, theta, thetap, gains, a, qp_ref, variant)
     kv = gains.kv if variant == "corrected" else 1.0
-    return -(kv * z + gains.k1 * beta(theta, thetap, a)) / gamma(theta, gains.k1, a)
+    return -(kv * z + gains.k1 * _beta(theta, thetap, a)) / _gamma(theta, gains.k1, a)
 
 
 def omega0_level(
@@ -206,6 +264,7 @@ def omega0_level(
     :func:`certified_tilt` of the guarded law (eq. 17 has theta_tilde, where the guard has
     already stopped the law). The printed constant is the paper's 1 - cos theta_tilde, too
     large by the factor 1+a."""
+    a = finite_real(a, "a", positive=True)
     if constants == "corrected":
         return (1.0 - math.cos(certified_tilt(k1, singular_guard))) / (1.0 + a)
     if constants == "printed":
@@ -248,11 +307,7 @@ class LFBController:
     ) -> None:
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}; got {variant!r}")
-        singular_guard = finite_real(singular_guard, "singular_guard", positive=True)
-        if singular_guard >= MAX_SINGULAR_GUARD:
-            raise ValueError(
-                f"singular_guard must be in (0, {MAX_SINGULAR_GUARD:g}); got {singular_guard!r}"
-            )
+        singular_guard = _singular_guard(singular_guard)
         if math.isfinite(singular_guard) and 0.0 < singular_guard >= gains.k1 - 1.0:
             raise ValueError(
                 f"k1 must be greater than {1.0 + singular_guard:.15g} (1 + the law's "
@@ -306,7 +361,7 @@ class LFBController:
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             c = np.cos(theta)
             singular = np.abs(1.0 - g.k1 * c * c) < self.singular_guard
-            v = law_v(qp, theta, thetap, g, p.a, qp_ref, self.variant)
+            v = _law_v(qp, theta, thetap, g, p.a, qp_ref, self.variant)
             u = pfl_input(p, theta, thetap, v)
         torque = np.where(singular, 0.0, u * p.torque_scale)
         status = np.where(singular, ControlStatus.SINGULAR, ControlStatus.OK)
@@ -323,7 +378,7 @@ class LFBController:
         """V1 at the physical states (dimensionless)."""
         _, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
         with np.errstate(invalid="ignore", over="ignore"):
-            return V1(qp, theta, thetap, self.gains, self.params.a, qp_ref, self.variant)
+            return _v1(qp, theta, thetap, self.gains, self.params.a, qp_ref, self.variant)
 
     def omega0_level(self, constants: str = "corrected") -> float:
         """Level of Omega_0 for this k1 and this guard."""
@@ -341,7 +396,7 @@ class LFBController:
         acts). ``constants="printed"`` applies the paper's set (|theta| < theta_tilde and its
         larger level), which certifies states that are not safe.
         """
-        state = np.asarray(state, dtype=float)
+        state = real_array(state, "state", last=4, finite=False)
         speed_ref = finite_real(speed_ref, "speed_ref", "m/s")
         tilt = self.certified_tilt if constants == "corrected" else self.theta_tilde
         inside = np.abs(state[..., THETA]) < tilt

@@ -33,7 +33,13 @@ from dataclasses import asdict
 import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
-from twr.controllers.lfb import DEFAULT_SINGULAR_GUARD, LFBController, LFBGains
+from twr.controllers.lfb import (
+    DEFAULT_SINGULAR_GUARD,
+    MAX_SINGULAR_GUARD,
+    LFBController,
+    LFBGains,
+    check_law_arguments,
+)
 from twr.params import RobotParams, finite_real
 from twr.plants import reaction
 from twr.plants.model import THETA
@@ -73,60 +79,107 @@ def groups(params: RobotParams) -> tuple[float, float, float]:
 
 def kinetic_coefficient(theta, k1: float, params: RobotParams):
     """P = k1 (c + rho e)^2 - (1 + a + 2 rho c + rho^2 e)/(1+a), the factor of th'^2/2 in V0."""
+    check_law_arguments({"theta": theta}, k1=k1)
+    return _kinetic_coefficient(theta, k1, params)
+
+
+def V0(theta, thetap, k1: float, params: RobotParams):
+    """Pitch Lyapunov function 1/2 P th'^2 + (1 - cos th)/(1+a) (dimensionless)."""
+    check_law_arguments({"theta": theta, "thetap": thetap}, k1=k1)
+    return _V0(theta, thetap, k1, params)
+
+
+def mu(theta, k1: float, params: RobotParams):
+    """Coefficient of th' in W: k1 (c + rho e) - rho/(1+a)."""
+    check_law_arguments({"theta": theta}, k1=k1)
+    return _mu(theta, k1, params)
+
+
+def W(qp, theta, thetap, k1: float, params: RobotParams, qp_ref: float = 0.0):
+    """Auxiliary variable (q' - q'_ref)/(1+a) + mu th'."""
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, k1=k1, qp_ref=qp_ref)
+    return _W(qp, theta, thetap, k1, params, qp_ref)
+
+
+def gamma(theta, k1: float, params: RobotParams):
+    """Coefficient of v in dW/dtau: -P/(1 + a + rho c); negative inside the certified tilt."""
+    check_law_arguments({"theta": theta}, k1=k1)
+    return _gamma(theta, k1, params)
+
+
+def drift(theta, thetap, k1: float, params: RobotParams):
+    """Part of dW/dtau free of v: -k1 s th'^2 + mu s (1 + rho th'^2)/(1 + a + rho c)."""
+    check_law_arguments({"theta": theta, "thetap": thetap}, k1=k1)
+    return _drift(theta, thetap, k1, params)
+
+
+def V1(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
+    """Full Lyapunov function kd V0 + 1/2 kw W^2."""
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, qp_ref=qp_ref)
+    return _V1(qp, theta, thetap, gains, params, qp_ref)
+
+
+def Z(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
+    """Z = kd (c + rho e) th' + kw W, so that dV1/dtau = Z (gamma v + drift)."""
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, qp_ref=qp_ref)
+    return _Z(qp, theta, thetap, gains, params, qp_ref)
+
+
+def law_v(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
+    """Normalised wheel acceleration command v = -(kv Z + drift)/gamma (no guard)."""
+    check_law_arguments({"qp": qp, "theta": theta, "thetap": thetap}, qp_ref=qp_ref)
+    return _law_v(qp, theta, thetap, gains, params, qp_ref)
+
+
+def _kinetic_coefficient(theta, k1: float, params: RobotParams):
     a, e, rh = groups(params)
     c = np.cos(theta)
     return k1 * (c + rh * e) ** 2 - (1.0 + a + 2.0 * rh * c + rh * rh * e) / (1.0 + a)
 
 
-def V0(theta, thetap, k1: float, params: RobotParams):
-    """Pitch Lyapunov function 1/2 P th'^2 + (1 - cos th)/(1+a) (dimensionless)."""
-    return 0.5 * kinetic_coefficient(theta, k1, params) * thetap * thetap + (
+def _V0(theta, thetap, k1: float, params: RobotParams):
+    return 0.5 * _kinetic_coefficient(theta, k1, params) * thetap * thetap + (
         1.0 - np.cos(theta)
     ) / (1.0 + params.a)
 
 
-def mu(theta, k1: float, params: RobotParams):
-    """Coefficient of th' in W: k1 (c + rho e) - rho/(1+a)."""
+def _mu(theta, k1: float, params: RobotParams):
     a, e, rh = groups(params)
     return k1 * (np.cos(theta) + rh * e) - rh / (1.0 + a)
 
 
-def W(qp, theta, thetap, k1: float, params: RobotParams, qp_ref: float = 0.0):
-    """Auxiliary variable (q' - q'_ref)/(1+a) + mu th'."""
-    return (qp - qp_ref) / (1.0 + params.a) + mu(theta, k1, params) * thetap
+def _W(qp, theta, thetap, k1: float, params: RobotParams, qp_ref: float = 0.0):
+    return (qp - qp_ref) / (1.0 + params.a) + _mu(theta, k1, params) * thetap
 
 
-def gamma(theta, k1: float, params: RobotParams):
-    """Coefficient of v in dW/dtau: -P/(1 + a + rho c); negative inside the certified tilt."""
+def _gamma(theta, k1: float, params: RobotParams):
     a, _, rh = groups(params)
-    return -kinetic_coefficient(theta, k1, params) / (1.0 + a + rh * np.cos(theta))
+    return -_kinetic_coefficient(theta, k1, params) / (1.0 + a + rh * np.cos(theta))
 
 
-def drift(theta, thetap, k1: float, params: RobotParams):
-    """Part of dW/dtau free of v: -k1 s th'^2 + mu s (1 + rho th'^2)/(1 + a + rho c)."""
+def _drift(theta, thetap, k1: float, params: RobotParams):
     a, _, rh = groups(params)
     s, c = np.sin(theta), np.cos(theta)
     tp2 = thetap * thetap
-    return -k1 * s * tp2 + mu(theta, k1, params) * s * (1.0 + rh * tp2) / (1.0 + a + rh * c)
+    return -k1 * s * tp2 + _mu(theta, k1, params) * s * (1.0 + rh * tp2) / (1.0 + a + rh * c)
 
 
-def V1(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
-    """Full Lyapunov function kd V0 + 1/2 kw W^2."""
-    w = W(qp, theta, thetap, gains.k1, params, qp_ref)
-    return gains.kd * V0(theta, thetap, gains.k1, params) + 0.5 * gains.kw * w * w
+def _V1(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
+    w = _W(qp, theta, thetap, gains.k1, params, qp_ref)
+    return gains.kd * _V0(theta, thetap, gains.k1, params) + 0.5 * gains.kw * w * w
 
 
-def Z(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
-    """Z = kd (c + rho e) th' + kw W, so that dV1/dtau = Z (gamma v + drift)."""
+def _Z(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
     _, e, rh = groups(params)
-    w = W(qp, theta, thetap, gains.k1, params, qp_ref)
+    w = _W(qp, theta, thetap, gains.k1, params, qp_ref)
     return gains.kd * (np.cos(theta) + rh * e) * thetap + gains.kw * w
 
 
-def law_v(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
-    """Normalised wheel acceleration command v = -(kv Z + drift)/gamma (no guard)."""
-    z = Z(qp, theta, thetap, gains, params, qp_ref)
-    return -(gains.kv * z + drift(theta, thetap, gains.k1, params)) / gamma(theta, gains.k1, params)
+def _law_v(qp, theta, thetap, gains: LFBGains, params: RobotParams, qp_ref: float = 0.0):
+    z = _Z(qp, theta, thetap, gains, params, qp_ref)
+    return -(gains.kv * z + _drift(theta, thetap, gains.k1, params)) / _gamma(
+        theta, gains.k1, params
+    )
 
 
 def k1_lower_bound(params: RobotParams) -> float:
@@ -162,7 +215,7 @@ def _tilt_where_p_is(level: float, k1: float, params: RobotParams) -> float:
 def theta_tilde(k1: float, params: RobotParams) -> float:
     """Smallest |theta| (rad) where P = 0 and the law is singular; pi if P > 0 everywhere,
     0 if P(0) <= 0 (k1 at or below :func:`k1_lower_bound`)."""
-    return _tilt_where_p_is(0.0, k1, params)
+    return _tilt_where_p_is(0.0, finite_real(k1, "k1", positive=True), params)
 
 
 def certified_tilt(
@@ -171,7 +224,20 @@ def certified_tilt(
     """The tilt bound of the certified region, rad: the smallest |theta| where P equals the
     guard (beyond it the guarded law returns SINGULAR and no torque), capped at FALL_ANGLE.
     At small theta_tilde the band between this and the singularity is most of the region."""
+    k1 = finite_real(k1, "k1", positive=True)
+    singular_guard = _singular_guard(singular_guard, k1, params)
     return min(_tilt_where_p_is(singular_guard, k1, params), FALL_ANGLE)
+
+
+def _singular_guard(singular_guard, k1: float, params: RobotParams) -> float:
+    """The law's guard as a float in (0, P(0)): from P(0) up, the law is singular upright."""
+    guard = finite_real(singular_guard, "singular_guard", positive=True)
+    p_upright = float(_kinetic_coefficient(0.0, k1, params))
+    if not guard < p_upright:
+        raise ValueError(
+            f"singular_guard must be in (0, {p_upright:g}) (below P(0)); got {singular_guard}"
+        )
+    return guard
 
 
 def _k1_floor(params: RobotParams, singular_guard: float) -> float:
@@ -202,6 +268,10 @@ def k1_for_theta_tilde(
     range in degrees.
     """
     a, e, rh = groups(params)
+    singular_guard = finite_real(
+        singular_guard, "singular_guard", positive=True, high=MAX_SINGULAR_GUARD
+    )
+    theta_tilde_rad = finite_real(theta_tilde_rad, "theta_tilde_rad", "rad")
     low, high = tilt_range(params, singular_guard)
     if not low < theta_tilde_rad < high:
         raise ValueError(
@@ -234,7 +304,7 @@ def characteristic_polynomial(params: RobotParams, gains: LFBGains) -> np.ndarra
         p0 s^3 + kv (kw p0 + kd (1+a) (1 + rho e)^2) s^2 + s + kv kw
     """
     a, e, rh = groups(params)
-    p0 = (1.0 + a) * float(kinetic_coefficient(0.0, gains.k1, params))
+    p0 = (1.0 + a) * float(_kinetic_coefficient(0.0, gains.k1, params))
     n0 = 1.0 + rh * e
     return np.array(
         [p0, gains.kv * (gains.kw * p0 + gains.kd * (1.0 + a) * n0 * n0), 1.0, gains.kv * gains.kw]
@@ -244,7 +314,12 @@ def characteristic_polynomial(params: RobotParams, gains: LFBGains) -> np.ndarra
 def slowest_rate_bound(params: RobotParams, k1: float) -> float:
     """Largest decay rate (1/s) that any gains give the slowest linear mode: 1/sqrt(3 p0) in
     normalised time, times sqrt(g/l)."""
-    p0 = (1.0 + params.a) * float(kinetic_coefficient(0.0, k1, params))
+    p0 = (1.0 + params.a) * float(_kinetic_coefficient(0.0, finite_real(k1, "k1"), params))
+    if not p0 > 0.0:
+        raise ValueError(
+            f"k1 must be greater than {k1_lower_bound(params):.6g} (P(0) > 0) for this robot; "
+            f"got {k1!r}"
+        )
     return 1.0 / math.sqrt(3.0 * p0) / params.time_scale
 
 
@@ -271,12 +346,15 @@ def design_lfb_reaction(
                 f"k1 of the reaction plant's law must be greater than {k_low:.6g} for this "
                 f"robot (P(0) above the singularity guard); got {k1!r}"
             )
-    p0 = (1.0 + a) * float(kinetic_coefficient(0.0, k1, params))
+    p0 = (1.0 + a) * float(_kinetic_coefficient(0.0, k1, params))
     sigma = 1.0 / math.sqrt(3.0 * p0)
     kd = 8.0 * sigma * p0 / (3.0 * (1.0 + a) * (1.0 + rh * e) ** 2 * kv)
     kw = sigma / (3.0 * kv)
     if not all(math.isfinite(g) and g > 0 for g in (kd, kw)):  # kv near 0 or near overflow
-        raise ValueError(f"kv = {kv:g} makes kd = {kd:g} and kw = {kw:g}: give a kv of order 1")
+        raise ValueError(
+            f"kv must be a finite number > 0 that keeps kd and kw finite and > 0; kv = {kv:g} "
+            f"makes kd = {kd:g} and kw = {kw:g}: give a kv of order 1"
+        )
     return LFBGains(k1=k1, kd=kd, kv=kv, kw=kw)
 
 
@@ -300,12 +378,7 @@ class LFBReactionController:
         *,
         singular_guard: float = DEFAULT_SINGULAR_GUARD,
     ) -> None:
-        singular_guard = finite_real(singular_guard, "singular_guard", positive=True)
-        p_upright = float(kinetic_coefficient(0.0, gains.k1, params))
-        if not (math.isfinite(singular_guard) and 0.0 < singular_guard < p_upright):
-            raise ValueError(
-                f"singular_guard must be in (0, P(0) = {p_upright:g}); got {singular_guard}"
-            )
+        singular_guard = _singular_guard(singular_guard, gains.k1, params)
         self.params = params
         self.gains = gains
         self.singular_guard = float(singular_guard)
@@ -337,8 +410,8 @@ class LFBReactionController:
         p, g = self.params, self.gains
         state, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            singular = np.abs(kinetic_coefficient(theta, g.k1, p)) < self.singular_guard
-            v = law_v(qp, theta, thetap, g, p, qp_ref)
+            singular = np.abs(_kinetic_coefficient(theta, g.k1, p)) < self.singular_guard
+            v = _law_v(qp, theta, thetap, g, p, qp_ref)
             u = reaction.pfl_input(p, theta, thetap, v)
         torque = np.where(singular, 0.0, u * p.torque_scale)
         status = np.where(singular, ControlStatus.SINGULAR, ControlStatus.OK)
@@ -348,13 +421,13 @@ class LFBReactionController:
     def singularity_margin(self, state):
         """|P| minus the guard (negative where the law reports SINGULAR)."""
         theta = np.asarray(state, dtype=float)[..., THETA]
-        return np.abs(kinetic_coefficient(theta, self.gains.k1, self.params)) - self.singular_guard
+        return np.abs(_kinetic_coefficient(theta, self.gains.k1, self.params)) - self.singular_guard
 
     def lyapunov(self, state, speed_ref: float = 0.0):
         """V1 at the physical states (dimensionless)."""
         _, qp, theta, thetap, qp_ref = self._normalised(state, speed_ref)
         with np.errstate(invalid="ignore", over="ignore"):
-            return V1(qp, theta, thetap, self.gains, self.params, qp_ref)
+            return _V1(qp, theta, thetap, self.gains, self.params, qp_ref)
 
     def omega0_level(self) -> float:
         """Level of Omega_0 for this k1 and this guard."""

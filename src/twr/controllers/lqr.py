@@ -10,13 +10,12 @@ by default, or the reaction plant's.
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array
 from twr.plants import PAPER, Plant, get_plant
 from twr.plants.model import THETA, THETADOT, XDOT, X, linearise
 
@@ -39,16 +38,13 @@ def reduced_linearisation(
 
 
 def _weights(q, r, n):
-    q = np.atleast_1d(np.asarray(q, dtype=float))
+    q = np.atleast_1d(real_array(q, "q (the state weights Q)", finite=False))
     Q = np.diag(q) if q.ndim == 1 else q
     if Q.shape != (n, n):
-        raise ValueError(f"Q must have {n} diagonal entries or be {n}x{n}; got shape {q.shape}")
+        raise ValueError(f"Q must have {n} diagonal entries or be {n}x{n} (q); got shape {q.shape}")
     if not np.all(np.isfinite(Q)) or np.any(np.linalg.eigvalsh(Q / 2 + Q.T / 2) < 0):
-        raise ValueError("Q must be finite, symmetric and positive semidefinite")
-    real = isinstance(r, int | float | np.integer | np.floating) and not isinstance(r, bool)
-    R = float(r) if real else math.nan
-    if not (math.isfinite(R) and R > 0):
-        raise ValueError(f"R must be a finite number > 0 (1/(N m)^2); got {r!r}")
+        raise ValueError("Q must be finite, symmetric and positive semidefinite (q)")
+    R = finite_real(r, "R", "(1/(N m)^2)", positive=True)
     return Q, np.array([[R]])
 
 
@@ -139,7 +135,7 @@ def gain_for_polynomial(params: RobotParams, coefficients, include_position: boo
     (3 without position, 4 with); the leading coefficient is normalised away.
     """
     A, B = reduced_linearisation(params, include_position)
-    coefficients = np.asarray(coefficients, dtype=float)
+    coefficients = real_array(coefficients, "coefficients")
     if coefficients.shape != (A.shape[0] + 1,) or coefficients[0] == 0:
         raise ValueError(f"need {A.shape[0] + 1} polynomial coefficients with a nonzero lead")
     with np.errstate(all="ignore"):
@@ -188,7 +184,7 @@ class LQRController:
         name="LQR",
         plant: str | Plant = "paper",
     ):
-        K = np.asarray(K, dtype=float).reshape(-1)
+        K = real_array(K, "K", finite=False).reshape(-1)
         n = 4 if include_position else 3
         if K.shape != (n,) or not np.all(np.isfinite(K)):
             raise ValueError(f"K must hold {n} finite gains; got {K!r}")
