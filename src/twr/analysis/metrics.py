@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from twr.params import finite_real, real_array
 from twr.sim.simulate import SimStatus, Trajectory
 from twr.sim.stepmetrics import BAND, SPEED_BAND_M_S
 
@@ -45,11 +46,26 @@ def _stepped(traj: Trajectory, key: str, band: float = SETTLING_BAND):
     return float(sm[key])
 
 
-def _valid(t, y):
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
+def _valid(t, y, name: str = "y"):
+    """The samples of a series (t, y) where y is finite; t and y are checked: 1-D real numbers
+    of one length."""
+    t = real_array(t, "t", finite=False)
+    y = _signal(y, name)
+    if t.shape != y.shape:
+        raise ValueError(f"t and {name} must be 1-D of one length; got {t.shape} and {y.shape}")
     keep = np.isfinite(y)
     return t[keep], y[keep]
+
+
+def _signal(y, name: str = "y") -> np.ndarray:
+    y = real_array(y, name, finite=False)
+    if y.ndim != 1:
+        raise ValueError(f"{name} must be 1-D samples; got shape {y.shape}")
+    return y
+
+
+def _band(band) -> float:
+    return finite_real(band, "band", positive=True, high=1.0)
 
 
 def settling_time(t, y, target: float, *, band: float = SETTLING_BAND) -> float:
@@ -63,6 +79,7 @@ def settling_time(t, y, target: float, *, band: float = SETTLING_BAND) -> float:
     last sample (or ends before the horizon).
     """
     t, y = _valid(t, y)
+    target, band = finite_real(target, "target"), _band(band)
     if y.size == 0:
         return math.nan
     error = np.abs(y - target)
@@ -80,6 +97,7 @@ def settling_time(t, y, target: float, *, band: float = SETTLING_BAND) -> float:
 
 def settling_time_pitch(traj: Trajectory, band: float = SETTLING_BAND) -> float:
     """2 % settling time of the pitch towards the upright (theta = 0), s."""
+    band = _band(band)
     if traj.status != SimStatus.COMPLETED:
         return math.nan
     stepped = _stepped(traj, "settling_time_pitch_s", band)
@@ -92,6 +110,9 @@ def settling_time_speed(
     """2 % settling time of the wheel speed towards the speed reference, s; with
     ``absolute_m_s`` the time to stay within that many m/s of it instead (accumulated at
     every step for :data:`twr.sim.stepmetrics.SPEED_BAND_M_S`)."""
+    band = _band(band)
+    if absolute_m_s is not None:
+        absolute_m_s = finite_real(absolute_m_s, "absolute_m_s", "m/s", positive=True)
     if traj.status != SimStatus.COMPLETED:
         return math.nan
     if absolute_m_s is not None:
@@ -113,8 +134,11 @@ def overshoot_pct(y, target: float = 0.0) -> float:
     """Largest excursion past ``target`` on the side opposite to the start, in percent of
     the initial distance |y(0) - target| (0 when the signal never crosses; NaN for a zero
     initial distance)."""
-    y = np.asarray(y, dtype=float)
+    y = _signal(y)
+    target = finite_real(target, "target")
     y = y[np.isfinite(y)]
+    if y.size == 0:
+        return math.nan
     start = y[0] - target
     if start == 0:
         return math.nan
@@ -125,24 +149,27 @@ def overshoot_pct(y, target: float = 0.0) -> float:
 def ise(t, y, target: float = 0.0) -> float:
     """Integral of the squared error (y - target)^2 dt, in (unit of y)^2 s."""
     t, y = _valid(t, y)
+    target = finite_real(target, "target")
     return float(np.trapezoid((y - target) ** 2, t)) if y.size > 1 else 0.0
 
 
 def peak_abs(y) -> float:
     """Largest |y| over the valid samples."""
-    y = np.asarray(y, dtype=float)
+    y = _signal(y)
     y = y[np.isfinite(y)]
     return float(np.max(np.abs(y))) if y.size else math.nan
 
 
 def torque_energy(t, torque) -> float:
     """Integral of T^2 dt, N^2 m^2 s (a proxy of the motors' copper losses)."""
+    _valid(t, torque, "torque")
     return ise(t, torque, 0.0)
 
 
 def rms_error(t, y, target: float) -> float:
     """Root-mean-square of y - target over the valid span, in the unit of y."""
     t, y = _valid(t, y)
+    target = finite_real(target, "target")
     if y.size < 2 or t[-1] == t[0]:
         return math.nan
     return math.sqrt(ise(t, y, target) / (t[-1] - t[0]))

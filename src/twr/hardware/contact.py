@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, real_values, whole_number
 from twr.plants import Plant, get_plant, model
 from twr.plants.model import THETA, THETADOT
 
@@ -43,7 +43,8 @@ def accelerations_of(plant: str | Plant):
 
 def contact_forces(params: RobotParams, state, torque, plant: str | Plant = "paper"):
     """(F_t, F_n) in N at physical states (..., 4) under total torque ``torque`` (N m)."""
-    state = np.asarray(state, dtype=float)
+    state = real_array(state, "state", last=4, finite=False)
+    real_values(torque, "torque")
     th, thd = state[..., THETA], state[..., THETADOT]
     xdd, thdd = accelerations_of(plant)(params, th, thd, torque)
     M, m, l, g = params.M, params.m, params.l, params.g
@@ -56,14 +57,15 @@ def contact_forces(params: RobotParams, state, torque, plant: str | Plant = "pap
 def wheel_traction(params: RobotParams, state, torque, plant: str | Plant = "paper"):
     """F_t (N) from the wheels' own rotation instead: I xddot / r^2 = T / r - F_t (the same
     on both plants, since the motor turns the wheels either way)."""
-    state = np.asarray(state, dtype=float)
+    state = real_array(state, "state", last=4, finite=False)
+    real_values(torque, "torque")
     xdd, _ = accelerations_of(plant)(params, state[..., THETA], state[..., THETADOT], torque)
     return np.asarray(torque, dtype=float) / params.r - params.I * xdd / params.r**2
 
 
 def friction_demand(f_t, f_n):
     """|F_t| / F_n, the friction coefficient the no-slip motion needs (inf where F_n <= 0)."""
-    f_t, f_n = np.asarray(f_t, dtype=float), np.asarray(f_n, dtype=float)
+    f_t, f_n = real_array(f_t, "f_t", finite=False), real_array(f_n, "f_n", finite=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(f_n > 0.0, np.abs(f_t) / np.where(f_n > 0.0, f_n, 1.0), np.inf)
 
@@ -72,6 +74,7 @@ def peak_friction_demand(
     params: RobotParams, states, torques, plant: str | Plant = "paper"
 ) -> float:
     """max |F_t|/F_n over the samples (finite ones only): the mu the run needs to stick."""
+    _run(states, torques=torques)
     demand = friction_demand(*contact_forces(params, states, torques, plant))
     ok = np.all(np.isfinite(np.asarray(states, dtype=float)), axis=-1)
     return float(np.max(demand[ok])) if np.any(ok) else math.nan
@@ -79,6 +82,7 @@ def peak_friction_demand(
 
 def min_normal_force_N(params: RobotParams, states, torques, plant: str | Plant = "paper") -> float:
     """Smallest normal force (N) over the finite samples."""
+    _run(states, torques=torques)
     _, f_n = contact_forces(params, states, torques, plant)
     ok = np.all(np.isfinite(np.asarray(states, dtype=float)), axis=-1)
     return float(np.min(f_n[ok])) if np.any(ok) else math.nan
@@ -86,6 +90,7 @@ def min_normal_force_N(params: RobotParams, states, torques, plant: str | Plant 
 
 def liftoff_index(params: RobotParams, states, torques, plant: str | Plant = "paper") -> int | None:
     """Index of the first sample with F_n <= 0 (the wheels leave the floor), or None."""
+    _run(states, torques=torques)
     _, f_n = contact_forces(params, states, torques, plant)
     hits = np.nonzero(np.asarray(f_n) <= 0.0)[0]
     return int(hits[0]) if hits.size else None
@@ -95,6 +100,7 @@ def contact_summary(params: RobotParams, t, states, torques, plant: str | Plant 
     """Forces along a run (``t`` s, ``states`` (n, 4), ``torques`` (n,) N m) and its contact
     metrics: ``peak_friction_demand``, ``min_normal_force_N``, ``lifted_off`` and
     ``liftoff_time_s`` (NaN when the wheels stay down)."""
+    _run(states, torques=torques, t=t)
     f_t, f_n = contact_forces(params, states, torques, plant)
     i = liftoff_index(params, states, torques, plant)
     return {
@@ -105,6 +111,25 @@ def contact_summary(params: RobotParams, t, states, torques, plant: str | Plant 
         "lifted_off": i is not None,
         "liftoff_time_s": float(np.asarray(t)[i]) if i is not None else math.nan,
     }
+
+
+def _run(states, **series) -> None:
+    """The checks of a run's samples: (n, 4) states and one number per state of each series
+    (torques, times), real numbers."""
+    states = real_array(states, "states", last=4, finite=False)
+    n = states.shape[:-1]
+    for name, values in series.items():
+        if real_array(values, name, finite=False).shape != n:
+            raise ValueError(f"{name} must hold one number per state, shape {n}")
+
+
+def _tilt(theta0) -> float:
+    theta0 = finite_real(theta0, "theta0", "rad")
+    if not abs(theta0) < math.pi / 2:
+        raise ValueError(
+            f"pitch0 must be in (-90, 90) degrees (theta0, rad); got {math.degrees(theta0):g}"
+        )
+    return theta0
 
 
 def _affine_pieces(params: RobotParams, theta: float, plant: str | Plant):
@@ -128,14 +153,18 @@ def mu_lower_bound(params: RobotParams, theta0: float, plant: str | Plant = "pap
     Paper plant: tan |theta0|. Reaction plant, when m M l^2 + (M+m) Ip >= M l c I/r:
     M l s / (r (M + m) + I/r + M l c).
     """
-    if not (math.isfinite(theta0) and abs(theta0) < math.pi / 2):
-        raise ValueError(f"pitch0 must be in (-90, 90) degrees; got {math.degrees(theta0):g}")
+    theta0 = _tilt(theta0)
     A, B, C, D = _affine_pieces(params, abs(theta0), plant)
     if theta0 == 0.0:
         return 0.0
     if B <= 0.0:
         return 0.0
     return A / C if B * C >= A * D else B / D
+
+
+#: Bounds of the brute-force search: torques within 1e6 holding torques, a grid of at most
+#: 1e6 points, 20 zooms (each shrinks the grid n / 4 times; beyond, it is below rounding).
+MAX_SPAN, MAX_GRID, MAX_ZOOMS = 1e6, 10**6, 20
 
 
 def mu_lower_bound_search(
@@ -151,6 +180,10 @@ def mu_lower_bound_search(
     a grid of n torques spanning +-``span`` holding torques, kept where theta0 * thetaddot <= 0,
     minimised, then the grid shrunk around the best torque ``zooms`` times (a check of
     :func:`mu_lower_bound`)."""
+    theta0 = _tilt(theta0)
+    span = finite_real(span, "span", positive=True, high=MAX_SPAN)
+    n = whole_number(n, "n", low=3, high=MAX_GRID)
+    zooms = whole_number(zooms, "zooms", high=MAX_ZOOMS)
     hold = abs(float(model.holding_torque(params, theta0))) + params.torque_scale
     low, high = -span * hold, span * hold
     state = np.array([0.0, 0.0, theta0, 0.0])

@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, real_values
 from twr.plants import turning
 from twr.plants.turning import PSIDOT, THETA, THETADOT, V
 
@@ -76,7 +76,9 @@ def wheel_forces(params: RobotParams, state, tau_L, tau_R) -> WheelForces:
     """Each wheel's floor forces (N) at the turning plant's states (..., 6 or 8) under the motor
     torques ``tau_L``, ``tau_R`` (N m), the accelerations from :func:`turning.accelerations`."""
     params.require_turning("the turning contact forces")
-    state = np.asarray(state, dtype=float)
+    state = _turning_states(state, "state")
+    real_values(tau_L, "tau_L")
+    real_values(tau_R, "tau_R")
     vdot, thdd, psidd = turning.accelerations(params, state, tau_L, tau_R)
     v, th, thd, psid = state[..., V], state[..., THETA], state[..., THETADOT], state[..., PSIDOT]
     M, m, I, Ip, l, r, g, d = (
@@ -99,6 +101,14 @@ def wheel_forces(params: RobotParams, state, tau_L, tau_R) -> WheelForces:
     traction_right = (tau_R - 0.5 * I * (vdot + d * psidd) / r) / r
     arrays = (traction_left, traction_right, share * side, (1.0 - share) * side, n_left, n_right)
     return WheelForces(*np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays)))
+
+
+def _turning_states(states, name: str) -> np.ndarray:
+    """States of the turning plant, (..., 6) or with the pose (..., 8), as a float array."""
+    states = real_array(states, name, finite=False)
+    if states.ndim == 0 or states.shape[-1] not in (6, 8):
+        raise ValueError(f"{name} must have 6 or 8 entries on its last axis; got {states.shape}")
+    return states
 
 
 def _ratio(num, den):
@@ -129,7 +139,9 @@ def contact_summary(params: RobotParams, t, states, tau_L, tau_R) -> dict:
     (N), ``lifted_off`` (a wheel's normal force <= 0 at some sample) and ``liftoff_time_s``
     (the first such sample, NaN when both stay down), the peak side-friction demand and the
     peak of either wheel's total friction demand (inf once a wheel has lifted off)."""
-    states = np.asarray(states, dtype=float)
+    states = _turning_states(states, "states")
+    for name, values in (("t", t), ("tau_L", tau_L), ("tau_R", tau_R)):
+        real_values(values, name)
     ok = np.all(np.isfinite(states), axis=-1)
     forces = wheel_forces(params, states, np.asarray(tau_L, float), np.asarray(tau_R, float))
     demand = friction_demands(forces)
@@ -162,8 +174,7 @@ def liftoff_turn_rate(params: RobotParams, speed: float) -> float:
     ``speed`` (m/s) lifts off: |V| W = (M + m) g d / ((M + m) r + M l + I/r); inf at V = 0
     (turning on the spot moves the centre of mass on no circle)."""
     params.require_turning("the lift-off turn rate")
-    if not math.isfinite(speed):
-        raise ValueError(f"speed must be a finite number in m/s; got {speed!r}")
+    speed = finite_real(speed, "speed", "m/s")
     if speed == 0.0:
         return math.inf
     return (params.M + params.m) * params.g * params.d / (_roll_lever(params) * abs(speed))
@@ -180,11 +191,12 @@ def steady_turn_pitches(params: RobotParams, yaw_rate: float) -> tuple[float, ..
     comes first.
     """
     params.require_turning("the steady-turn pitch")
+    yaw_rate = finite_real(yaw_rate, "yaw_rate", "rad/s")
     M, l, r, g = params.M, params.l, params.r, params.g
     k = M * l * l + params.Ixx - params.Izz
     pitches = [0.0]
     if yaw_rate != 0.0 and k != 0.0:
-        c = -M * l * (g + r * yaw_rate**2) / (k * yaw_rate**2)
+        c = -M * l * (g / (yaw_rate * yaw_rate) + r) / k  # a huge rate: inf, not OverflowError
         if 0.0 < c < 1.0:
             pitches += [math.acos(c), -math.acos(c)]
     return tuple(pitches)
@@ -232,13 +244,8 @@ def steady_turn(params: RobotParams, speed: float, yaw_rate: float) -> SteadyTur
         answer does not exist; the message names the range.
     """
     params.require_turning("the steady turn")
-    for name, value in (("speed", speed), ("yaw_rate", yaw_rate)):
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise ValueError(f"{name} must be a finite number; got {value!r}")
+    speed = finite_real(speed, "speed", "m/s")
+    yaw_rate = finite_real(yaw_rate, "yaw_rate", "rad/s")
     limit = liftoff_turn_rate(params, speed)
     if not abs(yaw_rate) < limit:
         raise ValueError(

@@ -25,8 +25,6 @@ motors the driver's voltage, which the Kalman filter turns into torque with the 
 
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +32,7 @@ from scipy.linalg import expm, solve_discrete_are
 
 from twr.hardware.instruments import InstrumentRun, Instruments, Readings
 from twr.hardware.motor import MotorModel
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real
 from twr.plants.model import linearise
 
 __all__ = [
@@ -49,14 +47,7 @@ __all__ = [
 
 
 def _positive(name: str, value, unit: str, allow_zero: bool = False) -> float:
-    number = math.nan
-    if not isinstance(value, bool) and isinstance(value, numbers.Real):
-        number = float(value)
-    ok = number >= 0 if allow_zero else number > 0
-    if not (math.isfinite(number) and ok):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be a finite number {bound} {unit}; got {value!r}")
-    return number
+    return finite_real(value, name, unit, positive=not allow_zero, low=0.0 if allow_zero else None)
 
 
 def accel_tilt(readings: Readings) -> np.ndarray:
@@ -179,6 +170,12 @@ class _ComplementaryRun:
 MIN_VARIANCE = 1e-8
 
 
+#: Longest control period a filter is designed for, s (a balancing loop samples far faster;
+#: past it expm of the model overflows), and the largest torque disturbance, N m.
+MAX_PERIOD_S = 1.0
+MAX_TORQUE_STD = 1e6
+
+
 def kalman_design(
     params: RobotParams,
     period: float,
@@ -199,6 +196,8 @@ def kalman_design(
     (3x3), ``P`` (the prior covariance of the Riccati equation) and ``K`` (the filter gain,
     x_post = x_prior + K (y - C x_prior - D u)).
     """
+    period = finite_real(period, "period", "s", positive=True, high=MAX_PERIOD_S)
+    torque_std = finite_real(torque_std, "torque_std", "N m", positive=True, high=MAX_TORQUE_STD)
     a4, b4 = linearise(params, plant=plant)
     drive = b4
     if motor is not None:  # the voltage drives the torque, the back-EMF damps the wheel

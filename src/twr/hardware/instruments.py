@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from twr.params import check_fields, from_table, read_toml
+from twr.params import check_fields, finite_real, from_table, read_toml, whole_number
 
 __all__ = [
     "Gyro",
@@ -131,8 +131,7 @@ class Instruments:
         for name, kind in (("gyro", Gyro), ("accelerometer", Accelerometer), ("encoder", Encoder)):
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a twr.hardware.instruments.{kind.__name__}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
-            raise ValueError(f"seed must be an integer; got {self.seed!r}")
+        whole_number(self.seed, "seed", high=2**63 - 1)
 
     def start(self, n: int, n_samples: int, period: float, radius: float, g: float):
         """The instruments of ``n`` members for ``n_samples`` readings every ``period`` s."""
@@ -161,10 +160,23 @@ class Instruments:
         return out
 
 
+#: Most readings (members x samples) of one run: their draws take 32 bytes each (3.2 GB).
+MAX_DRAWS = 10**8
+
+
 class InstrumentRun:
     """The instruments of a batch during a run: :meth:`read` gives the next reading."""
 
     def __init__(self, spec: Instruments, n: int, n_samples: int, period: float, radius, g):
+        n = whole_number(n, "n", low=1)
+        n_samples = whole_number(n_samples, "n_samples", low=1)
+        if n * n_samples > MAX_DRAWS:
+            raise ValueError(
+                f"n x n_samples must be at most {MAX_DRAWS:.0e} readings; got {n} x {n_samples}"
+            )
+        period = finite_real(period, "period", "s", positive=True)
+        radius = finite_real(radius, "radius", "m", positive=True)
+        g = finite_real(g, "g", "m/s^2", positive=True)
         self.spec, self.radius, self.g = spec, radius, g
         draws = spec.draws(n, n_samples, period)
         self.bias, self.gyro_noise = draws[:, :, 0], draws[:, :, 1]

@@ -32,7 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-from twr.params import RobotParams, _spec, check_fields, from_table, read_toml
+from twr.params import (
+    RobotParams,
+    _spec,
+    check_fields,
+    finite_real,
+    from_table,
+    read_toml,
+    whole_number,
+)
 
 __all__ = [
     "MotorModel",
@@ -195,6 +203,7 @@ class MotorDrive:
     """
 
     def __init__(self, motor: MotorModel, params: RobotParams, n: int):
+        n = whole_number(n, "n", low=1, high=MAX_MEMBERS)
         self.motor = motor
         self.radius = params.r
         self.current = np.zeros(n)
@@ -222,6 +231,17 @@ class MotorDrive:
             )
 
 
+#: Most members of a drive's batch (simulate's memory guard stops a batch far earlier).
+MAX_MEMBERS = 10**8
+
+#: Units and upper bounds of the figures of :func:`from_datasheet` (a gear motor of a robot,
+#: from a few grams to a wheelchair's; MotorModel's own ranges check what they give).
+DATASHEET_UNITS = {"voltage": "V", "no_load_rpm": "rpm", "no_load_current": "A",
+                   "stall_torque": "N m", "stall_current": "A", "gear_ratio": ""}  # fmt: skip
+DATASHEET_MAX = {"voltage": 1e3, "no_load_rpm": 1e5, "no_load_current": 1e3,
+                 "stall_torque": 1e4, "stall_current": 1e3, "gear_ratio": 1e4}  # fmt: skip
+
+
 def from_datasheet(
     *,
     voltage: float,
@@ -242,10 +262,31 @@ def from_datasheet(
     Kt = Ke (SI); eta = stall torque / (N Kt stall current), capped at 1. The current limit
     defaults to the stall current and the supply to ``voltage``.
     """
+    figures = {"voltage": voltage, "no_load_rpm": no_load_rpm, "no_load_current": no_load_current,
+               "stall_torque": stall_torque, "stall_current": stall_current,
+               "gear_ratio": gear_ratio}  # fmt: skip
+    for name, value in figures.items():
+        finite_real(value, name, DATASHEET_UNITS[name], positive=True, high=DATASHEET_MAX[name])
+    if not no_load_current < stall_current:
+        raise ValueError(
+            f"no_load_current must be less than stall_current = {stall_current:g} A; "
+            f"got {no_load_current:g}"
+        )
     resistance = voltage / stall_current
     motor_speed = gear_ratio * no_load_rpm * 2.0 * math.pi / 60.0
     ke = (voltage - resistance * no_load_current) / motor_speed
     efficiency = min(1.0, stall_torque / (gear_ratio * ke * stall_current))
+    try:
+        return _datasheet_motor(resistance, ke, efficiency, gear_ratio, voltage, stall_current,
+                                current_limit, inductance, rotor_inertia)  # fmt: skip
+    except ValueError as exc:
+        raise ValueError(
+            f"the datasheet figures ({', '.join(figures)}) give a motor whose {exc}"
+        ) from None
+
+
+def _datasheet_motor(resistance, ke, efficiency, gear_ratio, voltage, stall_current,
+                     current_limit, inductance, rotor_inertia) -> MotorModel:  # fmt: skip
     return MotorModel(
         torque_constant=ke,
         back_emf_constant=ke,

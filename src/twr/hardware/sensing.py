@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from twr.params import real_array, whole_number
 from twr.plants.model import STATE_SIZE, STATE_UNITS
 
 __all__ = ["SensorModel", "DelayLine", "MAX_DELAY_PERIODS"]
@@ -47,7 +48,7 @@ class SensorModel:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        std = tuple(float(s) for s in np.asarray(self.noise_std, dtype=float).reshape(-1))
+        std = tuple(float(s) for s in real_array(self.noise_std, "noise_std", finite=False).ravel())
         if len(std) != STATE_SIZE or not all(math.isfinite(s) and s >= 0 for s in std):
             units = ", ".join(STATE_UNITS)
             raise ValueError(
@@ -90,6 +91,7 @@ class DelayLine:
     newest output, get the one computed ``delay`` control instants ago."""
 
     def __init__(self, delay: int, idle):
+        delay = whole_number(delay, "delay", high=MAX_DELAY_PERIODS)
         self._queue = deque([idle] * delay)
 
     def push(self, output):
