@@ -26,6 +26,7 @@ __all__ = [
     "whole_number",
     "real_values",
     "real_array",
+    "check_reals",
     "table_values",
     "from_table",
     "HARDWARE_TABLES",
@@ -98,24 +99,42 @@ def whole_number(value, name: str, *, low: int = 0, high: int | None = None) -> 
     return int(value)
 
 
-def real_array(value, name: str, *, last: int | None = None, finite: bool = True) -> np.ndarray:
+def check_reals(**values) -> None:
+    """:func:`real_values` of each keyword's value, named by its keyword; sympy expressions
+    pass too (the models' formulas are also evaluated symbolically, by the derivation tests)."""
+    for name, value in values.items():
+        real_values(value, name, symbolic=True)
+
+
+def real_array(
+    value, name: str, *, last: int | None = None, finite: bool = True, symbolic: bool = False
+) -> np.ndarray:
     """``value`` as a float array: real numbers (no bool, string or None), finite when
     ``finite``, whose last axis has ``last`` entries when given (a (4,) state or an (N, 4)
-    batch); otherwise a ``ValueError`` naming ``name``."""
-    real_values(value, name)
-    array = np.asarray(value, dtype=float)
+    batch); otherwise a ``ValueError`` naming ``name``. ``symbolic``: objects (sympy
+    expressions) are kept as they are, unchecked for finiteness."""
+    real_values(value, name, symbolic=symbolic)
+    if symbolic and np.asarray(value).dtype.kind == "O":
+        array = np.asarray(value)
+        finite = False
+    else:
+        array = np.asarray(value, dtype=float)
     if last is not None and (array.ndim == 0 or array.shape[-1] != last or array.size == 0):
         raise ValueError(f"{name} must have shape ({last},) or (N, {last}); got {array.shape}")
     if finite and not np.isfinite(array).all():
-        raise ValueError(f"{name} must be finite numbers; got {value!r}")
+        bad = int(np.count_nonzero(~np.isfinite(array)))
+        raise ValueError(
+            f"{name} must be finite numbers; got {bad} NaN or inf of shape {array.shape}"
+        )
     return array
 
 
-def real_values(value, name: str):
+def real_values(value, name: str, *, symbolic: bool = False):
     """``value`` itself when it is a real number or an array of them (of any shape; NaN and
     inf entries pass, as numpy carries them); a bool, a string, None or any other object is a
     ``ValueError`` naming ``name``. Cheap enough for the pure functions of states that the
-    engines call at every step."""
+    engines call at every step. ``symbolic`` also lets through arrays of objects (sympy
+    expressions, for the derivation checks of a model), but not None or text."""
     if type(value) is float or (isinstance(value, np.ndarray) and value.dtype.kind in "fiu"):
         return value
     if isinstance(value, bool | np.bool_):
@@ -124,8 +143,9 @@ def real_values(value, name: str):
         kind = np.asarray(value).dtype.kind
     except (ValueError, TypeError):  # ragged sequences
         kind = "O"
-    if kind not in "fiu":
-        shown = repr(value) if len(repr(value)) <= 40 else f"{type(value).__name__} {kind!r}"
+    if kind not in "fiu" and not (symbolic and kind == "O" and value is not None):
+        text = repr(value)
+        shown = text if len(text) <= 40 and "\n" not in text else f"{type(value).__name__} {kind!r}"
         raise ValueError(f"{name} must be real numbers; got {shown}")
     return value
 

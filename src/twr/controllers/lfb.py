@@ -162,12 +162,15 @@ def k1_for_theta_tilde(theta_tilde_rad: float) -> float:
 
 def check_law_arguments(states: dict, **constants) -> None:
     """The checks of the pure functions' arguments at the public boundary: the state values
-    are real numbers (any shape; NaN goes through, as in numpy), k1 and a finite and > 0,
-    qp_ref finite."""
+    and the reference qp_ref are real numbers (any shape; NaN goes through, as in numpy), k1
+    and a finite and > 0."""
     for name, value in states.items():
         real_values(value, name)
     for name, value in constants.items():
-        finite_real(value, name, positive=name != "qp_ref", high=MAX_K1 if name == "k1" else None)
+        if name == "qp_ref":  # a number or one per state
+            real_values(value, name)
+        else:
+            finite_real(value, name, positive=True, high=MAX_K1 if name == "k1" else None)
 
 
 def V0(theta, thetap, k1: float, a: float):

@@ -35,6 +35,7 @@ import numpy as np
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
 from twr.controllers.lfb import (
     DEFAULT_SINGULAR_GUARD,
+    MAX_K1,
     MAX_SINGULAR_GUARD,
     LFBController,
     LFBGains,
@@ -215,7 +216,7 @@ def _tilt_where_p_is(level: float, k1: float, params: RobotParams) -> float:
 def theta_tilde(k1: float, params: RobotParams) -> float:
     """Smallest |theta| (rad) where P = 0 and the law is singular; pi if P > 0 everywhere,
     0 if P(0) <= 0 (k1 at or below :func:`k1_lower_bound`)."""
-    return _tilt_where_p_is(0.0, finite_real(k1, "k1", positive=True), params)
+    return _tilt_where_p_is(0.0, finite_real(k1, "k1", positive=True, high=MAX_K1), params)
 
 
 def certified_tilt(
@@ -224,7 +225,7 @@ def certified_tilt(
     """The tilt bound of the certified region, rad: the smallest |theta| where P equals the
     guard (beyond it the guarded law returns SINGULAR and no torque), capped at FALL_ANGLE.
     At small theta_tilde the band between this and the singularity is most of the region."""
-    k1 = finite_real(k1, "k1", positive=True)
+    k1 = finite_real(k1, "k1", positive=True, high=MAX_K1)
     singular_guard = _singular_guard(singular_guard, k1, params)
     return min(_tilt_where_p_is(singular_guard, k1, params), FALL_ANGLE)
 
@@ -314,7 +315,8 @@ def characteristic_polynomial(params: RobotParams, gains: LFBGains) -> np.ndarra
 def slowest_rate_bound(params: RobotParams, k1: float) -> float:
     """Largest decay rate (1/s) that any gains give the slowest linear mode: 1/sqrt(3 p0) in
     normalised time, times sqrt(g/l)."""
-    p0 = (1.0 + params.a) * float(_kinetic_coefficient(0.0, finite_real(k1, "k1"), params))
+    k1 = finite_real(k1, "k1", high=MAX_K1)
+    p0 = (1.0 + params.a) * float(_kinetic_coefficient(0.0, k1, params))
     if not p0 > 0.0:
         raise ValueError(
             f"k1 must be greater than {k1_lower_bound(params):.6g} (P(0) > 0) for this robot; "

@@ -33,9 +33,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from twr.params import RobotParams, finite_real, real_array, real_values
+from twr.params import RobotParams, finite_real, real_values
 from twr.plants import turning
-from twr.plants.turning import PSIDOT, THETA, THETADOT, V
+from twr.plants.turning import PSIDOT, THETA, THETADOT, V, turning_states
 
 __all__ = [
     "WheelForces",
@@ -76,7 +76,7 @@ def wheel_forces(params: RobotParams, state, tau_L, tau_R) -> WheelForces:
     """Each wheel's floor forces (N) at the turning plant's states (..., 6 or 8) under the motor
     torques ``tau_L``, ``tau_R`` (N m), the accelerations from :func:`turning.accelerations`."""
     params.require_turning("the turning contact forces")
-    state = _turning_states(state, "state")
+    state = turning_states(state, "state")
     real_values(tau_L, "tau_L")
     real_values(tau_R, "tau_R")
     vdot, thdd, psidd = turning.accelerations(params, state, tau_L, tau_R)
@@ -101,14 +101,6 @@ def wheel_forces(params: RobotParams, state, tau_L, tau_R) -> WheelForces:
     traction_right = (tau_R - 0.5 * I * (vdot + d * psidd) / r) / r
     arrays = (traction_left, traction_right, share * side, (1.0 - share) * side, n_left, n_right)
     return WheelForces(*np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays)))
-
-
-def _turning_states(states, name: str) -> np.ndarray:
-    """States of the turning plant, (..., 6) or with the pose (..., 8), as a float array."""
-    states = real_array(states, name, finite=False)
-    if states.ndim == 0 or states.shape[-1] not in (6, 8):
-        raise ValueError(f"{name} must have 6 or 8 entries on its last axis; got {states.shape}")
-    return states
 
 
 def _ratio(num, den):
@@ -139,7 +131,7 @@ def contact_summary(params: RobotParams, t, states, tau_L, tau_R) -> dict:
     (N), ``lifted_off`` (a wheel's normal force <= 0 at some sample) and ``liftoff_time_s``
     (the first such sample, NaN when both stay down), the peak side-friction demand and the
     peak of either wheel's total friction demand (inf once a wheel has lifted off)."""
-    states = _turning_states(states, "states")
+    states = turning_states(states, "states")
     for name, values in (("t", t), ("tau_L", tau_L), ("tau_R", tau_R)):
         real_values(values, name)
     ok = np.all(np.isfinite(states), axis=-1)

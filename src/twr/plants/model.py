@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, check_reals, real_array
 from twr.plants import Plant, get_plant
 from twr.plants.layout import STATE_NAMES, STATE_SIZE, STATE_UNITS, THETA, THETADOT, XDOT, X
 from twr.plants.paper import accelerations, pfl_accelerations, pfl_input  # the paper's eqs. 1-8
@@ -74,6 +74,8 @@ def dynamics(
         The plant model or its name in :data:`twr.plants.PLANTS` (default: the paper's eqs.
         1-2).
     """
+    state = real_array(state, "state", last=4, finite=False, symbolic=True)
+    check_reals(torque=torque)
     state = np.asarray(state, dtype=float)
     xddot, thetaddot = get_plant(plant).accelerations(
         params, state[..., THETA], state[..., THETADOT], torque
@@ -86,6 +88,8 @@ def normalised_dynamics(
 ) -> np.ndarray:
     """Derivative with respect to tau of the normalised state (q, q', theta, theta'), eqs. 3-4
     (eq. 3r on the reaction plant); a plant without a normalised form is refused by name."""
+    nstate = real_array(nstate, "nstate", last=4, finite=False, symbolic=True)
+    check_reals(u=u)
     nstate = np.asarray(nstate, dtype=float)
     thp = nstate[..., THETADOT]
     qpp, thpp = get_plant(plant).normalised_accelerations(params, nstate[..., THETA], thp, u)
@@ -110,6 +114,7 @@ def energy(params: RobotParams, state: np.ndarray) -> np.ndarray:
     + 1/2 (M l^2 + Ip) thetadot^2; potential: M g l cos(theta). Its rate of change is
     T xdot / r, the power of the wheel torque, so it is conserved when T = 0.
     """
+    state = real_array(state, "state", last=4, finite=False, symbolic=True)
     M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
     state = np.asarray(state, dtype=float)
     xd, th, thd = state[..., XDOT], state[..., THETA], state[..., THETADOT]
@@ -127,6 +132,8 @@ def power(
     """Mechanical power (W) the torque puts in, the rate of change of :func:`energy`: T xdot / r
     on the paper's plant; T (xdot/r - thetadot) on the reaction plant, where the motor turns
     the wheels relative to the body."""
+    state = real_array(state, "state", last=4, finite=False, symbolic=True)
+    check_reals(torque=torque)
     state = np.asarray(state, dtype=float)
     return get_plant(plant).power(params, state[..., XDOT], state[..., THETADOT], torque)
 
@@ -139,26 +146,31 @@ def _state_scales(params: RobotParams) -> np.ndarray:
 def to_normalised_state(params: RobotParams, state: np.ndarray) -> np.ndarray:
     """(x, xdot, theta, thetadot) -> (q, q', theta, theta'): q = x/l, q' = xdot/sqrt(g l),
     theta' = thetadot sqrt(l/g)."""
+    state = real_array(state, "state", last=4, finite=False, symbolic=True)
     return np.asarray(state, dtype=float) / _state_scales(params)
 
 
 def to_physical_state(params: RobotParams, nstate: np.ndarray) -> np.ndarray:
     """Inverse of :func:`to_normalised_state`."""
+    nstate = real_array(nstate, "nstate", last=4, finite=False, symbolic=True)
     return np.asarray(nstate, dtype=float) * _state_scales(params)
 
 
 def to_normalised_input(params: RobotParams, torque):
     """u = T / (M g r), from N m."""
+    check_reals(torque=torque)
     return np.asarray(torque, dtype=float) / params.torque_scale
 
 
 def to_physical_input(params: RobotParams, u):
     """T = u M g r, in N m."""
+    check_reals(u=u)
     return np.asarray(u, dtype=float) * params.torque_scale
 
 
 def to_normalised_speed(params: RobotParams, speed) -> float:
     """q'_ref = speed / sqrt(g l), from m/s."""
+    check_reals(speed=speed)
     return speed / params.speed_scale
 
 
@@ -166,4 +178,5 @@ def holding_torque(params: RobotParams, theta, plant: str | Plant = "paper"):
     """Torque (N m) that holds the body still at a constant tilt ``theta`` (rad):
     (r(M+m) + I/r) g tan(theta) on the paper's plant (:func:`twr.plants.paper.holding_torque`),
     :func:`twr.plants.reaction.holding_torque` on the reaction plant."""
+    check_reals(theta=theta)
     return get_plant(plant).holding_torque(params, theta)

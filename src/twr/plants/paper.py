@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, check_reals, finite_real
 from twr.plants.base import Plant
 from twr.plants.layout import THETA, THETADOT, XDOT, X
 
@@ -49,6 +49,7 @@ def accelerations(
 def solve(params: RobotParams, theta, thetadot, torque, body_torque):
     """(xddot, thetaddot) of eqs. 1-2 with ``body_torque`` (N m) added to the right-hand side
     of eq. 1: 0 on the paper's plant, -T on the reaction plant (:mod:`.reaction`)."""
+    check_reals(theta=theta, thetadot=thetadot, torque=torque, body_torque=body_torque)
     M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
     s, c = np.sin(theta), np.cos(theta)
     a11 = M * l * c
@@ -67,6 +68,7 @@ def linearisation(params: RobotParams, k: float) -> tuple[np.ndarray, np.ndarray
     """Jacobians (A, B) at the upright of eqs. 1-2 with the body torque -k T: A (4x4, per
     second) is the same for every k (the plants coincide at T = 0); B (4x1, state units per
     second per N m) gains the column of the body's -k T."""
+    k = finite_real(k, "k", low=0.0, high=1.0)
     M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
     a11, a12, a21, a22 = M * l, M * l * l + Ip, r * (M + m) + I / r, M * l * r
     det = a11 * a22 - a12 * a21
@@ -87,6 +89,8 @@ def normalised(params: RobotParams, theta, thetap, u, rho: float):
 
         [[c, 1+a], [1+delta+b, c]] @ [q'', theta''] = [s - rho u, u + s theta'^2]
     """
+    check_reals(theta=theta, thetap=thetap, u=u)
+    rho = finite_real(rho, "rho", low=0.0)
     a, e = params.a, 1.0 + params.delta + params.b
     s, c = np.sin(theta), np.cos(theta)
     det = c * c - (1.0 + a) * e
@@ -100,6 +104,8 @@ def normalised(params: RobotParams, theta, thetap, u, rho: float):
 def planar_power(params: RobotParams, xdot, thetadot, torque, k: float):
     """Power (W) of the motor torque T: T (xdot/r - k thetadot), where k = 1 when the motor
     turns the wheels relative to the body."""
+    check_reals(xdot=xdot, thetadot=thetadot, torque=torque)
+    k = finite_real(k, "k", low=0.0, high=1.0)
     return torque * (xdot / params.r - k * thetadot)
 
 
@@ -125,6 +131,7 @@ def pfl_input(params: RobotParams, theta, thetap, v):
 
     The printed eq. 5 drops the 1/(1+a) of the middle term (see docs/errata.md).
     """
+    check_reals(theta=theta, thetap=thetap, v=v)
     a, delta, b = params.a, params.delta, params.b
     s, c = np.sin(theta), np.cos(theta)
     return (1.0 + delta + b - c * c / (1.0 + a)) * v + s * c / (1.0 + a) - thetap * thetap * s
@@ -133,6 +140,7 @@ def pfl_input(params: RobotParams, theta, thetap, v):
 def pfl_accelerations(params: RobotParams, theta, v):
     """(q'', theta'') of the partially linearised system, eqs. 7-8:
     q'' = v, theta'' = (sin(theta) - v cos(theta)) / (1 + a)."""
+    check_reals(theta=theta, v=v)
     return v, (np.sin(theta) - v * np.cos(theta)) / (1.0 + params.a)
 
 
@@ -142,6 +150,7 @@ def holding_torque(params: RobotParams, theta):
     A still body at tilt theta needs a wheel acceleration xddot = g tan(theta) (eq. 1 with
     thetaddot = 0); eq. 2 then gives T = (r(M+m) + I/r) g tan(theta).
     """
+    check_reals(theta=theta)
     M, m, I, r, g = params.M, params.m, params.I, params.r, params.g
     return (r * (M + m) + I / r) * g * np.tan(theta)
 

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, check_reals, finite_real
 from twr.plants import paper
 from twr.plants.base import Plant
 
@@ -53,6 +53,7 @@ def accelerations(
     ``theta`` in rad, ``thetadot`` in rad/s, ``torque`` (total motor torque T) in N m. The mass
     matrix is that of eqs. 1-2; only the right-hand side of eq. 1 changes (M g l s - T).
     """
+    check_reals(theta=theta, thetadot=thetadot, torque=torque)
     return paper.solve(params, theta, thetadot, torque, -np.asarray(torque, dtype=float))
 
 
@@ -63,6 +64,7 @@ def pfl_input(params: RobotParams, theta, thetap, v):
 
     The denominator is positive for |theta| < 90 deg (and for every theta when rho < 1+a).
     """
+    check_reals(theta=theta, thetap=thetap, v=v)
     a, e, rh = params.a, 1.0 + params.delta + params.b, rho(params)
     s, c = np.sin(theta), np.cos(theta)
     return (((1.0 + a) * e - c * c) * v + s * c - (1.0 + a) * s * thetap * thetap) / (
@@ -76,6 +78,7 @@ def pfl_accelerations(params: RobotParams, theta, thetap, v):
         q'' = v,  theta'' = (s (1 + rho theta'^2) - (c + rho (1+delta+b)) v) / (1 + a + rho c)
 
     Unlike eq. 8 the pitch acceleration depends on theta' and on v through rho."""
+    check_reals(theta=theta, thetap=thetap, v=v)
     a, e, rh = params.a, 1.0 + params.delta + params.b, rho(params)
     s, c = np.sin(theta), np.cos(theta)
     return v, (s * (1.0 + rh * thetap * thetap) - (c + rh * e) * v) / (1.0 + a + rh * c)
@@ -87,6 +90,7 @@ def holding_torque(params: RobotParams, theta):
     thetaddot = 0 and thetadot = 0 in eqs. 1r-2: (M l c + r(M+m) + I/r) xddot = M g l s and
     T = (r(M+m) + I/r) xddot.
     """
+    check_reals(theta=theta)
     M, m, I, l, r, g = params.M, params.m, params.I, params.l, params.r, params.g
     s, c = np.sin(theta), np.cos(theta)
     k = r * (M + m) + I / r
@@ -96,6 +100,7 @@ def holding_torque(params: RobotParams, theta):
 def rest_pieces(params: RobotParams, theta: float) -> tuple[float, float]:
     """(J, K) of xddot = (M g l s + alpha J) / K at thetadot = 0, thetaddot = -alpha (eqs.
     1r and 2)."""
+    theta = finite_real(theta, "theta", "rad")
     M, m, I, Ip, l, r = params.M, params.m, params.I, params.Ip, params.l, params.r
     c = math.cos(theta)
     return M * l * l + Ip + M * l * r * c, r * (M + m) + I / r + M * l * c

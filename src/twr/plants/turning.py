@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, check_reals, real_array, real_values
 
 __all__ = [
     "S",
@@ -76,6 +76,15 @@ INPUT_NAMES = ("tau_L", "tau_R")
 INPUT_UNITS = ("N m", "N m")
 
 
+def turning_states(states, name: str = "state") -> np.ndarray:
+    """States of the turning plant, (..., 6) or with the pose (..., 8), as a float array;
+    anything else is a ``ValueError`` naming ``name``."""
+    states = real_array(states, name, finite=False, symbolic=True)
+    if states.ndim == 0 or states.shape[-1] not in (6, 8):
+        raise ValueError(f"{name} must have 6 or 8 entries on its last axis; got {states.shape}")
+    return states
+
+
 def _values(params: RobotParams):
     params.require_turning("the turning plant")
     return params
@@ -84,6 +93,7 @@ def _values(params: RobotParams):
 def yaw_inertia(params: RobotParams, theta):
     """J(theta) of eq. T3 (kg m^2): the whole robot's inertia about the vertical through the
     axle midpoint, Iwd + (m + I/r^2) d^2 + Izz c^2 + (M l^2 + Ixx) s^2."""
+    check_reals(theta=theta)
     p = _values(params)
     s, c = np.sin(theta), np.cos(theta)
     return p.Iwd + (p.m + p.I / p.r**2) * p.d**2 + p.Izz * c * c + (p.M * p.l**2 + p.Ixx) * s * s
@@ -96,6 +106,9 @@ def accelerations(params: RobotParams, state, tau_L, tau_R):
     Vectorised over the leading axes (numpy broadcasting). T1-T2 are solved by Cramer's rule,
     T3 on its own: its mass matrix is block-diagonal (no ψ̇ cross terms in the kinetic energy).
     """
+    state = turning_states(state)
+    real_values(tau_L, "tau_L", symbolic=True)
+    real_values(tau_R, "tau_R", symbolic=True)
     p = _values(params)
     state = np.asarray(state)
     v, th, thd, psid = state[..., V], state[..., THETA], state[..., THETADOT], state[..., PSIDOT]
@@ -119,7 +132,7 @@ def accelerations(params: RobotParams, state, tau_L, tau_R):
 def derivatives(params: RobotParams, state, tau_L, tau_R) -> np.ndarray:
     """d/dt of the full state (..., 8): (v, vdot, thetadot, thetaddot, psidot, psiddot,
     v cos psi, v sin psi)."""
-    state = np.asarray(state, dtype=float)
+    state = turning_states(state)
     vdot, thdd, psidd = accelerations(params, state, tau_L, tau_R)
     v, psi = state[..., V], state[..., PSI]
     parts = (v, vdot, state[..., THETADOT], thdd, state[..., PSIDOT], psidd)
@@ -160,6 +173,7 @@ def energy(params: RobotParams, state) -> np.ndarray:
         1/2 (M + m + I/r^2) v^2 + M l c v thetadot + 1/2 (M l^2 + Ip) thetadot^2
         + 1/2 J(theta) psidot^2 + M g l c
     """
+    state = turning_states(state)
     p = _values(params)
     state = np.asarray(state, dtype=float)
     v, th, thd, psid = state[..., V], state[..., THETA], state[..., THETADOT], state[..., PSIDOT]
