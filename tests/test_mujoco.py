@@ -60,7 +60,7 @@ def test_generated_model_has_the_robot_s_masses_and_inertias():
     iy = robot.model.body_inertia[[left, right], 1].sum()
     assert iy == pytest.approx(PARAMS.I, rel=SAME_FORMULA)
     assert robot.model.body_ipos[chassis][2] == pytest.approx(PARAMS.l, rel=SAME_FORMULA)
-    with pytest.raises(ValueError, match=r"mu .* must be in \(0, 100\]"):
+    with pytest.raises(ValueError, match=r"mu .* must be a finite number in \(0, 100\]"):
         S.mjcf(PARAMS, 0.0)
 
 

@@ -106,7 +106,7 @@ def test_bad_options_are_one_line_errors():
     ctrl = LQRController.lqr(PARAMS, plant="reaction")
     with pytest.raises(ValueError, match="plant must be one of"):
         S.run_slip(PARAMS, ctrl, plant="x", mu=1.0, initial_state=START, t_final=0.1)
-    with pytest.raises(ValueError, match="mu .* must be > 0"):
+    with pytest.raises(ValueError, match=r"mu .* must be a finite number in \(0, 100\]"):
         S.run_slip(PARAMS, ctrl, plant="paper", mu=0.0, initial_state=START, t_final=0.1)
     with pytest.raises(ValueError, match="speed_from"):
         S.run_slip(

@@ -27,7 +27,7 @@ import numpy as np
 
 from twr.controllers.base import ControlOutput, ControlStatus, nonfinite_guard
 from twr.controllers.lqr import LQRController
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, real_values
 from twr.plants.model import THETA, THETADOT, XDOT
 from twr.sim.engines import libtwr
 from twr.sim.simulate import simulate
@@ -87,7 +87,11 @@ class MemberwiseController:
 
     def __init__(self, controllers: Sequence, assignment) -> None:
         self.controllers = list(controllers)
-        self.assignment = np.asarray(assignment, dtype=int)
+        self.assignment = np.asarray(real_values(assignment, "assignment"))
+        if self.assignment.dtype.kind not in "iu":
+            raise ValueError(
+                f"assignment must be controller indices (integers); got {assignment!r}"
+            )
         if self.assignment.ndim != 1 or self.assignment.size == 0:
             raise ValueError("assignment must be a non-empty 1-D array of controller indices")
         if self.assignment.min() < 0 or self.assignment.max() >= len(self.controllers):
@@ -124,7 +128,7 @@ class LinearGainBatch:
     :class:`~twr.controllers.lqr.LQRController` without position feedback."""
 
     def __init__(self, gains, name: str = "linear (batch)") -> None:
-        K = np.asarray(gains, dtype=float)
+        K = real_array(gains, "gains", finite=False)
         if K.ndim != 2 or K.shape[1] != 3 or not np.all(np.isfinite(K)):
             raise ValueError(f"gains must be a finite (N, 3) array; got shape {K.shape}")
         self.K = K
@@ -156,7 +160,7 @@ class PerMemberLimit:
 
     def __init__(self, controller, limits) -> None:
         self.controller = controller
-        self.limits = np.asarray(limits, dtype=float)
+        self.limits = real_array(limits, "limits", finite=False)
         if self.limits.ndim != 1 or np.any(~(self.limits > 0)):
             raise ValueError("limits must be a 1-D array of positive torques (N m) or inf")
         self.name = f"{controller.name} (limited)"
@@ -181,6 +185,11 @@ class Group:
     states: np.ndarray
     robot: RobotParams | None = None
     torque_limit: float | None = None
+
+    def __post_init__(self) -> None:
+        self.states = real_array(self.states, "states", last=4)
+        if self.torque_limit is not None:
+            self.torque_limit = finite_real(self.torque_limit, "torque_limit", "N m", positive=True)
 
 
 def _fast_engine(controller, kwargs) -> bool:

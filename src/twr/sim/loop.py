@@ -22,7 +22,7 @@ from twr.hardware.estimators import Estimator
 from twr.hardware.instruments import Instruments
 from twr.hardware.motor import MotorModel
 from twr.hardware.sensing import SensorModel
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, real_values, whole_number
 from twr.plants import Plant, get_plant
 from twr.plants.model import THETA
 
@@ -65,6 +65,12 @@ _SIM_OF_CONTROL[ControlStatus.NONFINITE] = SimStatus.NONFINITE
 def sim_status(control_status):
     """The :class:`SimStatus` code(s) of members whose law returned ``control_status``
     (OK -> COMPLETED, i.e. still running; SINGULAR -> SINGULAR; NONFINITE -> NONFINITE)."""
+    codes = np.asarray(real_values(control_status, "control_status"))
+    if codes.dtype.kind not in "iu" or np.any((codes < 0) | (codes >= len(_SIM_OF_CONTROL))):
+        raise ValueError(
+            f"control_status must be ControlStatus codes in [0, {len(_SIM_OF_CONTROL) - 1}]; "
+            f"got {control_status!r}"
+        )
     codes = _SIM_OF_CONTROL[np.asarray(control_status, dtype=np.intp)]
     return int(codes) if codes.ndim == 0 else codes
 
@@ -74,12 +80,7 @@ MAX_STEPS = 10**12
 
 
 def _positive(name: str, value, unit: str) -> float:
-    # a number only: True is not 1 and "1" is not 1
-    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    number = float(value) if real else math.nan
-    if not (math.isfinite(number) and number > 0):
-        raise ValueError(f"{name} must be a finite number > 0 {unit}; got {value!r}")
-    return number
+    return finite_real(value, name, unit, positive=True)
 
 
 #: Tolerances of the adaptive reference (DOP853): rtol in [RTOL_RANGE] (below about 100
@@ -91,12 +92,7 @@ ATOL_RANGE = (0.0, 1.0)
 
 
 def _in_range(name: str, value, low: float, high: float) -> float:
-    number = math.nan
-    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
-        number = float(value)
-    if not (math.isfinite(number) and low <= number <= high):
-        raise ValueError(f"{name} must be a finite number in [{low:g}, {high:g}]; got {value!r}")
-    return number
+    return finite_real(value, name, low=low, high=high)
 
 
 @dataclass(frozen=True)
@@ -184,23 +180,15 @@ class LoopSpec:
         put("plant", get_plant(self.plant))
         if self.torque_limit is not None:
             put("torque_limit", _positive("torque_limit", self.torque_limit, "N m"))
-        value = self.speed_ref
-        real = isinstance(value, int | float | np.integer | np.floating)
-        speed = float(value) if real and not isinstance(value, bool) else math.nan
-        if not math.isfinite(speed):
-            raise ValueError(f"speed_ref must be a finite number (m/s); got {value!r}")
-        put("speed_ref", speed)
-        every = self.record_every
-        if not (isinstance(every, int | np.integer) and not isinstance(every, bool) and every >= 1):
-            raise ValueError(f"record_every must be an integer >= 1; got {every!r}")
+        put("speed_ref", finite_real(self.speed_ref, "speed_ref", "(m/s)"))
+        every = whole_number(self.record_every, "record_every", low=1)
+        if every > round(steps):
+            raise ValueError(
+                f"record_every must be at most the {round(steps)} steps of t_final / dt; "
+                f"got {every}"
+            )
         put("fall_angle", _positive("fall_angle", self.fall_angle, "rad"))
-        threads = self.threads
-        if not (
-            isinstance(threads, int | np.integer)
-            and not isinstance(threads, bool)
-            and 1 <= threads <= MAX_THREADS
-        ):
-            raise ValueError(f"threads must be an integer in [1, {MAX_THREADS}]; got {threads!r}")
+        whole_number(self.threads, "threads", low=1, high=MAX_THREADS)
         put("rtol", _in_range("rtol", self.rtol, *RTOL_RANGE))
         put("atol", _in_range("atol", self.atol, *ATOL_RANGE))
         if self.control_period is not None:
@@ -299,6 +287,9 @@ class EngineResult(NamedTuple):
 
 def saturate(torque, torque_limit: float | None):
     """Clip ``torque`` (N m) to +-``torque_limit``; also return where the limit was active."""
+    real_values(torque, "torque")
+    if torque_limit is not None:
+        torque_limit = _positive("torque_limit", torque_limit, "N m")
     if torque_limit is None:
         return torque, np.zeros(np.shape(torque), dtype=bool)
     return np.clip(torque, -torque_limit, torque_limit), np.abs(torque) > torque_limit
@@ -306,6 +297,8 @@ def saturate(torque, torque_limit: float | None):
 
 def terminal_status(state, fall_angle: float):
     """Status code of each member of a (N, 4) batch of states (COMPLETED: still running)."""
+    state = real_array(state, "state", last=4, finite=False)
+    fall_angle = _positive("fall_angle", fall_angle, "rad")
     status = np.full(state.shape[0], SimStatus.COMPLETED, dtype=np.int8)
     status[np.abs(state[:, THETA]) >= fall_angle] = SimStatus.FELL
     status[~np.all(np.isfinite(state), axis=1)] = SimStatus.NONFINITE

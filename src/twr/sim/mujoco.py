@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, whole_number
 from twr.plants import Plant, get_plant
 from twr.plants.model import THETA, THETADOT, XDOT, X
 
@@ -46,20 +46,13 @@ MAX_MUJOCO_STEPS = 10**9
 
 
 def _number(name: str, value, low: float, high: float, unit: str, *, open_low=False) -> float:
-    real = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    number = float(value) if real else math.nan
-    inside = (number > low if open_low else number >= low) and number <= high
-    if not (math.isfinite(number) and inside):
-        bracket = "(" if open_low else "["
-        unit = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be in {bracket}{low:g}, {high:g}]{unit}; got {value!r}")
-    return number
+    # open_low: the range (0, high] (every open bound here is 0)
+    bounds = {"positive": True} if open_low else {"low": low}
+    return finite_real(value, name, unit, high=high, **bounds)
 
 
 def _count(name: str, value) -> int:
-    if not (isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= 1):
-        raise ValueError(f"{name} must be an integer >= 1 step; got {value!r}")
-    return int(value)
+    return whole_number(value, name, low=1, high=MAX_MUJOCO_STEPS)
 
 
 def mjcf(params: RobotParams, mu: float, *, timestep: float = DEFAULT_TIMESTEP) -> str:
@@ -144,7 +137,8 @@ class MujocoRobot:
         #: The share of the stator's reaction cancelled by an applied pitch torque.
         self._cancelled = 1.0 - plant.body_reaction
         self._mj = mujoco
-        self.params, self.plant, self.mu = params, plant, float(mu)
+        mu = _number("mu (wheel-floor friction coefficient)", mu, 0.0, 100.0, "", open_low=True)
+        self.params, self.plant, self.mu = params, plant, mu
         self.model = mujoco.MjModel.from_xml_string(mjcf(params, mu, timestep=timestep))
         self.data = mujoco.MjData(self.model)
         jid = {n: self.model.joint(n) for n in ("x", "z", "pitch", "wheel_left", "wheel_right")}
@@ -272,6 +266,9 @@ def run(
         raise ValueError("give exactly one of controller and torque_fn")
     if speed_from not in ("true", "encoder"):
         raise ValueError(f"speed_from must be 'true' or 'encoder'; got {speed_from!r}")
+    initial_state = real_array(initial_state, "initial_state")
+    if initial_state.shape != (4,):
+        raise ValueError(f"initial_state must have shape (4,); got {initial_state.shape}")
     control_every = _count("control_every", control_every)
     record_every = _count("record_every", record_every)
     timestep = _number("timestep", timestep, *TIMESTEP_RANGE, "s")

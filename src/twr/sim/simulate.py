@@ -23,7 +23,7 @@ from dataclasses import asdict
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, real_array, whole_number
 from twr.plants.model import STATE_SIZE, THETA
 from twr.sim.engines import libtwr, numpy_rk4, scipy_reference
 from twr.sim.loop import STATUS_MESSAGES, EngineResult, LoopSpec, SimStatus
@@ -127,7 +127,7 @@ def simulate_spec(
     engine whole. Returns a :class:`~twr.sim.trajectory.Trajectory` (a batch for (N, 4)
     ``initial_state``)."""
     _check_choices(method, engine)
-    x0 = np.asarray(initial_state, dtype=float)
+    x0 = real_array(initial_state, "initial_state", finite=False)
     single = x0.ndim == 1
     x0 = np.atleast_2d(x0)
     if x0.ndim != 2 or x0.shape[1] != STATE_SIZE:
@@ -215,6 +215,7 @@ def memory_estimate(n_members: int, spec: LoopSpec, engine: str = "c") -> int:
     """Bytes a run of ``n_members`` initial states under ``spec`` needs on ``engine``: its
     record and each member's own arrays (every engine accumulates its every-step metrics as
     it goes: no engine keeps more than the record)."""
+    n_members = whole_number(n_members, "n_members", low=1)
     n = int(n_members)
     return n * (spec.n_records * BYTES_PER_SAMPLE + BYTES_PER_MEMBER)
 

@@ -26,9 +26,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from twr.hardware.contact import accelerations_of, contact_forces
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, whole_number
 from twr.plants import Plant, get_plant
 from twr.plants.model import THETA, THETADOT, XDOT, X
+from twr.sim.loop import ATOL_RANGE, RTOL_RANGE
 
 __all__ = ["PHI", "PHIDOT", "SlipRun", "slip_accelerations", "run_slip", "energy_with_spin"]
 
@@ -45,6 +46,11 @@ def slip_accelerations(
     """(xddot, thetaddot, phiddot, F_t, F_n) while slipping with sign(v_s) = ``sign``; the
     plant's body feels -eps T (:attr:`twr.plants.Plant.body_reaction`), a plant of another
     form is refused by name."""
+    state6 = real_array(state6, "state6", last=6, finite=False)
+    torque = finite_real(torque, "torque", "N m", low=-MAX_TORQUE_NM, high=MAX_TORQUE_NM)
+    mu = finite_real(mu, "mu", positive=True, high=100.0)
+    if finite_real(sign, "sign") not in (-1.0, 1.0):
+        raise ValueError(f"sign must be one of -1, 1 (the sign of the slip speed); got {sign!r}")
     M, m, I, Ip, l, r, g = params.M, params.m, params.I, params.Ip, params.l, params.r, params.g
     th, thd = state6[THETA], state6[THETADOT]
     s, c = math.sin(th), math.cos(th)
@@ -73,7 +79,7 @@ def energy_with_spin(params: RobotParams, state6) -> np.ndarray:
     """Mechanical energy (J) with the wheels' spin as its own term, 1/2 I phidot^2 (equal to
     :func:`twr.plants.model.energy` while the wheels roll, phidot = xdot/r)."""
     M, m, I, Ip, l, g = params.M, params.m, params.I, params.Ip, params.l, params.g
-    y = np.asarray(state6, dtype=float)
+    y = real_array(state6, "state6", last=6, finite=False)
     xd, th, thd, phd = y[..., XDOT], y[..., THETA], y[..., THETADOT], y[..., PHIDOT]
     kinetic = (
         0.5 * (M + m) * xd**2
@@ -100,6 +106,13 @@ class SlipRun:
     summary: dict = field(default_factory=dict)
 
 
+#: Largest torque of the slip model, N m: beyond any motor, and far below where its products
+#: overflow.
+MAX_TORQUE_NM = 1e12
+#: Bounds of a run with slip: its horizon (s), its samples and its stick/slip switches.
+MAX_T_FINAL_S, MAX_SAMPLES, MAX_SWITCHES = 1e4, 10**7, 10**6
+
+
 def run_slip(
     params: RobotParams,
     controller,
@@ -121,8 +134,23 @@ def run_slip(
     or "chattering" (more than ``max_switches`` stick/slip switches)."""
     plant = get_plant(plant)
     _body_reaction(plant)
-    if not (math.isfinite(mu) and mu > 0):
-        raise ValueError(f"mu (wheel-floor friction coefficient) must be > 0; got {mu}")
+    mu = finite_real(mu, "mu (wheel-floor friction coefficient)", positive=True, high=100.0)
+    initial_state = real_array(initial_state, "initial_state")
+    if initial_state.shape != (4,):
+        raise ValueError(f"initial_state must have shape (4,); got {initial_state.shape}")
+    t_final = finite_real(t_final, "t_final", "s", positive=True, high=MAX_T_FINAL_S)
+    sample_dt = finite_real(sample_dt, "sample_dt", "s", positive=True, high=t_final)
+    if t_final / sample_dt > MAX_SAMPLES:
+        raise ValueError(
+            f"sample_dt must keep t_final / sample_dt at most {MAX_SAMPLES:.0e} samples; "
+            f"got {sample_dt:g} s"
+        )
+    speed_ref = finite_real(speed_ref, "speed_ref", "m/s")
+    fall_angle = finite_real(fall_angle, "fall_angle", "rad", positive=True, high=math.pi)
+    rtol = finite_real(rtol, "rtol", low=RTOL_RANGE[0], high=RTOL_RANGE[1])
+    # atol > 0: a state crossing 0 at a pure relative tolerance shrinks the step without end
+    atol = finite_real(atol, "atol", positive=True, high=ATOL_RANGE[1])
+    max_switches = whole_number(max_switches, "max_switches", low=1, high=MAX_SWITCHES)
     if speed_from not in ("true", "encoder"):
         raise ValueError(f"speed_from must be 'true' or 'encoder'; got {speed_from!r}")
     loop = _SlipLoop(params, controller, plant, mu, speed_ref, speed_from, fall_angle)

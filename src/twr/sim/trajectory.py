@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twr.params import real_values
 from twr.plants.model import THETA, THETADOT, XDOT, X
 from twr.util.serialise import atomic_path
 
@@ -219,6 +220,10 @@ def load_npz(path: str | Path) -> Trajectory:
 
 def select(traj: Trajectory, members) -> Trajectory:
     """The members ``members`` (a slice, or an index array) of a batch, as a batch."""
+    if not isinstance(members, slice):
+        kind = np.asarray(real_values(members, "members")).dtype.kind
+        if kind not in "iu":
+            raise ValueError(f"members must be a slice or member indices; got {members!r}")
     idx = np.arange(len(traj))[members]
     return Trajectory(
         t=traj.t,

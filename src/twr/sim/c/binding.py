@@ -16,9 +16,9 @@ import numpy as np
 from twr.controllers.lfb import LFBController
 from twr.controllers.lfb_reaction import LFBReactionController
 from twr.controllers.lqr import LQRController
-from twr.params import RobotParams
+from twr.params import RobotParams, real_array
 from twr.plants import get_plant
-from twr.sim.c.checks import c_scalar, c_states
+from twr.sim.c.checks import MAX_STEP_S, c_scalar, c_states
 from twr.sim.chunking import run_in_chunks
 from twr.sim.stepmetrics import FIELDS
 
@@ -233,7 +233,7 @@ def _run(
         and 1 <= threads <= 64
     ):
         raise ValueError(f"threads must be an integer in [1, 64]; got {threads!r}")
-    x0 = c_states(x0, "initial_state")
+    x0 = c_states(x0, "x0 (initial_state)")
     for key, array in arrays.items():  # outputs: allocated here, checked all the same
         if not (array.flags.c_contiguous and array.flags.writeable and len(array) == len(x0)):
             raise ValueError(f"output {key} must be a writeable C array of {len(x0)} rows")
@@ -303,7 +303,7 @@ def rk4_batch(
     ``plant`` is a plant with a libtwr code, or its name (the fast kernel implements the
     paper's plant and runs the exact one for the other, or for the reaction plant's law).
     """
-    x0 = c_states(x0, "initial_state")
+    x0 = c_states(x0, "x0 (initial_state)")
     cfg = _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant)
     exact = kernel == "exact" or cfg.plant != 0 or type(controller) is LFBReactionController
     n_rec = int(_lib().twr_rollout_n_records(cfg))
@@ -370,7 +370,7 @@ def rollout_final(
     fast path of region-of-attraction grids. Arguments as :func:`twr.sim.simulate.simulate`,
     ``threads``, ``scalar``, ``kernel`` and ``plant`` as :func:`rk4_batch`; run in chunks like
     it."""
-    x0 = c_states(x0, "initial_state")
+    x0 = c_states(x0, "x0 (initial_state)")
     dt = c_scalar(dt, "dt", "s", positive=True)
     if dt > MAX_DT:
         raise ValueError(f"dt must be at most {MAX_DT:g} s; got {dt!r}")
@@ -408,8 +408,8 @@ def rollout_final(
     return out["status"], out["end_step"] * dt, out["final_state"]
 
 
-def _rows(states) -> np.ndarray:
-    return c_states(states)
+def _rows(states, name: str = "states") -> np.ndarray:
+    return c_states(states, name)
 
 
 def control(controller, states, speed_ref: float = 0.0):
@@ -425,19 +425,22 @@ def control(controller, states, speed_ref: float = 0.0):
     return out_t, out_s
 
 
-def _lfb_each(controller, rows, reference, fn, cast):
+def _lfb_each(controller, rows, reference, fn, cast, names=("states", "speed_ref")):
     # keep the owner alive: ffi.addressof does not, and the struct was freed under the loop
     owner = c_controller(controller)
     lfb = ffi.addressof(owner.lfb)
-    reference = c_scalar(reference, "reference")
+    reference = c_scalar(reference, names[1])
     return np.array(
-        [cast(fn(lfb, ffi.new("twr_real[4]", r.tolist()), reference)) for r in _rows(rows)]
+        [
+            cast(fn(lfb, ffi.new("twr_real[4]", r.tolist()), reference))
+            for r in _rows(rows, names[0])
+        ]
     )
 
 
 def lfb_v(controller: LFBController, nstates, qp_ref: float = 0.0) -> np.ndarray:
     """The unguarded normalised law v of eq. 16 (``twr_lfb_v``) at normalised states."""
-    return _lfb_each(controller, nstates, qp_ref, _lib().twr_lfb_v, float)
+    return _lfb_each(controller, nstates, qp_ref, _lib().twr_lfb_v, float, ("nstates", "qp_ref"))
 
 
 def lfb_v1(controller: LFBController, states, speed_ref: float = 0.0) -> np.ndarray:
@@ -454,8 +457,8 @@ def _plant_each(fn, params, states, torques, *extra) -> np.ndarray:
     p, out = c_params(params), ffi.new("twr_real[4]")
     rows = _rows(states)
     try:
-        torques = np.broadcast_to(np.asarray(torques, dtype=float), len(rows))
-    except (TypeError, ValueError):
+        torques = np.broadcast_to(real_array(torques, "torques", finite=False), len(rows))
+    except ValueError:
         raise ValueError(
             f"torques must be a number or one per state ({len(rows)}); got shape "
             f"{np.shape(torques)}"
@@ -475,5 +478,9 @@ def dynamics(params: RobotParams, states, torques) -> np.ndarray:
 def rk4_step(params: RobotParams, states, torques, dt: float) -> np.ndarray:
     """``twr_rk4_step`` (torque held over the step) at each (state, torque)."""
     return _plant_each(
-        _lib().twr_rk4_step, params, states, torques, c_scalar(dt, "dt", "s", positive=True)
+        _lib().twr_rk4_step,
+        params,
+        states,
+        torques,
+        c_scalar(dt, "dt", "s", positive=True, high=MAX_STEP_S),
     )

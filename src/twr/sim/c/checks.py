@@ -8,7 +8,11 @@ import numpy as np
 
 from twr.params import finite_real
 
-__all__ = ["c_states", "c_scalar"]
+__all__ = ["c_states", "c_scalar", "MAX_STEP_S"]
+
+#: Longest RK4 step libtwr takes, s: the loop's fastest modes are tens of ms, and a longer step
+#: overflows the state in one step.
+MAX_STEP_S = 1.0
 
 
 def c_states(states, name: str = "states") -> np.ndarray:
@@ -37,13 +41,13 @@ def c_states(states, name: str = "states") -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.float64)
 
 
-def c_scalar(value, name: str, unit: str = "", *, positive: bool = False) -> float:
-    """``value`` as a finite float for a C argument (``positive``: also > 0): the one check
-    of a real number, :func:`twr.params.finite_real`.
+def c_scalar(value, name: str, unit: str = "", **bounds) -> float:
+    """``value`` as a finite float for a C argument (``bounds``: ``positive``, ``low``,
+    ``high``): the one check of a real number, :func:`twr.params.finite_real`.
 
     Raises
     ------
     ValueError
         Naming ``name``, for a bool, a non-number, NaN, inf (or a value <= 0 when positive).
     """
-    return finite_real(value, name, unit, positive=positive)
+    return finite_real(value, name, unit, **bounds)

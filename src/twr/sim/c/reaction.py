@@ -11,7 +11,7 @@ from twr.params import RobotParams
 from twr.plants import PAPER, REACTION, get_plant
 from twr.sim.c.binding import _lib, _plant_each, _rows, c_lfb_reaction, ffi
 from twr.sim.c.binding import rk4_step as rk4_step_paper
-from twr.sim.c.checks import c_scalar
+from twr.sim.c.checks import MAX_STEP_S, c_scalar
 
 __all__ = [
     "reaction_dynamics",
@@ -35,12 +35,13 @@ def reaction_rk4_step(params: RobotParams, states, torques, dt: float) -> np.nda
         params,
         states,
         torques,
-        c_scalar(dt, "dt", "s", positive=True),
+        c_scalar(dt, "dt", "s", positive=True, high=MAX_STEP_S),
     )
 
 
 def _reaction_each(controller, states, speed_ref, fn, cast):
     c = c_lfb_reaction(controller)
+    speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
     return np.array(
         [cast(fn(c, ffi.new("twr_real[4]", r.tolist()), speed_ref)) for r in _rows(states)]
     )
@@ -50,6 +51,7 @@ def reaction_control(controller: LFBReactionController, states, speed_ref: float
     """(torque N m, ControlStatus codes) of ``twr_lfb_reaction_control`` at each state."""
     c, torque = c_lfb_reaction(controller), ffi.new("twr_real *")
     rows = _rows(states)
+    speed_ref = c_scalar(speed_ref, "speed_ref", "m/s")
     out_t, out_s = np.empty(len(rows)), np.empty(len(rows), dtype=np.int8)
     for i, row in enumerate(rows):
         state = ffi.new("twr_real[4]", row.tolist())
