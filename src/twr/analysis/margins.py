@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array
 from twr.plants.model import THETA, THETADOT, XDOT
 
 __all__ = [
@@ -79,6 +79,7 @@ def loop_gain(params: RobotParams, controller, eps: float = 1e-6) -> np.ndarray:
     """Gain K (N m per unit of z) of ``controller`` linearised at the upright at rest, by
     central differences of its torque in (xdot, theta, thetadot); exact for a linear law.
     A linear controller (with attribute ``K`` on z, no position feedback) returns its K."""
+    eps = finite_real(eps, "eps", positive=True, high=0.1)
     K = getattr(controller, "K", None)
     if K is not None and not getattr(controller, "include_position", False):
         return np.asarray(K, dtype=float).reshape(-1)
@@ -93,6 +94,14 @@ def loop_gain(params: RobotParams, controller, eps: float = 1e-6) -> np.ndarray:
     return out
 
 
+def _gain(K) -> np.ndarray:
+    """K as 3 finite gains on (speed error, pitch, pitch rate)."""
+    K = real_array(K, "K", finite=False).reshape(-1)
+    if K.shape != (3,) or not np.all(np.isfinite(K)):
+        raise ValueError(f"K must hold 3 finite gains on (speed error, pitch, pitch rate); got {K}")
+    return K
+
+
 def loop_transfer(params: RobotParams, K, plant: str = "paper"):
     """The loop transfer function L(s) = K (sI - A)^-1 B (python-control state space)."""
     import control
@@ -100,7 +109,7 @@ def loop_transfer(params: RobotParams, K, plant: str = "paper"):
     from twr.controllers.lqr import reduced_linearisation
 
     A, B = reduced_linearisation(params, plant=plant)
-    K = np.asarray(K, dtype=float).reshape(1, -1)
+    K = _gain(K).reshape(1, -1)
     return control.ss(A, B, K, np.zeros((1, 1)))
 
 
@@ -115,9 +124,7 @@ def loop_margins(params: RobotParams, K, plant: str = "paper") -> Margins:
 
     from twr.controllers.lqr import reduced_linearisation
 
-    K = np.asarray(K, dtype=float).reshape(-1)
-    if K.shape != (3,) or not np.all(np.isfinite(K)):
-        raise ValueError(f"K must hold 3 finite gains on (speed error, pitch, pitch rate); got {K}")
+    K = _gain(K)
     A, B = reduced_linearisation(params, plant=plant)
     with np.errstate(all="ignore"):
         closed = A - B @ K.reshape(1, -1)
@@ -174,8 +181,10 @@ def bisect_threshold(
     """The value (between ``lo`` and ``hi``) where the predicate ``stable`` changes from true
     at ``lo`` to false at ``hi``, by bisection until the bracket is within ``rtol`` of it;
     returns the bracket's midpoint. Raises ValueError if the ends do not bracket a change."""
-    if not (math.isfinite(lo) and math.isfinite(hi) and lo != hi):
-        raise ValueError(f"bisect_threshold: need finite lo != hi; got {lo}, {hi}")
+    lo, hi = finite_real(lo, "lo"), finite_real(hi, "hi")
+    rtol = finite_real(rtol, "rtol", positive=True, high=1.0)
+    if lo == hi:
+        raise ValueError(f"bisect_threshold: need lo != hi; got {lo}, {hi}")
     if not stable(lo) or stable(hi):
         raise ValueError(
             f"bisect_threshold: the predicate must hold at lo = {lo:g} and fail at hi = {hi:g}"

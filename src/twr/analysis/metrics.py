@@ -150,7 +150,8 @@ def ise(t, y, target: float = 0.0) -> float:
     """Integral of the squared error (y - target)^2 dt, in (unit of y)^2 s."""
     t, y = _valid(t, y)
     target = finite_real(target, "target")
-    return float(np.trapezoid((y - target) ** 2, t)) if y.size > 1 else 0.0
+    with np.errstate(over="ignore"):  # a far target: the integral is inf, as it should be
+        return float(np.trapezoid((y - target) ** 2, t)) if y.size > 1 else 0.0
 
 
 def peak_abs(y) -> float:

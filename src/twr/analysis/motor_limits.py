@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from twr.hardware.motor import MotorModel
+from twr.params import finite_real, real_array, real_values
 from twr.sim.simulate import SimStatus, simulate
 
 __all__ = ["winding_current", "RecoveryResult", "tilt_grid", "recovery", "largest_recoverable_tilt"]
@@ -24,6 +25,7 @@ __all__ = ["winding_current", "RecoveryResult", "tilt_grid", "recovery", "larges
 def winding_current(torque, motor: MotorModel):
     """Winding current of each motor (A) that gives the total wheel torque (N m):
     T / (2 eta N Kt)."""
+    real_values(torque, "torque")
     return np.asarray(torque, dtype=float) / motor.wheel_torque_per_amp
 
 
@@ -45,7 +47,9 @@ class RecoveryResult(NamedTuple):
 
 def tilt_grid(step_deg: float, max_deg: float) -> np.ndarray:
     """The starting tilts step, 2 step, ... up to ``max_deg``, degrees (validated)."""
-    if not (math.isfinite(step_deg) and 0 < step_deg <= max_deg < 90):
+    step_deg = finite_real(step_deg, "step_deg", "degrees", positive=True)
+    max_deg = finite_real(max_deg, "max_deg", "degrees")
+    if not (0 < step_deg <= max_deg < 90):
         raise ValueError(
             f"step_deg and max_deg must satisfy 0 < step_deg <= max_deg < 90 degrees; got "
             f"{step_deg!r}, {max_deg!r}"
@@ -57,7 +61,10 @@ def recovery(traj, tilts, motor: MotorModel | None, upright_deg: float = 1.0) ->
     """Judge a batch ``traj`` whose members started at rest at ``tilts`` (degrees, the
     :func:`tilt_grid`), in order: the largest tilt up to which every start recovers and what
     the recovering starts took."""
-    tilts = np.asarray(tilts, dtype=float)
+    tilts = real_array(tilts, "tilts")
+    if tilts.shape != traj.state.shape[:1]:
+        raise ValueError(f"tilts must hold one start per member of traj; got {tilts.shape}")
+    upright_deg = finite_real(upright_deg, "upright_deg", "degrees", positive=True, high=90.0)
     step = float(tilts[0])
     final = np.abs(np.degrees(traj.state[:, -1, 2]))
     ok = (traj.status == SimStatus.COMPLETED) & (final < upright_deg)

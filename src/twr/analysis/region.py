@@ -21,9 +21,10 @@ import numpy as np
 
 from twr.controllers import lfb_reaction
 from twr.controllers.lfb import V0, LFBController, omega0_level
-from twr.params import RobotParams, finite_real
+from twr.params import RobotParams, finite_real, real_array, whole_number
 from twr.plants import Plant
 from twr.plants.model import THETA, THETADOT, XDOT
+from twr.sim.mujoco import SPEED_REF_MAX
 from twr.sim.simulate import SimStatus, Trajectory, simulate
 
 __all__ = [
@@ -75,9 +76,19 @@ def levels(params: RobotParams, lfb: LFBController) -> dict[str, float]:
     }
 
 
+#: Most values of one axis of a plane grid (a grid of 1e4 x 1e4 states is 3.2 GB).
+MAX_AXIS = 10_000
+
+
 def _plane_states(theta_deg, rate_deg_s, speed=0.0):
     speed = finite_real(speed, "speed", "m/s")
-    th, rt = np.meshgrid(np.radians(theta_deg), np.radians(rate_deg_s), indexing="ij")
+    axes = [
+        real_array(v, name) for v, name in ((theta_deg, "theta_deg"), (rate_deg_s, "rate_deg_s"))
+    ]
+    for axis, name in zip(axes, ("theta_deg", "rate_deg_s"), strict=True):
+        if axis.ndim != 1 or axis.size > MAX_AXIS:
+            raise ValueError(f"{name} must be 1-D with at most {MAX_AXIS} values; got {axis.shape}")
+    th, rt = np.meshgrid(np.radians(axes[0]), np.radians(axes[1]), indexing="ij")
     states = np.zeros(th.shape + (4,))
     states[..., XDOT] = speed
     states[..., THETA] = th
@@ -121,8 +132,11 @@ def level_set_grid(
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion (95 % for the default z)."""
-    if n <= 0:
+    n = whole_number(n, "n")
+    if n == 0:  # no trials: no interval
         return (math.nan, math.nan)
+    successes = whole_number(successes, "successes", high=n)
+    z = finite_real(z, "z", positive=True, high=100.0)
     p = successes / n
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
@@ -151,7 +165,9 @@ def classify(traj: Trajectory, ball: dict | None = None) -> np.ndarray:
 def confusion_matrix(certified, outcome) -> dict[str, int]:
     """Counts of certified / not certified against converged / in transit / failed."""
     certified = np.asarray(certified, dtype=bool).ravel()
-    outcome = np.asarray(outcome).ravel()
+    outcome = real_array(outcome, "outcome").ravel()
+    if outcome.shape != certified.shape:
+        raise ValueError(f"outcome must hold one code per certified flag; got {outcome.shape}")
     out = {}
     for cname, cmask in (("certified", certified), ("not_certified", ~certified)):
         for code, oname in enumerate(Outcome.NAMES):
@@ -266,6 +282,10 @@ def empirical_roa(
     return result
 
 
+#: Most samples of the counterexample search (each is a run of the batch).
+MAX_SAMPLES = 10**6
+
+
 def search_printed_counterexample(
     params: RobotParams,
     lfb: LFBController,
@@ -281,7 +301,10 @@ def search_printed_counterexample(
     sampled, the number that failed and the first failing state and its trajectory (None if
     none failed). Points are drawn uniformly in |theta| < theta_tilde and |theta'| below the
     printed Omega_0 bound, and kept when in the printed-only part of Omega_1."""
-    rng = np.random.default_rng(seed)
+    n_samples = whole_number(n_samples, "n_samples", low=1, high=MAX_SAMPLES)
+    # the reference of the sampled runs; a huge one overflows V1 at every sample
+    speed_ref = finite_real(speed_ref, "speed_ref", "m/s", low=-SPEED_REF_MAX, high=SPEED_REF_MAX)
+    rng = np.random.default_rng(whole_number(seed, "seed", high=2**63 - 1))
     k1, a = lfb.gains.k1, params.a
     tt = lfb.theta_tilde
     level_p = omega0_level(k1, a, "printed")

@@ -25,6 +25,8 @@ from fractions import Fraction
 import numpy as np
 import scipy.sparse as sp
 
+from twr.params import finite_real, whole_number
+
 __all__ = [
     "Poly",
     "monomials",
@@ -110,8 +112,16 @@ class Poly:
         return out
 
 
+#: Largest SOS programs built: variables and total degree (C(16 + 16, 16) = 6e8 monomials
+#: already; the certificates use 5 variables and degree 4).
+MAX_VARIABLES, MAX_DEGREE = 16, 16
+
+
 def monomials(n: int, low: int, high: int) -> list[tuple[int, ...]]:
     """Exponent tuples of n variables with total degree in [low, high], by degree."""
+    n = whole_number(n, "n", low=1, high=MAX_VARIABLES)
+    high = whole_number(high, "high", high=MAX_DEGREE)
+    low = whole_number(low, "low", high=high)
     out = []
     for d in range(low, high + 1):
         for combo in itertools.combinations_with_replacement(range(n), d):
@@ -185,7 +195,9 @@ def coefficient_vector(p: Poly, index: MonomialIndex) -> np.ndarray:
 
 def rational(x: float, bits: int = 40) -> Fraction:
     """x rounded to a multiple of 2^-bits, as an exact fraction."""
-    return Fraction(round(float(x) * 2**bits), 2**bits)
+    bits = whole_number(bits, "bits", low=1, high=1074)  # 2^-1074: the smallest double
+    # exact arithmetic: 2^bits x overflows no double
+    return Fraction(round(Fraction(finite_real(x, "x")) * 2**bits), 2**bits)
 
 
 def product_poly(basis: Sequence[tuple[int, ...]], Q) -> Poly:
@@ -258,7 +270,16 @@ def min_eigenvalue_with_margin(G: Iterable[Iterable]) -> tuple[float, float]:
     """The smallest eigenvalue of G in doubles and the bound on its error (the rounding of G
     to doubles plus the backward error of the symmetric eigensolver, 10 k u ||G||_F): G is
     positive definite for sure when the first exceeds the second."""
-    A = np.array([[float(v) for v in row] for row in G])
+    try:
+        if isinstance(G, str):
+            raise TypeError
+        A = np.array([[float(v) for v in row] for row in G])
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"G must be a square matrix of real numbers; got {type(G).__name__}"
+        ) from None
+    if A.ndim != 2 or A.shape[0] != A.shape[1] or not np.isfinite(A).all():
+        raise ValueError(f"G must be a square matrix of finite numbers; got shape {A.shape}")
     k = A.shape[0]
     norm = float(np.linalg.norm(A))
     return float(np.linalg.eigvalsh(A)[0]), 10.0 * k * np.finfo(float).eps * norm

@@ -38,7 +38,7 @@ import numpy as np
 from twr.analysis import sos
 from twr.analysis.region import Outcome, RoaResult
 from twr.controllers.lqr import LQRController, reduced_linearisation
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, whole_number
 from twr.plants import get_plant
 from twr.plants.model import THETA, THETADOT, XDOT
 from twr.sim.simulate import SimStatus, simulate
@@ -167,6 +167,11 @@ def closed_loop_polynomials(params: RobotParams, K, plant: str, torque=None):
     """(D, D edot, D thetaddot) of the loop T = -K z (or of the constant torque ``torque``,
     N m: a saturated motor) as exact polynomials in (e, theta, w, s, h), divided by D at the
     upright (so D is 1 there): eqs. 1-2 (or 1r-2) times -det."""
+    K = real_array(K, "K").reshape(-1)
+    if K.shape != (3,):
+        raise ValueError(f"K must hold 3 gains on (speed error, pitch, pitch rate); got {K.shape}")
+    if torque is not None:
+        torque = finite_real(torque, "torque", "N m")
     model = get_plant(plant)  # eqs. 1-2 with the body's share eps of the motor torque
     model.require("body_reaction", "the SOS certificate")
     p = _exact(params)
@@ -637,6 +642,8 @@ def _empirical_area(roa: RoaResult) -> float:
 def lfb_rest_tilt_deg(lfb, speed_ref: float = 0.0, n: int = 20001) -> float:
     """Largest rest tilt (thetadot = 0, xdot = xdot_ref) that Omega_1 certifies, deg (on a grid
     of ``n`` pitches up to 90 deg)."""
+    n = whole_number(n, "n", low=2, high=10**6)
+    speed_ref = finite_real(speed_ref, "speed_ref", "m/s")
     theta = np.linspace(0.0, math.pi / 2, n)
     st = np.zeros((n, 4))
     st[:, XDOT] = speed_ref

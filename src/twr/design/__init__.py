@@ -26,7 +26,7 @@ from twr.controllers.lfb import (
     theta_tilde,
 )
 from twr.controllers.lfb_reaction import LFBReactionController, design_lfb_reaction
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array
 from twr.plants import Plant, get_plant
 
 __all__ = [
@@ -99,6 +99,9 @@ def slowest_rate_bound(params: RobotParams, k1: float) -> float:
     """Largest decay rate any LFB gains can give the slowest linear mode, 1/s (no gains make
     all three modes decay faster than this):
     sqrt(g/l) / sqrt(3 (1+a)(k1-1))."""
+    k1 = finite_real(k1, "k1")
+    if not k1 > 1.0:
+        raise ValueError(f"k1 must be greater than 1 for a rate bound; got {k1!r}")
     return 1.0 / math.sqrt(3.0 * (1.0 + params.a) * (k1 - 1.0)) / params.time_scale
 
 
@@ -117,15 +120,16 @@ def design_lfb(
     """
     if (theta_tilde is None) == (k1 is None):
         raise ValueError("give exactly one of theta_tilde (rad) and k1")
-    real = isinstance(kv, int | float | np.integer | np.floating) and not isinstance(kv, bool)
-    if not (real and math.isfinite(kv) and kv > 0):
-        raise ValueError(f"kv must be a finite number > 0; got {kv!r}")
+    kv = finite_real(kv, "kv", positive=True)
     if k1 is None:
         k1 = k1_for_theta_tilde(theta_tilde)
     sigma = 1.0 / math.sqrt(3.0 * (1.0 + params.a) * (k1 - 1.0))
     kd, kw = 8.0 * sigma * (k1 - 1.0) / (3.0 * kv), sigma / (3.0 * kv)
     if not all(math.isfinite(g) and g > 0 for g in (kd, kw)):  # kv near 0 or near overflow
-        raise ValueError(f"kv = {kv:g} makes kd = {kd:g} and kw = {kw:g}: give a kv of order 1")
+        raise ValueError(
+            f"kv must be a finite number > 0 that keeps kd and kw finite and > 0; kv = {kv:g} "
+            f"makes kd = {kd:g} and kw = {kw:g}: give a kv of order 1"
+        )
     return LFBGains(k1=k1, kd=kd, kv=kv, kw=kw)
 
 
@@ -300,8 +304,14 @@ def lqr_default_weights(
     """
     if theta_tilde is None:
         theta_tilde = math.radians(DEFAULT_THETA_TILDE_DEG)
+    theta_tilde = finite_real(theta_tilde, "theta_tilde", "rad", positive=True, high=math.pi / 2)
     scales = (params.speed_scale, theta_tilde, 1.0 / params.time_scale)
     return tuple(1.0 / s**2 for s in scales), 1.0 / params.torque_scale**2
+
+
+#: Largest weight of a family's LQR: the Riccati equation is unsolvable in double precision
+#: once the weights' ratios pass about 1e16 (and the baseline's q_pitch is 1e4).
+MAX_LQR_WEIGHT = 1e12
 
 
 def lqr_family(params: RobotParams, plant: str | Plant = "paper", **weights: float):
@@ -319,6 +329,8 @@ def lqr_family(params: RobotParams, plant: str | Plant = "paper", **weights: flo
         raise ValueError(
             f"unknown LQR weights {sorted(unknown)}; allowed {sorted(LQR_BASE_WEIGHTS)}"
         )
+    for name, value in weights.items():
+        finite_real(value, name, positive=True, high=MAX_LQR_WEIGHT)
     w = {**LQR_BASE_WEIGHTS, **weights}
     q = (w["q_speed"], w["q_pitch"], w["q_rate"])
     ctrl = LQRController.lqr(params, q=q, r=w["r"], plant=plant)
@@ -330,6 +342,8 @@ def settling_lower_bound(rate: float, band: float = 0.02) -> float:
     """Shortest time (s) in which a mode decaying at ``rate`` (1/s) shrinks to ``band`` of its
     start: ln(1/band)/rate. Any loop whose slowest mode decays at ``rate`` needs at least this
     long to settle within the band (from a generic initial state)."""
+    rate = finite_real(rate, "rate", "1/s", positive=True)
+    band = finite_real(band, "band", positive=True, high=1.0)
     return math.log(1.0 / band) / rate
 
 
@@ -357,7 +371,13 @@ def tradeoff_curve(
     from twr.controllers.lfb import LFBController
     from twr.plants.model import holding_torque
 
-    tt = np.asarray(theta_tilde_deg, dtype=float)
+    tt = real_array(theta_tilde_deg, "theta_tilde_deg")
+    if tt.ndim != 1:
+        raise ValueError(f"theta_tilde_deg must be 1-D (degrees); got shape {tt.shape}")
+    margin_deg = finite_real(margin_deg, "margin_deg", "degrees", low=0.0, high=90.0)
+    reference_pitch_deg = finite_real(
+        reference_pitch_deg, "reference_pitch_deg", "degrees", low=-90.0, high=90.0
+    )
     out = {
         k: np.empty_like(tt)
         for k in (

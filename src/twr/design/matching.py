@@ -26,7 +26,7 @@ from twr.analysis.metrics import SETTLING_BAND, settling_time_pitch, settling_ti
 from twr.controllers.lfb import LFBController
 from twr.controllers.lqr import LQRController, gain_for_polynomial, lqr_gain, reduced_linearisation
 from twr.design import LQR_BASE_WEIGHTS, lfb_physical_polynomial, lqr_family
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real
 from twr.plants.model import THETA, dynamics
 from twr.sim.batching import Group, simulate_groups
 from twr.sim.simulate import SimStatus, Trajectory, simulate_substepped
@@ -240,10 +240,15 @@ def match_settling_time(
     )
 
 
+#: Largest step of the central differences: past it the linearisation is no longer local.
+MAX_EPS = 0.1
+
+
 def numerical_closed_loop_polynomial(params: RobotParams, controller, eps: float = 1e-6):
     """Monic characteristic polynomial (per second) of the closed loop of ``controller`` on
     ``params``, linearised numerically at the upright on (xdot, theta, thetadot) by central
     differences of the nonlinear plant and law (an independent check of the symbolic one)."""
+    eps = finite_real(eps, "eps", positive=True, high=MAX_EPS)
     n = 3
     J = np.zeros((n, n))
     cols = [1, 2, 3]

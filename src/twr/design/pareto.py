@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from twr.design import LQR_BASE_WEIGHTS, lqr_family
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, real_values
 
 __all__ = [
     "LQRFamily",
@@ -86,10 +86,19 @@ FRONT_COSTS = (
 def lqr_grid(params: RobotParams, q_speed, q_rate, r) -> list:
     """One LQR per combination of the given weights (q_pitch at the baseline's: only ratios
     of Q to R matter), each with ``weights`` set."""
+    axes = [_axis(v, name) for v, name in ((q_speed, "q_speed"), (q_rate, "q_rate"), (r, "r"))]
     return [
         lqr_family(params, q_speed=float(a), q_rate=float(b), r=float(c))
-        for a, b, c in itertools.product(q_speed, q_rate, r)
+        for a, b, c in itertools.product(*axes)
     ]
+
+
+def _axis(values, name: str) -> np.ndarray:
+    """The values of one axis of a grid: 1-D finite real numbers."""
+    values = real_array(values, name)
+    if values.ndim != 1:
+        raise ValueError(f"{name} must be 1-D; got shape {values.shape}")
+    return values
 
 
 def refined_weights(front_weights, steps, known) -> list[tuple[float, float, float]]:
@@ -97,7 +106,9 @@ def refined_weights(front_weights, steps, known) -> list[tuple[float, float, flo
     in log10 of each weight (a step of 0 leaves that weight alone): along each axis and on the
     (q_speed, r) diagonals, the directions in which the front moves most. ``known`` weights
     (rounded to 12 digits) are left out; the new ones are returned in a stable order."""
-    a, b, c = (float(v) for v in steps)
+    a, b, c = real_array(steps, "steps", last=3)
+    front_weights = real_array(front_weights, "front_weights", last=3)
+    known = real_array(known, "known", last=3)
     moves = [(a, 0, 0), (-a, 0, 0), (0, b, 0), (0, -b, 0), (0, 0, c), (0, 0, -c)]
     moves += [(a, 0, c), (a, 0, -c), (-a, 0, c), (-a, 0, -c)]
     seen = {_key(w) for w in known}
@@ -121,7 +132,10 @@ def log_steps(*axes) -> tuple[float, ...]:
     """Half the median log10 spacing of each weight's grid axis (0 for an axis of one value)."""
     out = []
     for axis in axes:
-        values = np.log10(np.sort(np.asarray(axis, dtype=float)))
+        values = _axis(axis, "axes")
+        if np.any(values <= 0):
+            raise ValueError(f"axes must hold weights > 0 (their log10 spacing); got {values}")
+        values = np.log10(np.sort(values))
         out.append(float(np.median(np.diff(values))) / 2 if values.size > 1 else 0.0)
     return tuple(out)
 
@@ -139,10 +153,19 @@ def run_metrics(traj) -> dict:
     }
 
 
+def _points(settling, cost) -> tuple[np.ndarray, np.ndarray]:
+    """Settling times and costs of the grid's points: 1-D real numbers of one length (NaN
+    where a point did not settle)."""
+    s, c = real_array(settling, "settling", finite=False), real_array(cost, "cost", finite=False)
+    if s.ndim != 1 or s.shape != c.shape:
+        raise ValueError(f"settling and cost must be 1-D of one length; got {s.shape}, {c.shape}")
+    return s, c
+
+
 def front(settling, cost) -> np.ndarray:
     """Indices of the non-dominated points (no other point settles as fast or faster with a
     smaller cost), sorted by settling time; NaN points are left out."""
-    s, c = np.asarray(settling, dtype=float), np.asarray(cost, dtype=float)
+    s, c = _points(settling, cost)
     ok = np.nonzero(np.isfinite(s) & np.isfinite(c))[0]
     order = ok[np.lexsort((c[ok], s[ok]))]
     keep, best = [], math.inf
@@ -159,7 +182,9 @@ def place_on_front(settling, cost, point_settling: float, point_cost: float) -> 
     ``position`` = ``beyond`` (ratio < 1: no LQR of the grid settling as fast costs as
     little), ``inside`` (ratio > 1: some LQR settles as fast for less) or ``on`` (within 1 %),
     ``no LQR as fast`` when none settles by then, ``not settled`` for a point that did not."""
-    s, c = np.asarray(settling, dtype=float), np.asarray(cost, dtype=float)
+    s, c = _points(settling, cost)
+    real_values(point_settling, "point_settling")  # NaN: the point did not settle
+    point_cost = finite_real(point_cost, "point_cost", positive=True)
     if not math.isfinite(point_settling):
         return {"front_cost": math.nan, "ratio": math.nan, "position": "not settled"}
     ok = np.isfinite(s) & np.isfinite(c) & (s <= point_settling)

@@ -34,7 +34,7 @@ import numpy as np
 from twr.controllers.lfb import LFBController, LFBGains, k1_for_theta_tilde
 from twr.design import design_lfb
 from twr.design.matching import loop_settling_time
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array, whole_number
 
 __all__ = [
     "SearchSettings",
@@ -101,24 +101,42 @@ class SearchSettings:
     report_horizon_factor: float = 2.0
 
     def __post_init__(self) -> None:
-        if not 0.0 < self.pitch0_deg < 90.0:
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        pitch = finite_real(self.pitch0_deg, "pitch0_deg", "degrees", positive=True)
+        if not pitch < 90.0:
             raise ValueError(f"pitch0_deg must be in (0, 90) degrees; got {self.pitch0_deg}")
-        for name in ("t_final_pitch_s", "t_final_loop_s", "dt_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0 s; got {getattr(self, name)}")
-        object.__setattr__(self, "budgets", tuple(tuple(b) for b in self.budgets))
-        for popsize, maxiter in ((self.popsize, self.maxiter), *self.budgets):
-            if popsize < 2 or maxiter < 1:
+        put("pitch0_deg", pitch)
+        put("speed_ref_m_s", finite_real(self.speed_ref_m_s, "speed_ref_m_s", "m/s"))
+        for name in ("t_final_pitch_s", "t_final_loop_s"):
+            put(name, finite_real(getattr(self, name), name, "s", positive=True, high=MAX_T_S))
+        for name in ("dt_s", "report_dt_s"):
+            put(name, finite_real(getattr(self, name), name, "s", positive=True, high=MAX_DT_S))
+        for name in ("log10_kd", "log10_kw"):
+            box = real_array(getattr(self, name), name)
+            if box.shape != (2,) or not -LOG10_SPAN <= box[0] < box[1] <= LOG10_SPAN:
                 raise ValueError(
-                    f"popsize must be >= 2 and maxiter >= 1 (each of budgets too); got "
-                    f"{popsize}, {maxiter}"
+                    f"{name} must be (low, high) decades with -{LOG10_SPAN:g} <= low < high <= "
+                    f"{LOG10_SPAN:g}; got {getattr(self, name)!r}"
                 )
-        if not self.report_dt_s > 0:
-            raise ValueError(f"report_dt_s must be > 0 s; got {self.report_dt_s}")
-        if not self.report_horizon_factor >= 1:
-            raise ValueError(
-                f"report_horizon_factor must be >= 1; got {self.report_horizon_factor}"
-            )
+            put(name, (float(box[0]), float(box[1])))
+        put("seed", whole_number(self.seed, "seed", high=2**63 - 1))
+        put("seeds", tuple(whole_number(s, "seeds", high=2**63 - 1) for s in self.seeds))
+        put("budgets", tuple(tuple(b) for b in self.budgets))
+        for popsize, maxiter in ((self.popsize, self.maxiter), *self.budgets):
+            whole_number(popsize, "popsize", low=2, high=MAX_POPSIZE)
+            whole_number(maxiter, "maxiter", low=1, high=MAX_MAXITER)
+        put(
+            "report_horizon_factor",
+            finite_real(self.report_horizon_factor, "report_horizon_factor", low=1.0, high=100.0),
+        )
+
+
+#: Bounds of a search: horizons of at most MAX_T_S, steps of at most MAX_DT_S (s), gains
+#: within 10^+-LOG10_SPAN, and the differential evolution's budget.
+MAX_T_S, MAX_DT_S, LOG10_SPAN = 1e4, 0.1, 12.0
+MAX_POPSIZE, MAX_MAXITER = 1000, 10_000
 
 
 def settling_score(
@@ -140,6 +158,9 @@ def settling_score(
 
     if quantity not in QUANTITIES:
         raise ValueError(f"quantity must be one of {QUANTITIES}; got {quantity!r}")
+    horizon_factor = finite_real(horizon_factor, "horizon_factor", low=1.0, high=100.0)
+    if dt is not None:
+        dt = finite_real(dt, "dt", "s", positive=True, high=MAX_DT_S)
     ctrl = LFBController(params, gains)
     theta0 = math.radians(settings.pitch0_deg)
     x0 = np.array([0.0, 0.0, theta0, 0.0])
