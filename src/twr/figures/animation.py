@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from twr.figures.drawing import RobotArtist
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, whole_number
 from twr.plants.model import THETA, XDOT
 from twr.sim.simulate import Trajectory, load_npz
 from twr.util.serialise import atomic_path
@@ -69,9 +69,16 @@ def load_run(run_dir: str | Path) -> tuple[Trajectory, RobotParams]:
     return traj, params
 
 
+#: Most frames of an animation (each is drawn: 1e5 take hours).
+MAX_FRAMES = 100_000
+
+
 def frame_times(traj: Trajectory, fps: float, speed: float, max_frames: int) -> np.ndarray:
     """Sample indices of the frames: ``fps`` frames per second of video, ``speed`` seconds
     of simulation per second of video, at most ``max_frames`` (then spread evenly)."""
+    fps = finite_real(fps, "fps", "frames/s", low=FPS_RANGE[0], high=FPS_RANGE[1])
+    speed = finite_real(speed, "speed", low=SPEED_RANGE[0], high=SPEED_RANGE[1])
+    max_frames = whole_number(max_frames, "max_frames", low=2, high=MAX_FRAMES)
     end = traj.end_time if math.isfinite(traj.end_time) else traj.t[-1]
     valid = np.flatnonzero(traj.t <= end + 1e-12)
     with np.errstate(all="ignore"):

@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array
 from twr.plants.model import THETA, X
 
 __all__ = ["RobotArtist", "draw_robot", "robot_extent", "render_rgb"]
@@ -75,10 +75,23 @@ def draw_robot(ax, params: RobotParams, state, torque: float | None = None) -> R
     return artist
 
 
+#: Largest side of a rendered frame, pixels.
+MAX_PIXELS = 4096
+
+
 def render_rgb(
     params: RobotParams, state, torque: float | None = None, *, size: tuple[int, int] = (400, 300)
 ) -> np.ndarray:
     """One frame of the robot as an (height, width, 3) uint8 array (Agg, no display)."""
+    state = real_array(state, "state")
+    if state.shape != (4,):
+        raise ValueError(f"state must have shape (4,); got {state.shape}")
+    if torque is not None:
+        torque = finite_real(torque, "torque", "N m")
+    size = real_array(size, "size")
+    if size.shape != (2,) or not np.all((size >= 1) & (size <= MAX_PIXELS) & (size % 1 == 0)):
+        raise ValueError(f"size must be 2 whole numbers of pixels in [1, {MAX_PIXELS}]; got {size}")
+    size = (int(size[0]), int(size[1]))
     dpi = 100
     fig = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     canvas = FigureCanvasAgg(fig)

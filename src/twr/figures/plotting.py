@@ -8,6 +8,7 @@ import io
 import numpy as np
 from matplotlib.figure import Figure
 
+from twr.params import real_array, whole_number
 from twr.sim.trajectory import Trajectory
 
 __all__ = ["subplots", "plot_transient", "use_symlog_if_wide", "figure_png", "FIGURE_DPI"]
@@ -25,9 +26,20 @@ def figure_png(fig: Figure, dpi: int = FIGURE_DPI, fmt: str = "png") -> bytes:
     return buffer.getvalue()
 
 
+#: Most panels along a side of a figure, and its largest side, inches.
+MAX_PANELS, MAX_INCHES = 100, 200.0
+
+
 def subplots(nrows: int = 1, ncols: int = 1, *, figsize, **kwargs):
     """(Figure, axes) of a grid, with constrained layout. The figure is not registered with
     pyplot, so drawing never selects or switches the user's backend (savefig renders it)."""
+    nrows = whole_number(nrows, "nrows", low=1, high=MAX_PANELS)
+    ncols = whole_number(ncols, "ncols", low=1, high=MAX_PANELS)
+    size = real_array(figsize, "figsize")
+    if size.shape != (2,) or not np.all((size > 0) & (size <= MAX_INCHES)):
+        raise ValueError(
+            f"figsize must be 2 numbers of inches in (0, {MAX_INCHES:g}]; got {figsize}"
+        )
     fig = Figure(figsize=figsize, constrained_layout=True)
     return fig, fig.subplots(nrows, ncols, **kwargs)
 

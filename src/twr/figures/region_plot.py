@@ -15,13 +15,21 @@ from matplotlib.figure import Figure
 from twr.analysis.region import Outcome, RoaResult, level_set_grid
 from twr.controllers import lfb_reaction
 from twr.controllers.lfb import LFBController
+from twr.params import finite_real, whole_number
 
 __all__ = ["region_figure", "plane_grid"]
+
+
+#: Most points along a side of the region plot's grid.
+MAX_GRID = 10_000
 
 
 def plane_grid(lfb: LFBController, n: int = 241, rate_max_deg_s: float | None = None):
     """Grid axes (theta deg, rate deg/s) covering |theta| < 90 deg and the rates Omega_1
     reaches (default: twice the largest certified rate at theta = 0, at least 30 deg/s)."""
+    n = whole_number(n, "n", low=2, high=MAX_GRID)
+    if rate_max_deg_s is not None:
+        rate_max_deg_s = finite_real(rate_max_deg_s, "rate_max_deg_s", "deg/s", positive=True)
     theta = np.linspace(-89.5, 89.5, n)
     if rate_max_deg_s is None:
         probe = level_set_grid(lfb.params, lfb, [0.0], np.linspace(0.0, 2000.0, 4001))

@@ -7,9 +7,13 @@ either filter of an export: :func:`estimator_files`."""
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 from twr.firmware.export import c_comment, real_literal
 from twr.firmware.kalman import kalman_export
-from twr.hardware.estimators import ComplementaryFilter
+from twr.hardware.estimators import MAX_PERIOD_S, ComplementaryFilter
+from twr.hardware.instruments import Accelerometer
+from twr.params import finite_real
 
 __all__ = ["complementary_header", "estimator_files", "FIRMWARE_ESTIMATORS"]
 
@@ -83,6 +87,9 @@ def complementary_header(
 ) -> str:
     """The text of ``twr_complementary.h`` for the filter ``spec`` on wheels of ``radius`` (m)
     at the control ``period`` (s), the accelerometer ``height`` m above the axle."""
+    radius = finite_real(radius, "radius", "m", positive=True)
+    period = finite_real(period, "period", "s", positive=True, high=MAX_PERIOD_S)
+    height = finite_real(height, "height", "m")
     blend, speed_blend = spec.blends(period)
     defines = {
         "PERIOD": period,
@@ -129,6 +136,12 @@ def estimator_files(
     default settings, the accelerometer ``accel_height`` m above the axle) or
     ``twr_kalman.h`` (designed for ``instruments``, named ``sensors`` in its comment, with
     ``motor`` and on ``plant``), at the control ``period`` (s)."""
+    period = finite_real(period, "period", "s", positive=True, high=MAX_PERIOD_S)
+    # the range of the Accelerometer's height (its own check would name height, not this)
+    height = {f.name: f.metadata for f in fields(Accelerometer)}["height"]
+    accel_height = finite_real(
+        accel_height, "accel_height", "m", low=height["low"], high=height["high"]
+    )
     if kind == "complementary":
         text = complementary_header(ComplementaryFilter(), params.r, period, accel_height, command)
         return {"twr_complementary.h": text}

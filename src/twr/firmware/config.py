@@ -13,6 +13,7 @@ import numpy as np
 from twr import __version__
 from twr.controllers import LFBController
 from twr.controllers.lfb_reaction import LFBReactionController
+from twr.params import finite_real, real_values
 from twr.plants import Plant, get_plant
 from twr.sim.c.sources import controller_sources, source_lists
 
@@ -32,7 +33,7 @@ DEFAULT_TORQUE_LIMIT = 50.0
 
 def c_literal(x: float) -> str:
     """A C literal that round-trips the double (17 significant digits)."""
-    text = f"{float(x):.17g}"
+    text = f"{finite_real(x, 'x'):.17g}"
     return text if any(c in text for c in ".en") else text + ".0"
 
 
@@ -52,7 +53,7 @@ def real_literal(x: float, name: str) -> str:
         When ``x`` (named ``name``) is not finite, beyond :data:`FLOAT_MAX` or a non-zero
         below :data:`FLOAT_MIN`.
     """
-    x = float(x)
+    x = float(real_values(x, name))  # a number (NaN and inf are refused below, by name)
     if not (math.isfinite(x) and (x == 0 or FLOAT_MIN <= abs(x) <= FLOAT_MAX)):
         raise ValueError(
             f"{name} = {x:g} does not fit the float firmware: a value exported as twr_real "
@@ -81,6 +82,9 @@ def hardware_record(control_period=None, torque_limit=None, motor=None) -> list[
     """The lines of ``twr_config.h`` that record the control rate, the torque limit of the
     loop and the motors (SI), when the export was given them."""
     lines = []
+    for name, value in (("control_period", control_period), ("torque_limit", torque_limit)):
+        if value is not None:
+            finite_real(value, name, positive=True)
     if control_period is not None:
         lines += [
             "/* Control period, s: call twr_example_step() at this period. */",

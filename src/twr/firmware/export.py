@@ -18,6 +18,7 @@ from twr.firmware.config import (
     hardware_record,
     real_literal,
 )
+from twr.params import finite_real
 from twr.sim.c.sources import csrc_dir
 from twr.util.outputs import carry_over, check_output_folder, command_output
 
@@ -195,6 +196,9 @@ def export_c(
     EditedFiles
         When files would be overwritten that were edited, without ``force``.
     """
+    for name, value in (("control_period", control_period), ("torque_limit", torque_limit)):
+        if value is not None:
+            finite_real(value, name, positive=True)
     check_output_folder(out, "export-c", owned_if=MANIFEST)  # before anything is read there
     src = csrc_dir()
     files = {}

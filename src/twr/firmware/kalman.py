@@ -16,6 +16,7 @@ import numpy as np
 
 from twr.firmware.export import c_comment, c_literal, real_literal
 from twr.hardware.estimators import KalmanFilter, kalman_design
+from twr.params import finite_real
 from twr.sim.c.sources import csrc_dir
 
 __all__ = ["kalman_header", "kalman_export", "exported_blocks"]
@@ -44,6 +45,7 @@ def _vector(values) -> str:
 def kalman_header(design: dict, radius: float, command: str, settings: str) -> str:
     """The text of ``twr_kalman.h`` for a :func:`~twr.hardware.estimators.kalman_design` ``design``
     on wheels of ``radius`` (m); ``settings`` says what it was designed for (a comment)."""
+    radius = finite_real(radius, "radius", "m", positive=True)
     here = csrc_dir()
     types = exported_blocks((here / "include" / "twr" / "twr_sensed.h").read_text())
     functions = exported_blocks((here / "src" / "sensed.c").read_text())

@@ -28,7 +28,7 @@ import numpy as np
 
 from twr.controllers.base import Controller
 from twr.controllers.lqr import reduced_linearisation
-from twr.params import RobotParams
+from twr.params import RobotParams, finite_real, real_array
 from twr.plants import get_plant
 from twr.plants.model import STATE_NAMES, STATE_SIZE, STATE_UNITS, dynamics, linearise
 
@@ -84,8 +84,8 @@ def controller_system(
     :class:`~twr.controllers.base.ControlStatus`); :func:`twr.simulate` stops such a member
     instead, so compare responses only where the law stays away from it.
     """
-    if torque_limit is not None and not (np.isfinite(torque_limit) and torque_limit > 0):
-        raise ValueError(f"torque_limit must be a finite number > 0 N m; got {torque_limit!r}")
+    if torque_limit is not None:
+        torque_limit = finite_real(torque_limit, "torque_limit", "N m", positive=True)
 
     def output(_t, _x, u, _params):
         torque = float(controller(np.asarray(u[:STATE_SIZE]), float(u[STATE_SIZE])).torque)
@@ -146,7 +146,7 @@ def lqr_loop_transfer(params: RobotParams, K) -> control.StateSpace:
     z = (xdot, theta, thetadot), broken at the torque input (dimensionless: N m per N m);
     its margins are those of the linear loop."""
     A, B = reduced_linearisation(params)
-    K = np.asarray(K, dtype=float).reshape(1, -1)
+    K = real_array(K, "K").reshape(1, -1)
     if K.shape != (1, A.shape[0]):
         raise ValueError(f"K must hold {A.shape[0]} gains on (xdot, theta, thetadot); got {K!r}")
     return control.ss(A, B, K, np.zeros((1, 1)), inputs=["T_in"], outputs=["T_fb"], name="L")

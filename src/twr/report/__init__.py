@@ -26,7 +26,7 @@ from twr.experiments import (
     get,
     run_experiment,
 )
-from twr.params import preset
+from twr.params import finite_real, preset
 from twr.plants import PAPER, get_plant
 from twr.report.html import CSS, table_cell, to_html
 from twr.util.outputs import check_output_folder, command_set, locked
@@ -117,6 +117,10 @@ WEB_PARAMETERS = {
 }
 
 
+#: The page's parameters whose values are words, not numbers.
+TEXT_PARAMETERS = ("ctrl", "plant")
+
+
 def web_link(**query) -> str:
     """A link to the interactive page served by ``twr web`` (names of
     :data:`WEB_PARAMETERS`, values at full precision)."""
@@ -125,6 +129,9 @@ def web_link(**query) -> str:
         raise ValueError(f"unknown page parameters {sorted(unknown)}")
     parts = []
     for k, v in query.items():
+        if k not in TEXT_PARAMETERS:  # a number (or numbers) of the page
+            for x in v if isinstance(v, list | tuple) else [v]:
+                finite_real(x, k)
         if isinstance(v, list | tuple):
             v = ",".join(f"{x:.17g}" for x in v)
         elif isinstance(v, float):

@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from twr.interop.gym.config import BalanceConfig
+from twr.params import finite_real, whole_number
 from twr.plants.model import STATE_SIZE, THETA, THETADOT, XDOT, X
 from twr.sim.c.reaction import rk4_step_of
 
@@ -51,9 +52,15 @@ SENSOR_NAMES = ("wheel_angle", "wheel_rate", "pitch", "pitch_rate")
 _TRAVEL_RANGE, _SPEED_RANGE, _RATE_RANGE = 1000.0, 50.0, 50.0
 
 
+#: Most robots in one vector environment (each holds its state and ``delay`` pending
+#: torques: 1e5 robots with the largest delay of 1000 periods take 0.8 GB).
+MAX_NUM_ENVS = 100_000
+
+
 def start_states(value, n: int) -> np.ndarray:
     """Start states given in ``reset`` options as an (n, 4) array; a one-line error names the
     expected shape and units otherwise."""
+    n = whole_number(n, "n", low=1, high=MAX_NUM_ENVS)
     try:
         states = np.asarray(value, dtype=float).reshape(n, STATE_SIZE)
     except (TypeError, ValueError):
@@ -88,6 +95,8 @@ def actions_of(action, n: int, limit: float) -> np.ndarray:
     """The (n,) torques of an ``action`` of n numbers (shape (n,), (n, 1), or a number when
     n is 1), clipped to the limit (N m); a wrong shape or a non-finite torque is a one-line
     error, not a guess."""
+    n = whole_number(n, "n", low=1)
+    limit = finite_real(limit, "limit", "N m", positive=True)
     value = np.asarray(action)
     shapes = ((n,), (n, 1)) + (((), (1, 1)) if n == 1 else ())
     ok = value.shape in shapes and value.dtype.kind in "iuf"

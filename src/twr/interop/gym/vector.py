@@ -17,6 +17,7 @@ from gymnasium.vector.utils import batch_space
 from twr.figures.drawing import render_rgb
 from twr.interop.gym.config import make_config
 from twr.interop.gym.core import (
+    MAX_NUM_ENVS,
     actions_of,
     advance,
     fallen,
@@ -32,9 +33,6 @@ __all__ = ["BalanceVectorEnv", "MAX_EPISODE_STEPS", "MAX_NUM_ENVS"]
 
 #: Episode length of the registration, control periods (10 s at the default 100 Hz).
 MAX_EPISODE_STEPS = 1000
-#: Most robots in one vector environment (each holds its state and ``delay`` pending
-#: torques: 1e5 robots with the largest delay of 1000 periods take 0.8 GB).
-MAX_NUM_ENVS = 100_000
 
 
 class BalanceVectorEnv(VectorEnv):

@@ -25,7 +25,7 @@ from twr.controllers import LFBController, LQRController
 from twr.controllers.lfb_reaction import LFBReactionController
 from twr.design import lfb_gains, lfb_law
 from twr.interop.sweep.spec import _ROBOT_FIELDS, DESIGN_AXES, START_AXES, SweepSpec
-from twr.params import RobotParams
+from twr.params import RobotParams, real_values
 from twr.plants.model import STATE_NAMES, THETA, THETADOT, XDOT
 from twr.sim.c import binding as cengine
 from twr.sim.simulate import Trajectory
@@ -72,7 +72,10 @@ def _build_controller(spec: SweepSpec, design: tuple[float, ...]):
 
 def run_rows(spec: SweepSpec, rows: np.ndarray, threads: int = 1) -> dict[str, np.ndarray]:
     """Simulate the given rows of the sweep; returns :data:`COLUMNS` as arrays."""
-    rows = np.asarray(rows, dtype=np.int64)
+    rows = np.asarray(real_values(rows, "rows"))
+    if rows.dtype.kind not in "iu" or rows.ndim != 1 or np.any((rows < 0) | (rows >= spec.n_rows)):
+        raise ValueError(f"rows must be 1-D row indices in [0, {spec.n_rows}); got {rows!r}")
+    rows = rows.astype(np.int64)
     values = spec.values(rows)
     n = len(rows)
     x0 = np.zeros((n, 4))

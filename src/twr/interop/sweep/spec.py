@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from twr.design import lfb_law
-from twr.params import RobotParams, preset, read_text
+from twr.params import RobotParams, preset, read_text, whole_number
 from twr.plants import PLANT_NAMES
 from twr.robot import load_robot
 
@@ -147,8 +147,7 @@ class SweepSpec:
 
     def chunk_rows(self, k: int) -> np.ndarray:
         """Row indices of chunk ``k``."""
-        if not 0 <= k < self.n_chunks:
-            raise ValueError(f"chunk must be in [0, {self.n_chunks}); got {k}")
+        k = whole_number(k, "chunk k", high=self.n_chunks - 1)
         return np.arange(k * self.chunk_size, min((k + 1) * self.chunk_size, self.n_rows))
 
     def values(self, rows: np.ndarray) -> dict[str, np.ndarray]:
