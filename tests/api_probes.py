@@ -23,7 +23,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["Entry", "valid", "bad_calls", "judge", "answer_nan", "run_limited"]
+__all__ = [
+    "Entry", "valid", "bad_calls", "judge", "answer_nan", "run_limited", "MAX_PROBES_PER_ARGUMENT",
+]  # fmt: skip
 
 #: Kinds of value for an argument of one real number, and the value of each.
 REAL_PROBES = {"nan": math.nan, "+inf": math.inf, "-inf": -math.inf, "huge": 1e308,
@@ -32,6 +34,8 @@ REAL_PROBES = {"nan": math.nan, "+inf": math.inf, "-inf": -math.inf, "huge": 1e3
 #: a C long: an OverflowError, not a ValueError, when nothing checks it).
 INT_PROBES = {"nan": math.nan, "huge": 2**64, "zero": 0, "negative": -1, "fraction": 1.5,
               "bool": True, "str": "1", "None": None}  # fmt: skip
+#: Most bad calls derived from one argument (the corpus's time grows with it).
+MAX_PROBES_PER_ARGUMENT = 9
 #: Kinds whose refusal must state the allowed range (the value is a number, only outside it).
 RANGE_KINDS = frozenset({"huge", "zero", "negative", "fraction"})
 #: Kinds an argument of data (a state, a series) is probed with: any real entry and any shape

@@ -8,10 +8,12 @@ arguments of tests/api_open_defects.py are known to fail still, and must."""
 
 from __future__ import annotations
 
+from collections import Counter
+
 import pytest
 
 from api_open_defects import OPEN_DEFECTS
-from api_probes import answer_nan, bad_calls, judge, run_limited
+from api_probes import MAX_PROBES_PER_ARGUMENT, answer_nan, bad_calls, judge, run_limited
 from api_registry import REGISTRY
 
 
@@ -40,6 +42,10 @@ def test_the_corpus_derives_every_kind_of_bad_value():
     kinds = {kind for entry in REGISTRY.values() for _, kind, _ in bad_calls(entry)}
     assert {"nan", "+inf", "-inf", "huge", "zero", "negative", "bool", "str", "None"} <= kinds
     assert {"fraction", "shape", "dtype"} <= kinds
+    per_argument = Counter(
+        (name, argument) for name, e in REGISTRY.items() for argument, _, _ in bad_calls(e)
+    )
+    assert max(per_argument.values()) <= MAX_PROBES_PER_ARGUMENT
 
 
 def test_the_open_defects_name_registered_arguments():
