@@ -147,11 +147,11 @@ def test_the_inner_wheel_lifts_off_past_the_predicted_turn_rate(name):
         ({"initial_state": [0.0] * 6}, r"initial_state must be 8 finite numbers"),
         ({"initial_state": [0, 0, math.nan, 0, 0, 0, 0, 0]}, r"initial_state must be 8 finite"),
         ({"initial_state": [0, 0, 2.0, 0, 0, 0, 0, 0]}, r"theta must be within the fall angle"),
-        ({"t_final": math.inf}, r"t_final must be in \(0, 10000\] s"),
+        ({"t_final": math.inf}, r"t_final must be a finite number in \(0, 10000\] s"),
         ({"t_final": 1e4, "timestep": 1e-6}, r"more than 1e\+08"),
-        ({"mu": -1.0}, r"mu .* must be in \(0, 100\]"),
-        ({"timestep": 0.5}, r"timestep must be in \[1e-06, 0.01\] s"),
-        ({"record_every": 0}, r"record_every must be an integer >= 1"),
+        ({"mu": -1.0}, r"mu .* must be a finite number in \(0, 100\]"),
+        ({"timestep": 0.5}, r"timestep must be a finite number in \[1e-06, 0.01\] s"),
+        ({"record_every": 0}, r"record_every must be an integer in \[1, "),
     ],
 )
 def test_bad_input_is_refused_naming_the_field(kwargs, message):
