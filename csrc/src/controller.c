@@ -37,27 +37,10 @@ int twr_controller_lqr_cost(twr_controller *c, const twr_real *P) {
     return TWR_OK;
 }
 
-/* z' P z of the linear law, z as twr__lqr_eval forms it: sum_i z_i (sum_j P_ij z_j). */
-static twr_real lqr_cost(const twr_controller *c, const twr_real state[4], twr_real speed_ref) {
-    twr_real z[4], v = 0;
-    int i, j, n = c->lqr.include_position ? 4 : 3, o = n - 3;
-    if (!c->lqr_has_cost) return (twr_real)NAN;
-    if (o) z[0] = state[TWR_X];
-    z[o] = state[TWR_XDOT] - speed_ref;
-    z[o + 1] = state[TWR_THETA];
-    z[o + 2] = state[TWR_THETADOT];
-    for (i = 0; i < n; i++) {
-        twr_real row = 0;
-        for (j = 0; j < n; j++) row += c->lqr_cost[i * n + j] * z[j];
-        v += z[i] * row;
-    }
-    return v;
-}
-
 twr_real twr__controller_v_sc(const twr_controller *c, const twr_real state[4],
                               twr_real speed_ref, twr_real s, twr_real cs) {
     (void)s;
-    if (c->kind == TWR_CONTROLLER_LQR) return lqr_cost(c, state, speed_ref);
+    if (c->kind == TWR_CONTROLLER_LQR) return twr__lqr_cost(c, state, speed_ref);
     if (c->kind == TWR_CONTROLLER_LFB_REACTION)
         return twr__lfb_reaction_v1_sc(&c->lfb_reaction, state, speed_ref, cs);
     return twr__lfb_v1_sc(&c->lfb, state, speed_ref, cs);

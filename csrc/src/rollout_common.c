@@ -44,7 +44,7 @@ twr__sink twr__make_sink(const twr_rollout_config *cfg, twr_rollout_output *out,
 
 /* ------------------------------------------------ metrics accumulated at every step */
 
-static void acc_init(twr__acc *a) {
+void twr__acc_init(twr__acc *a) {
     twr__trap z = {0, 0, 0, 0};
     twr__settle e = {0, 0, (twr_real)NAN, 0};
     a->ise_pitch = a->ise_speed = a->energy = z;
@@ -118,7 +118,7 @@ static void acc_io(const twr__sink *s, size_t i, twr__acc *a, int out, long step
 
 /* Member i's accumulator at its start: afresh, or continued from a carry row that holds one. */
 static void acc_start(const twr__sink *s, size_t i, twr__acc *a) {
-    acc_init(a);
+    twr__acc_init(a);
     if (s->out->metrics != NULL && s->out->metrics_carry != NULL &&
         s->out->metrics_carry[i * TWR_N_CARRY + C_HAS] != 0)
         acc_io(s, i, a, 0, 0);

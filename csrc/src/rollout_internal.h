@@ -64,6 +64,9 @@ typedef struct twr__acc {
     long base; /* steps run before this call (a member continued from metrics_carry) */
 } twr__acc;
 
+/** A member's metrics before its first state (nothing counted). */
+void twr__acc_init(twr__acc *a);
+
 /** Count member state x at step k (and the torque applied from it when with_torque); does
  *  nothing when the output has no metrics array or a is NULL. */
 void twr__acc_add(const twr__sink *s, twr__acc *a, long k, const twr_real x[4], twr_real torque,

@@ -1,5 +1,5 @@
 /*
- * twr_rollout_sensed(): the sampled loop with the hardware's feedback path (noise and delay,
+ * twr_rollout_sensed_scalar(): the sampled loop with the hardware's feedback path (noise and delay,
  * or instruments and an estimator) and motors, one member at a time, in the order of
  * twr.sim.engines.numpy_rk4.run:
  *
@@ -14,17 +14,10 @@
  *   then an RK4 step (a motor's torque follows its voltage at every stage; an inductive
  *   motor's current is advanced once per step at x and held), the terminal test at k + 1.
  *
- * Not on the hot path: plain scalar code, no lanes.
+ * Plain scalar code, the reference of the lane kernel twr_rollout_sensed()
+ * (rollout_sensed_lanes.c), which gives the same bits.
  */
-#include "reaction_internal.h"
-#include "rollout_internal.h"
-#include "twr/twr_sensed.h"
-
-/* An output of the law: the command held (torque N m, or the motors' voltage V), its
- * saturation flag and its control status (as twr_real, like the lanes). */
-typedef struct held {
-    twr_real cmd, sat, st;
-} held;
+#include "sensed_internal.h"
 
 typedef struct loop {
     const twr_params *plant;
@@ -35,54 +28,34 @@ typedef struct loop {
     long head; /* the delay line's oldest entry */
 } loop;
 
-static twr_real wheel_speed(const loop *L, const twr_real x[4]) {
-    return x[TWR_XDOT] / L->plant->r - x[TWR_THETADOT];
+twr__held twr__sensed_law(const twr_params *plant, const twr_controller *ctrl,
+                          const twr_motor *m, const twr_real seen[4], twr_real ref,
+                          twr_real limit) {
+    twr__held o;
+    o.cmd = twr__control_point(ctrl, seen, ref, limit, &o.sat, &o.st);
+    o.cmd = twr__sensed_command(plant, m, seen[TWR_XDOT], seen[TWR_THETADOT], o.cmd, &o.sat);
+    return o;
 }
 
-/* The law at the state it sees; with a motor, its torque request becomes the driver's
- * voltage at the wheel speed of that state. */
-static held law(const loop *L, const twr_real seen[4]) {
-    held o;
-    twr_real st;
-    o.cmd = twr__control_point(L->ctrl, seen, L->ref, L->limit, &o.sat, &st);
-    o.st = st;
-    if (L->ss->motor != NULL) {
-        int supply;
-        o.cmd = twr_motor_voltage(L->ss->motor, o.cmd, wheel_speed(L, seen), &supply);
-        o.sat = (o.sat != 0 || supply) ? TWR_R(1.0) : TWR_R(0.0);
-    }
-    return o;
+static twr__held law(const loop *L, const twr_real seen[4]) {
+    return twr__sensed_law(L->plant, L->ctrl, L->ss->motor, seen, L->ref, L->limit);
 }
 
 /* The torque the wheels get at x from the command (with a motor: its current, *limited). */
 static twr_real applied(const loop *L, const twr_real x[4], twr_real cmd, twr_real current,
-                        int *limited) {
-    const twr_motor *m = L->ss->motor;
-    *limited = 0;
-    if (m == NULL) return cmd;
-    if (!m->inductive) current = twr_motor_steady_current(m, cmd, wheel_speed(L, x));
-    return twr_motor_torque_of_current(m, current, limited);
+                        twr_real *limited) {
+    return twr__sensed_applied(L->plant, L->ss->motor, x[TWR_XDOT], x[TWR_THETADOT], cmd,
+                               current, limited);
 }
 
 static void deriv(const loop *L, const twr_real x[4], twr_real cmd, twr_real current,
                   twr_real d[4]) {
-    int limited;
+    twr_real limited;
     L->f(L->plant, x, applied(L, x, cmd, current, &limited), d);
 }
 
-/* Queue o; return the output computed delay_periods instants ago. */
-static held push(loop *L, held o) {
-    twr_real *slot;
-    held out;
-    if (L->ss->delay_periods == 0) return o;
-    slot = L->ss->delay_line + 3 * L->head;
-    out.cmd = slot[0], out.sat = slot[1], out.st = slot[2];
-    slot[0] = o.cmd, slot[1] = o.sat, slot[2] = o.st;
-    L->head = (L->head + 1) % L->ss->delay_periods;
-    return out;
-}
-
-static int check(const twr_rollout_config *cfg, const twr_sensed *ss, const twr_rollout_output *out) {
+int twr__sensed_check(const twr_rollout_config *cfg, const twr_sensed *ss,
+                      const twr_rollout_output *out) {
     const twr_motor *m;
     if (ss == NULL) return TWR_ERR_NULL;
     if (out->metrics_carry != NULL || ss->delay_periods < 0) return TWR_ERR_CONFIG;
@@ -106,21 +79,22 @@ static int check(const twr_rollout_config *cfg, const twr_sensed *ss, const twr_
     return TWR_OK;
 }
 
-/* The output the law gives at sample j of member i (see the file's comment). */
-static held sample(loop *L, size_t i, long j, const twr_real x[4], held before,
-                   twr_real current, twr_estimator_state *e) {
-    const twr_sensed *ss = L->ss;
+void twr__sensed_seen(const twr_params *plant, twr__plant_fn f, const twr_sensed *ss, size_t i,
+                      long j, const twr_real x[4], twr_real before, twr_real current,
+                      twr_estimator_state *e, twr_real seen[4]) {
     size_t at = ((size_t)i * (size_t)ss->n_samples + (size_t)j) * 4;
-    twr_real seen[4];
     int q;
     if (ss->estimator != TWR_ESTIMATOR_NONE) { /* what the instruments read now */
-        twr_real d[4];
+        twr_real d[4], limited;
         twr_readings r;
-        deriv(L, x, before.cmd, current, d);
-        twr_instruments_read(&ss->instruments, L->plant, x, d[TWR_XDOT], d[TWR_THETADOT],
+        f(plant, x,
+          twr__sensed_applied(plant, ss->motor, x[TWR_XDOT], x[TWR_THETADOT], before, current,
+                              &limited),
+          d);
+        twr_instruments_read(&ss->instruments, plant, x, d[TWR_XDOT], d[TWR_THETADOT],
                              ss->draws + at, &r);
         if (ss->estimator == TWR_ESTIMATOR_KALMAN)
-            twr_kalman_update(&ss->kalman, e, &r, before.cmd, seen);
+            twr_kalman_update(&ss->kalman, e, &r, before, seen);
         else
             twr_complementary_update(&ss->complementary, e, &r, seen);
     } else if (ss->noise != NULL) {
@@ -128,14 +102,21 @@ static held sample(loop *L, size_t i, long j, const twr_real x[4], held before,
     } else {
         for (q = 0; q < 4; q++) seen[q] = x[q];
     }
-    return push(L, law(L, seen));
+}
+
+/* The output the law gives at sample j of member i (see the file's comment). */
+static twr__held sample(loop *L, size_t i, long j, const twr_real x[4], twr__held before,
+                        twr_real current, twr_estimator_state *e) {
+    twr_real seen[4];
+    twr__sensed_seen(L->plant, L->f, L->ss, i, j, x, before.cmd, current, e, seen);
+    return twr__delay_push(L->ss->delay_line, L->ss->delay_periods, &L->head, law(L, seen));
 }
 
 /* One member from x (it has started); returns after its end. */
 static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__acc *a) {
     const twr_sensed *ss = L->ss;
     twr_real d1[4], d2[4], d3[4], d4[4], xs[4], current = 0, h2, h6, dt = s->dt;
-    held h = {0, 0, 0}, stage;
+    twr__held h = {0, 0, 0}, stage;
     twr_estimator_state e;
     long k, q;
     h2 = TWR_R(0.5) * dt;
@@ -144,8 +125,7 @@ static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__ac
     L->head = 0;
     for (q = 0; q < 3 * ss->delay_periods; q++) ss->delay_line[q] = 0;
     for (k = 0;; k++) {
-        twr_real now, s2 = 0, s3 = 0, s4 = 0, first;
-        int limited;
+        twr_real now, s2 = 0, s3 = 0, s4 = 0, first, limited;
         twr_sim_status end;
         if (s->hold == 0)
             h = law(L, x);
@@ -158,7 +138,7 @@ static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__ac
             return;
         }
         now = applied(L, x, h.cmd, current, &limited);
-        twr__record(s, i, k, x, now, (h.sat != 0 || limited) ? TWR_R(1.0) : TWR_R(0.0), 1);
+        twr__record(s, i, k, x, now, (h.sat != 0 || limited != 0) ? TWR_R(1.0) : TWR_R(0.0), 1);
         twr__acc_add(s, a, k, x, now, 1);
         if (k == s->n_steps) {
             twr__member_end(s, i, TWR_SIM_COMPLETED, k, x, a);
@@ -184,7 +164,8 @@ static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__ac
             return;
         }
         if (ss->motor != NULL && ss->motor->inductive) { /* at x, held over the step */
-            twr_real target = twr_motor_steady_current(ss->motor, h.cmd, wheel_speed(L, x));
+            twr_real target = twr__motor_steady_current(
+                ss->motor, h.cmd, twr__wheel_speed(L->plant, x[TWR_XDOT], x[TWR_THETADOT]));
             current = target + (current - target) * ss->motor->decay;
         }
         for (q = 0; q < 4; q++)
@@ -199,17 +180,13 @@ static void member(loop *L, const twr__sink *s, size_t i, twr_real x[4], twr__ac
     }
 }
 
-int twr_rollout_sensed(const twr_params *plant, const twr_controller *ctrl,
-                       const twr_rollout_config *cfg, const twr_sensed *sensed, size_t n,
-                       const twr_real *x0, twr_rollout_output *out) {
-    int err = twr__rollout_check(plant, ctrl, cfg, x0, n, out), q;
-    twr__sink s;
+void twr__sensed_scalar(const twr_params *plant, const twr_controller *ctrl,
+                        const twr_rollout_config *cfg, const twr_sensed *sensed, size_t n,
+                        const twr_real *x0, twr_rollout_output *out) {
+    twr__sink s = twr__make_sink(cfg, out, plant, ctrl);
     loop L;
     size_t i;
-    if (err) return err;
-    err = check(cfg, sensed, out);
-    if (err) return err;
-    s = twr__make_sink(cfg, out, plant, ctrl);
+    int q;
     L.plant = plant;
     L.ctrl = ctrl;
     L.ss = sensed;
@@ -232,5 +209,15 @@ int twr_rollout_sensed(const twr_params *plant, const twr_controller *ctrl,
         }
         member(&L, &s, i, x, &a);
     }
+}
+
+int twr_rollout_sensed_scalar(const twr_params *plant, const twr_controller *ctrl,
+                              const twr_rollout_config *cfg, const twr_sensed *sensed, size_t n,
+                              const twr_real *x0, twr_rollout_output *out) {
+    int err = twr__rollout_check(plant, ctrl, cfg, x0, n, out);
+    if (err) return err;
+    err = twr__sensed_check(cfg, sensed, out);
+    if (err) return err;
+    twr__sensed_scalar(plant, ctrl, cfg, sensed, n, x0, out);
     return TWR_OK;
 }

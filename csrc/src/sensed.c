@@ -6,42 +6,34 @@
  */
 #include <math.h>
 
-#include "twr/twr_sensed.h"
+#include "sensed_internal.h"
 
 #ifdef TWR_USE_FLOAT
 #define SENSED_SIN sinf
 #define SENSED_COS cosf
 #define SENSED_ATAN2 atan2f
 #define SENSED_FLOOR floorf
-#define SENSED_FABS fabsf
 #else
 #define SENSED_SIN sin
 #define SENSED_COS cos
 #define SENSED_ATAN2 atan2
 #define SENSED_FLOOR floor
-#define SENSED_FABS fabs
 #endif
 
-static twr_real clip(twr_real v, twr_real limit) {
-    return v > limit ? limit : (v < -limit ? -limit : v);
-}
-
 twr_real twr_motor_voltage(const twr_motor *m, twr_real torque, twr_real speed, int *at_supply) {
-    twr_real current = torque / m->torque_per_amp;
-    twr_real emf = m->emf_per_speed * speed;
-    twr_real wanted = m->resistance * current + emf;
-    if (at_supply) *at_supply = SENSED_FABS(wanted) > m->supply_voltage;
-    return clip(wanted, m->supply_voltage);
+    twr_real supply, v = twr__motor_voltage(m, torque, speed, &supply);
+    if (at_supply) *at_supply = supply != 0;
+    return v;
 }
 
 twr_real twr_motor_steady_current(const twr_motor *m, twr_real voltage, twr_real speed) {
-    twr_real emf = m->emf_per_speed * speed;
-    return (voltage - emf) / m->resistance;
+    return twr__motor_steady_current(m, voltage, speed);
 }
 
 twr_real twr_motor_torque_of_current(const twr_motor *m, twr_real current, int *limited) {
-    if (limited) *limited = SENSED_FABS(current) > m->current_limit;
-    return m->torque_per_amp * clip(current, m->current_limit);
+    twr_real flag, torque = twr__motor_torque_of_current(m, current, &flag);
+    if (limited) *limited = flag != 0;
+    return torque;
 }
 
 void twr_instruments_read(const twr_instruments *ins, const twr_params *p,

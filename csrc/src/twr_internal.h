@@ -155,13 +155,33 @@ static inline twr_real twr__lfb_v1_sc(const twr_lfb *c, const twr_real state[4],
     twr_real w, v0;
     twr_real qp = state[TWR_XDOT] * k->inv_speed, thp = state[TWR_THETADOT] * k->time_scale;
     twr_real dq = qp - speed_ref * k->inv_speed;
+    twr_real wp, wc;
     v0 = TWR_R(0.5) * (k->k1 * cs * cs - TWR_R(1.0)) * thp * thp + (TWR_R(1.0) - cs) * k->inv1a;
-    if (k->printed) {
-        w = (dq + k->k1 * thp * cs) * k->inv1a;
-        return k->kd * v0 + TWR_R(0.5) * w * w;
+    /* both forms, then a selection: no branch, so that a lane loop vectorises */
+    wp = (dq + k->k1 * thp * cs) * k->inv1a;
+    wc = dq * k->inv1a + k->k1 * thp * cs;
+    w = k->printed ? wp : wc;
+    return k->printed ? k->kd * v0 + TWR_R(0.5) * w * w
+                      : k->kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
+}
+
+/* z' P z of the linear law (NaN without its cost matrix), z as twr__lqr_eval forms it:
+ * sum_i z_i (sum_j P_ij z_j). */
+static inline twr_real twr__lqr_cost(const twr_controller *c, const twr_real state[4],
+                                     twr_real speed_ref) {
+    twr_real z[4], v = 0;
+    int i, j, n = c->lqr.include_position ? 4 : 3, o = n - 3;
+    if (!c->lqr_has_cost) return (twr_real)NAN;
+    if (o) z[0] = state[TWR_X];
+    z[o] = state[TWR_XDOT] - speed_ref;
+    z[o + 1] = state[TWR_THETA];
+    z[o + 2] = state[TWR_THETADOT];
+    for (i = 0; i < n; i++) {
+        twr_real row = 0;
+        for (j = 0; j < n; j++) row += c->lqr_cost[i * n + j] * z[j];
+        v += z[i] * row;
     }
-    w = dq * k->inv1a + k->k1 * thp * cs;
-    return k->kd * v0 + TWR_R(0.5) * c->gains.kw * w * w;
+    return v;
 }
 
 /** The rollouts' V of a wrapped law (twr_controller_lyapunov) given sin and cos of the

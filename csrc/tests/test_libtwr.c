@@ -543,6 +543,61 @@ static void sensed_record(const reader *r, sensed_block *b) {
     }
 }
 
+/* Bits equal, NaN equal to NaN. */
+static int same_reals(const twr_real *a, const twr_real *b, size_t n) {
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (!(a[i] == b[i] || (a[i] != a[i] && b[i] != b[i])) ||
+            (a[i] == 0 && b[i] == 0 && signbit(a[i]) != signbit(b[i])))
+            return 0;
+    return 1;
+}
+
+/* The lanes of twr_rollout_sensed() against the plain loop twr_rollout_sensed_scalar() on a
+ * block's settings, with more members than lanes (some fall, one starts fallen, one is not
+ * finite) and every output: the same bits. */
+static void check_sensed_lanes(const rollout_setup *s, const sensed_block *b, const twr_real *x0,
+                               int n, const reader *r) {
+    enum { N = 37, SAMPLES = 64, REC = 512 };
+    static twr_real numbers[N * SAMPLES * 4], xs[N * 4], st[2][N * REC * 4], tq[2][N * REC];
+    static twr_real met[2][N * TWR_N_METRICS], fin[2][N * 4];
+    static unsigned char sat[2][N * REC];
+    int status[2][N], i, q, k, same = 1;
+    long end[2][N], n_rec = twr_rollout_n_records(&s->cfg);
+    twr_sensed ss = b->ss;
+    size_t per = (size_t)b->ss.n_samples * 4;
+    if (n < 1 || n_rec > REC || b->ss.n_samples > SAMPLES) {
+        check(0, "sensed lanes: the block fits", r->name, r->line);
+        return;
+    }
+    for (i = 0; i < N; i++) {
+        twr_real grow = (twr_real)(1.0 + 0.15 * (double)(i / n));
+        for (q = 0; q < 4; q++) xs[i * 4 + q] = x0[(i % n) * 4 + q];
+        xs[i * 4 + TWR_THETA] *= grow;
+        for (q = 0; q < (int)per && (b->ss.noise || b->ss.draws); q++) {
+            const twr_real *from = b->ss.noise ? b->ss.noise : b->ss.draws;
+            numbers[(size_t)i * per + (size_t)q] = from[(size_t)(i % n) * per + (size_t)q] * grow;
+        }
+    }
+    xs[5 * 4 + TWR_THETA] = (twr_real)2.0; /* fallen at step 0 */
+    xs[9 * 4 + TWR_XDOT] = (twr_real)NAN;  /* not finite at step 0 */
+    if (ss.noise) ss.noise = numbers;
+    if (ss.draws) ss.draws = numbers;
+    for (k = 0; k < 2; k++) {
+        twr_rollout_output out = {st[k], tq[k], sat[k], status[k], end[k], fin[k], met[k], NULL};
+        int err = k == 0 ? twr_rollout_sensed(&s->p, &s->ctrl, &s->cfg, &ss, N, xs, &out)
+                         : twr_rollout_sensed_scalar(&s->p, &s->ctrl, &s->cfg, &ss, N, xs, &out);
+        check(err == TWR_OK, "sensed lanes: both run", r->name, r->line);
+    }
+    same &= same_reals(st[0], st[1], (size_t)N * (size_t)n_rec * 4);
+    same &= same_reals(tq[0], tq[1], (size_t)N * (size_t)n_rec);
+    same &= same_reals(met[0], met[1], (size_t)N * TWR_N_METRICS);
+    same &= same_reals(fin[0], fin[1], (size_t)N * 4);
+    same &= !memcmp(sat[0], sat[1], (size_t)N * (size_t)n_rec);
+    same &= !memcmp(status[0], status[1], sizeof status[0]) && !memcmp(end[0], end[1], sizeof end[0]);
+    check(same, "sensed lanes = the plain loop, bit for bit", r->name, r->line);
+}
+
 static void test_sensed_vectors(const char *dir) {
     enum { NMAX = 8 };
     static sensed_block b;
@@ -565,6 +620,7 @@ static void test_sensed_vectors(const char *dir) {
              * reading across a count's edge) */
             check_ends(&r, "sensed", n, status, end, fin, want,
                        b.ss.instruments.encoder_step > 0);
+            check_sensed_lanes(&s, &b, x0, n, &r);
             n = 0;
             s.have_cfg = 0;
             blocks++;
@@ -924,11 +980,11 @@ static void test_sensed_errors(void) {
     twr_lqr lqr;
     twr_controller ctrl;
     static twr_real numbers[3 * 11 * 4];
-    twr_real x0[12], line[6], fin[12];
+    twr_real x0[12], line[6], fin[12], fin_lanes[12];
     twr_rollout_config cfg = {(twr_real)1e-3, 50, 0, 0, 5, 1, (twr_real)1.5707963267948966,
                               TWR_PLANT_PAPER};
-    int status[3], i, q, ok = 1;
-    long end[3];
+    int status[3], status_lanes[3], i, q, ok = 1, same = 1;
+    long end[3], end_lanes[3];
     twr_rollout_output out = {NULL, NULL, NULL, status, end, fin, NULL, NULL};
     twr_sensed ss;
     twr_motor m = {(twr_real)0.5, (twr_real)0.33, (twr_real)2.2, (twr_real)5.5, 12, 0, 0};
@@ -984,8 +1040,14 @@ static void test_sensed_errors(void) {
         m.decay = (twr_real)0.1;
         ok &= twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 3, x0, &out) == TWR_OK;
         for (q = 0; q < 3; q++) ok &= status[q] >= 0 && status[q] <= 3;
+        for (q = 0; q < 3; q++) status_lanes[q] = status[q], end_lanes[q] = end[q];
+        for (q = 0; q < 12; q++) fin_lanes[q] = fin[q];
+        ok &= twr_rollout_sensed_scalar(&p, &ctrl, &cfg, &ss, 3, x0, &out) == TWR_OK;
+        same &= !memcmp(status, status_lanes, sizeof status) &&
+                !memcmp(end, end_lanes, sizeof end) && same_reals(fin, fin_lanes, 12);
     }
     check(ok, "sensed fuzz: rollouts end with a status", "sensed-fuzz", 300);
+    check(same, "sensed fuzz: the lanes = the plain loop, bit for bit", "sensed-fuzz", 300);
 }
 
 int main(int argc, char **argv) {

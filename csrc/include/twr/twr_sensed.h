@@ -16,6 +16,9 @@
 extern "C" {
 #endif
 
+/** Longest delay line (control periods) twr_rollout_sensed() keeps in its lanes. */
+#define TWR_SENSED_MAX_LANE_DELAY 32
+
 /* cffi-begin: the declarations below are read by tools/libtwr_cffi.py */
 
 /** Which estimator turns the instruments' readings into the state the law sees. */
@@ -140,17 +143,27 @@ void twr_kalman_update(const twr_kalman_config *k, twr_estimator_state *e,
                        const twr_readings *r, twr_real u, twr_real state[4]);
 
 /** The sampled (or, with a motor only, continuous) loop with the feedback path and motors of
- *  ``sensed``, one member at a time, with the semantics and operation order of
- *  twr.sim.engines.numpy_rk4.run: at each control instant the law sees the state plus its noise,
- *  or the estimate from the instruments read at the true state (its accelerations from the
- *  command applied over the period that ends); its output reaches the wheels delay_periods
- *  later (zero until then); a status other than OK in the output applied ends the member.
- *  Metrics are accumulated as twr_rollout() does (metrics_carry must be NULL: no chunks).
+ *  ``sensed``, with the semantics and operation order of twr.sim.engines.numpy_rk4.run: at
+ *  each control instant the law sees the state plus its noise, or the estimate from the
+ *  instruments read at the true state (its accelerations from the command applied over the
+ *  period that ends); its output reaches the wheels delay_periods later (zero until then); a
+ *  status other than OK in the output applied ends the member. Metrics are accumulated as
+ *  twr_rollout() does (metrics_carry must be NULL: no chunks). Members run in lanes of a batch
+ *  (structure of arrays, so the compiler vectorises the RK4 steps, the motors, the metrics and
+ *  the Kalman filter across members), each with its own random numbers, estimator and delay
+ *  line; the result equals twr_rollout_sensed_scalar() bit for bit. A delay longer than
+ *  ::TWR_SENSED_MAX_LANE_DELAY periods runs that loop.
  *  @return as twr_rollout(), or ::TWR_ERR_CONFIG for inconsistent settings (noise or an
  *          estimator without hold_steps, a missing array or workspace). */
 int twr_rollout_sensed(const twr_params *plant, const twr_controller *ctrl,
                        const twr_rollout_config *cfg, const twr_sensed *sensed, size_t n,
                        const twr_real *x0, twr_rollout_output *out);
+
+/** twr_rollout_sensed() one member at a time, as a plain loop (the reference of the lanes, as
+ *  twr_rollout_scalar() is of twr_rollout()); the same arguments, results and codes. */
+int twr_rollout_sensed_scalar(const twr_params *plant, const twr_controller *ctrl,
+                              const twr_rollout_config *cfg, const twr_sensed *sensed, size_t n,
+                              const twr_real *x0, twr_rollout_output *out);
 
 /* cffi-end */
 

@@ -3,8 +3,9 @@
 Python draws every random number exactly as the numpy engine does (the sensor model's noise,
 :meth:`twr.hardware.instruments.Instruments.draws`), designs the Kalman filter
 (:func:`twr.hardware.estimators.kalman_design`) and folds the motor's constants; C runs the loop
-with the semantics of :func:`twr.sim.engines.numpy_rk4.run`, one member at a time (sampled loops are
-not the hot path), so both engines give the same noisy, delayed, estimated trajectories.
+with the semantics of :func:`twr.sim.engines.numpy_rk4.run`, members in the lanes of a batch
+(``scalar=True``: one member at a time, the plain loop ``twr_rollout_sensed_scalar``, the same
+bits), so both engines give the same noisy, delayed, estimated trajectories.
 """
 
 from __future__ import annotations
@@ -129,10 +130,13 @@ def _feedback(spec, ss, n: int, n_samples: int) -> tuple[str, np.ndarray] | None
     return "draws", np.ascontiguousarray(ins.draws(n, n_samples, period))
 
 
-def run_sensed(x0: np.ndarray, spec) -> tuple:
+def run_sensed(x0: np.ndarray, spec, scalar: bool = False) -> tuple:
     """``twr_rollout_sensed`` of the validated :class:`~twr.sim.loop.LoopSpec` from the (N, 4)
-    states ``x0``: the tuple of :func:`twr.sim.c.binding.rk4_batch` (step metrics included)."""
+    states ``x0``: the tuple of :func:`twr.sim.c.binding.rk4_batch` (step metrics included).
+    ``scalar`` runs the plain loop ``twr_rollout_sensed_scalar`` instead of the lanes (the
+    same result, bit for bit; the benchmark's baseline)."""
     lib = _lib()
+    rollout = lib.twr_rollout_sensed_scalar if scalar else lib.twr_rollout_sensed
     check_reference(spec.controller, spec.speed_ref)
     x0 = cengine.c_states(x0, "initial_state")
     n, hold = len(x0), spec.hold_steps
@@ -176,9 +180,8 @@ def run_sensed(x0: np.ndarray, spec) -> tuple:
             setattr(out, key, _ptr(ctypes.get(key, "twr_real *"), array[members]))
         out.final_state = out.metrics_carry = ffi.NULL
         x = x0[members]
-        code = lib.twr_rollout_sensed(
-            robot, ctrl, cfg, ss, len(x), ffi.cast("twr_real *", ffi.from_buffer(x)), out
-        )
+        start = ffi.cast("twr_real *", ffi.from_buffer(x))
+        code = rollout(robot, ctrl, cfg, ss, len(x), start, out)
         _check(code, "sensed rollout")
     return (
         spec.record_times,
