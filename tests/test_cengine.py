@@ -268,13 +268,48 @@ def test_reaction_plant_agrees_with_the_numpy_reference(controller, sampled):
     assert np.nanmax(np.abs(paper.state - b.state)) > 1e-3
 
 
-def test_reaction_plant_runs_the_exact_kernel_when_fast_is_asked():
-    kw = dict(BATCH, controller=REACTION_LFB, plant="reaction")
-    exact = cengine.rk4_batch(grid(), 1e-3, 500, 5, kernel="exact", **kw)
-    fast = cengine.rk4_batch(grid(), 1e-3, 500, 5, kernel="fast", threads=2, **kw)
-    for u, v in zip(exact[:-1], fast[:-1], strict=True):
-        np.testing.assert_array_equal(u, v)
-    assert fast[-1] is not None and set(fast[-1]) == set(exact[-1])
+@pytest.mark.parametrize(
+    "controller", [REACTION_LFB, LFB, REACTION_LQR], ids=["own-lfb", "paper-lfb", "lqr"]
+)
+@pytest.mark.parametrize("hold", [None, 5], ids=["continuous", "sampled"])
+def test_the_fast_kernel_runs_the_reaction_plant_as_the_exact_one_and_numpy(controller, hold):
+    """The fast kernel's reaction plant (and the re-derived law folded into it) agrees with
+    the exact kernel and the numpy reference to FAST_KERNEL on the converging members, with
+    every member's status and end time; it is its own arithmetic, not the exact kernel's."""
+    x0 = grid(11, 5)
+    kw = dict(params=P, controller=controller, speed_ref=0.1, torque_limit=150.0)
+    ref = simulate(
+        initial_state=x0,
+        t_final=0.6,
+        engine="numpy",
+        plant="reaction",
+        control_period=None if hold is None else hold * 1e-3,
+        record_every=3,
+        **kw,
+    )
+    runs = {}
+    for kernel in ("fast", "exact"):
+        runs[kernel] = cengine.rk4_batch(
+            x0,
+            1e-3,
+            600,
+            3,
+            kernel=kernel,
+            hold_steps=hold,
+            fall_angle=math.pi / 2,
+            plant="reaction",
+            **kw,
+        )
+    done = ref.status == SimStatus.COMPLETED
+    assert done.sum() >= 10
+    for kernel, (_, state, torque, saturated, status, end_time, _) in runs.items():
+        np.testing.assert_array_equal(status, ref.status, err_msg=kernel)
+        np.testing.assert_array_equal(end_time, ref.end_time, err_msg=kernel)
+        for a, b in ((state, ref.state), (torque, ref.torque)):
+            a, b = a[done], b[done]
+            assert np.all(np.abs(a - b) <= FAST_KERNEL * np.maximum(1.0, np.abs(b))), kernel
+        np.testing.assert_array_equal(saturated[done], ref.saturated[done])
+    assert not np.array_equal(runs["fast"][1][done], runs["exact"][1][done])
 
 
 def test_unknown_plant_of_the_binding_is_named():

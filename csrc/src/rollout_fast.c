@@ -39,14 +39,27 @@ typedef struct fast_k {
     twr_real a_xd, b_ref, a_tdc, ts2, k1, inv1a, guard, p_tq, torque_scale;
     /* LQR: torque = -(kx x + kv (xdot - ref) + kth theta + ktd theta') */
     twr_real kx, kv, kth, ktd, ref;
+    /* the reaction plant's LFB law (twr__lfb_reaction_eval's one-division form) with its
+     * scales folded: n = c + re, P = k1 n^2 - p0 - p1 c, mu = k1 n - m0, d = A + rh c,
+     * q = Ae - c^2, kv Z = z1 n td + z2 xdot + zref + z3 mu td, and
+     * torque = [q (kv Z - k1ts2 s td^2) d + q mu s (1 + rhts2 td^2) + s (c - Ats2 td^2) P]
+     *          torque_scale / (d P) */
+    twr_real re, p0, p1, m0, A, rh, Ae, z1, z2, zref, z3, k1ts2, rhts2, Ats2, r_guard, r_scale;
     /* plant: det = mm_c2 c^2 - m_det; xdd = (mgl_mlr s c - ml2_ip b2) / det;
      * tdd = (ml c b2 - a21_mgl s) / det; b2 = torque + mlr s theta'^2 */
     twr_real mm_c2, m_det, mgl_mlr, ml2_ip, ml, a21_mgl, mlr;
+    /* the reaction plant's extra terms (the body feels -T): xdd -= mlr c T / det,
+     * tdd += a21 T / det */
+    twr_real a21;
     twr_real limit; /* +inf without a limit */
     twr_real fall;  /* fall angle, rad */
-    int lfb;
+    int law;        /* a fast_law */
+    int reaction;   /* the reaction plant */
     int within; /* fall <= NEAR_FALL: a running lane's pitch is within 3 pi / 4 */
 } fast_k;
+
+/* The laws of the kernel, by how their arithmetic is folded. */
+enum fast_law { FAST_LQR = 0, FAST_LFB = 1, FAST_LFB_REACTION = 2 };
 
 /* Largest fall angle (rad) for which the step's end takes fast_sincos_near: a lane still
  * running has |theta| < fall < 3 pi / 4, so its quadrant is -1, 0 or 1. */
@@ -55,8 +68,10 @@ typedef struct fast_k {
 static fast_k fast_constants(const twr_params *p, const twr_controller *c,
                              const twr_rollout_config *cfg) {
     fast_k k = {0};
-    k.lfb = c->kind == TWR_CONTROLLER_LFB;
-    if (k.lfb) {
+    k.law = c->kind == TWR_CONTROLLER_LFB            ? FAST_LFB
+            : c->kind == TWR_CONTROLLER_LFB_REACTION ? FAST_LFB_REACTION
+                                                     : FAST_LQR;
+    if (k.law == FAST_LFB) {
         const twr_lfb_folded *f = &c->lfb.folded;
         k.a_xd = f->z_dq * f->inv_speed;
         k.b_ref = -f->z_dq * (cfg->speed_ref * f->inv_speed);
@@ -67,6 +82,27 @@ static fast_k fast_constants(const twr_params *p, const twr_controller *c,
         k.guard = f->guard;
         k.torque_scale = f->torque_scale;
         k.p_tq = f->p_tq;
+    } else if (k.law == FAST_LFB_REACTION) {
+        const twr_lfb_reaction *lr = &c->lfb_reaction;
+        const twr_lfb_gains *g = &lr->gains;
+        twr_real ts = lr->params.time_scale;
+        k.A = TWR_R(1.0) + lr->params.a;
+        k.rh = lr->rho;
+        k.re = lr->re;
+        k.k1 = g->k1;
+        k.p0 = (k.A + k.rh * lr->re) * lr->inv1a;
+        k.p1 = TWR_R(2.0) * k.rh * lr->inv1a;
+        k.m0 = k.rh * lr->inv1a;
+        k.Ae = k.A * lr->e;
+        k.z1 = g->kv * g->kd * ts;
+        k.z2 = g->kv * g->kw * lr->inv1a * lr->inv_speed;
+        k.zref = -k.z2 * cfg->speed_ref;
+        k.z3 = g->kv * g->kw * ts;
+        k.k1ts2 = g->k1 * ts * ts;
+        k.rhts2 = k.rh * ts * ts;
+        k.Ats2 = k.A * ts * ts;
+        k.r_guard = lr->singular_guard;
+        k.r_scale = lr->params.torque_scale;
     } else {
         const twr_lqr *q = &c->lqr;
         int o = q->include_position;
@@ -83,31 +119,72 @@ static fast_k fast_constants(const twr_params *p, const twr_controller *c,
     k.ml = p->Ml;
     k.a21_mgl = p->a21 * p->Mgl;
     k.mlr = p->Mlr;
+    k.a21 = p->a21;
+    k.reaction = cfg->plant == TWR_PLANT_REACTION;
     k.limit = cfg->torque_limit > 0 ? cfg->torque_limit : (twr_real)INFINITY;
     k.fall = cfg->fall_angle;
     k.within = cfg->fall_angle <= NEAR_FALL;
     return k;
 }
 
+/* The reaction law's numerator (see fast_k) at a state with sin s, cos c and pitch rate
+ * td, with its P and d (the law is singular where |P| is within the guard). */
+TWR_LANE_INLINE twr_real fast_reaction_law(const fast_k *k, twr_real xd, twr_real td,
+                                           twr_real s, twr_real c, twr_real *P_out,
+                                           twr_real *d_out) {
+    twr_real n = c + k->re, td2 = td * td, c2 = c * c;
+    twr_real P = k->k1 * (n * n) - k->p0 - k->p1 * c, mu = k->k1 * n - k->m0;
+    twr_real kvz = k->z1 * (n * td) + k->z2 * xd + k->zref + k->z3 * (mu * td);
+    twr_real d = k->A + k->rh * c, q = k->Ae - c2;
+    *P_out = P;
+    *d_out = d;
+    return q * (kvz - k->k1ts2 * (s * td2)) * d + q * mu * s * (TWR_R(1.0) + k->rhts2 * td2) +
+           s * (c - k->Ats2 * td2) * P;
+}
+
+/* The accelerations at a state (sin s, cos c, pitch rate td) under a torque, given
+ * gr = 1 / det: eqs. 1-2, or the reaction plant's (the body feels -T). */
+TWR_LANE_INLINE void fast_accel(const fast_k *k, int reaction, twr_real s, twr_real c,
+                                twr_real td, twr_real torque, twr_real gr, twr_real *xdd,
+                                twr_real *tdd) {
+    twr_real b2 = torque + k->mlr * s * (td * td);
+    twr_real xn = k->mgl_mlr * s * c - k->ml2_ip * b2, tn = k->ml * c * b2 - k->a21_mgl * s;
+    if (reaction) {
+        xn = xn - k->mlr * c * torque;
+        tn = tn + k->a21 * torque;
+    }
+    *xdd = xn * gr;
+    *tdd = tn * gr;
+}
+
 /* The law (when law), its saturation and the accelerations at one state, given sin and cos
  * of its pitch. Without law the torque *T is an input (sampled control). Branch-free in
  * twr_real only (selections become blends), so that a loop over lanes vectorises. */
-TWR_LANE_INLINE void fast_point(const fast_k *k, int lfb, int law, twr_real x, twr_real xd,
-                                twr_real th, twr_real td, twr_real s, twr_real c,
+TWR_LANE_INLINE void fast_point(const fast_k *k, int kind, int reaction, int law, twr_real x,
+                                twr_real xd, twr_real th, twr_real td, twr_real s, twr_real c,
                                 twr_real *T, twr_real *sat, twr_real *st, twr_real *xdd,
                                 twr_real *tdd) {
-    twr_real c2 = c * c, det = k->mm_c2 * c2 - k->m_det, g = TWR_R(1.0), raw = 0, b2, r;
+    twr_real c2 = c * c, det = k->mm_c2 * c2 - k->m_det, g = TWR_R(1.0), raw = 0, r;
     twr_real torque = *T, num = 0, beta = 0, sing = 0, bad;
-    if (law && lfb) {
+    if (law && kind == FAST_LFB) {
         twr_real gamma = TWR_R(1.0) - k->k1 * c2;
         beta = s * (c * k->inv1a - k->ts2 * (td * td));
         num = k->a_xd * xd + k->b_ref + k->a_tdc * (td * c) + k->k1 * beta;
         sing = TWR_FABS(gamma) < k->guard ? (twr_real)TWR_CTRL_SINGULAR : TWR_R(0.0);
         g = sing != 0 ? TWR_R(1.0) : gamma; /* no division by zero; the torque is 0 then */
     }
-    r = TWR_R(1.0) / (g * det); /* the one division: 1/gamma = det r, 1/det = gamma r */
+    if (law && kind == FAST_LFB_REACTION) {
+        twr_real P, d;
+        num = fast_reaction_law(k, xd, td, s, c, &P, &d);
+        sing = TWR_FABS(P) < k->r_guard ? (twr_real)TWR_CTRL_SINGULAR : TWR_R(0.0);
+        g = sing != 0 ? TWR_R(1.0) : d * P;
+    }
+    r = TWR_R(1.0) / (g * det); /* the one division: 1/g = det r, 1/det = g r */
     if (law) {
-        raw = lfb ? (c2 * k->torque_scale - k->p_tq) * num * (det * r) + beta * k->torque_scale
+        raw = kind == FAST_LFB ? (c2 * k->torque_scale - k->p_tq) * num * (det * r) +
+                                     beta * k->torque_scale
+              : kind == FAST_LFB_REACTION
+                  ? num * (det * r) * k->r_scale
                   : -(k->kx * x + k->kv * (xd - k->ref) + k->kth * th + k->ktd * td);
         bad = TWR_FABS(raw) <= TWR_REAL_MAX ? TWR_R(0.0) : (twr_real)TWR_CTRL_NONFINITE;
         bad = TWR_FABS(x) <= TWR_REAL_MAX ? bad : (twr_real)TWR_CTRL_NONFINITE;
@@ -118,20 +195,18 @@ TWR_LANE_INLINE void fast_point(const fast_k *k, int lfb, int law, twr_real x, t
         *st = bad != 0 ? bad : sing;
         *T = torque;
     }
-    b2 = torque + k->mlr * s * (td * td);
-    *xdd = (k->mgl_mlr * s * c - k->ml2_ip * b2) * (g * r);
-    *tdd = (k->ml * c * b2 - k->a21_mgl * s) * (g * r);
+    fast_accel(k, reaction, s, c, td, torque, g * r, xdd, tdd);
 }
 
 /* fast_point for a stage of the continuous law: only how the law failed matters there (the
  * member then ends at the step before with that status), so it returns the control status
  * (0 OK, SINGULAR, NONFINITE); the saturation flag is not needed. */
-TWR_LANE_INLINE twr_real fast_stage_point(const fast_k *k, int lfb, twr_real x, twr_real xd,
-                                          twr_real th, twr_real td, twr_real s, twr_real c,
-                                          twr_real *xdd, twr_real *tdd) {
-    twr_real c2 = c * c, det = k->mm_c2 * c2 - k->m_det, g = TWR_R(1.0), raw, b2, r, gr;
+TWR_LANE_INLINE twr_real fast_stage_point(const fast_k *k, int kind, int reaction, twr_real x,
+                                          twr_real xd, twr_real th, twr_real td, twr_real s,
+                                          twr_real c, twr_real *xdd, twr_real *tdd) {
+    twr_real c2 = c * c, det = k->mm_c2 * c2 - k->m_det, g = TWR_R(1.0), raw, r;
     int ok, finite;
-    if (lfb) {
+    if (kind == FAST_LFB) {
         twr_real gamma = TWR_R(1.0) - k->k1 * c2;
         twr_real beta = s * (c * k->inv1a - k->ts2 * (td * td));
         twr_real num = k->a_xd * xd + k->b_ref + k->a_tdc * (td * c) + k->k1 * beta;
@@ -141,6 +216,20 @@ TWR_LANE_INLINE twr_real fast_stage_point(const fast_k *k, int lfb, twr_real x, 
         raw = (c2 * k->torque_scale - k->p_tq) * num * (det * r) + beta * k->torque_scale;
         finite = (TWR_FABS(raw) <= TWR_REAL_MAX) & (TWR_FABS(x) <= TWR_REAL_MAX);
         ok = regular & finite;
+    } else if (kind == FAST_LFB_REACTION) { /* flags in twr_real: this loop vectorises so */
+        twr_real P, d, num = fast_reaction_law(k, xd, td, s, c, &P, &d), sing, bad;
+        sing = TWR_FABS(P) < k->r_guard ? TWR_R(1.0) : TWR_R(0.0);
+        g = sing != 0 ? TWR_R(1.0) : d * P;
+        r = TWR_R(1.0) / (g * det);
+        raw = num * (det * r) * k->r_scale;
+        bad = TWR_FABS(raw) <= TWR_REAL_MAX ? TWR_R(0.0) : TWR_R(1.0);
+        bad = TWR_FABS(x) <= TWR_REAL_MAX ? bad : TWR_R(1.0);
+        raw = sing + bad != 0 ? TWR_R(0.0) : raw;
+        raw = raw > k->limit ? k->limit : raw;
+        raw = raw < -k->limit ? -k->limit : raw;
+        fast_accel(k, reaction, s, c, td, raw, g * r, xdd, tdd);
+        return bad != 0 ? (twr_real)TWR_CTRL_NONFINITE
+                        : (sing != 0 ? (twr_real)TWR_CTRL_SINGULAR : TWR_R(0.0));
     } else {
         r = TWR_R(1.0) / det;
         raw = -(k->kx * x + k->kv * (xd - k->ref) + k->kth * th + k->ktd * td);
@@ -150,10 +239,7 @@ TWR_LANE_INLINE twr_real fast_stage_point(const fast_k *k, int lfb, twr_real x, 
     raw = ok ? raw : TWR_R(0.0);
     raw = raw > k->limit ? k->limit : raw;
     raw = raw < -k->limit ? -k->limit : raw;
-    b2 = raw + k->mlr * s * (td * td);
-    gr = g * r;
-    *xdd = (k->mgl_mlr * s * c - k->ml2_ip * b2) * gr;
-    *tdd = (k->ml * c * b2 - k->a21_mgl * s) * gr;
+    fast_accel(k, reaction, s, c, td, raw, g * r, xdd, tdd);
     /* the control status, as the exact law gives it: NONFINITE over SINGULAR */
     return ok ? TWR_R(0.0)
               : (finite ? (twr_real)TWR_CTRL_SINGULAR : (twr_real)TWR_CTRL_NONFINITE);
@@ -204,9 +290,9 @@ TWR_LANE_INLINE void fast_sincos_near(twr_real x, twr_real *s, twr_real *c) {
 
 /* Stage 2, 3 or 4 of lane l: the state x + h d, its sin/cos (by rotation when rotate), the
  * law and the plant there; d becomes the stage's derivative, acc gains w d. */
-TWR_LANE_INLINE void fast_stage_lane(fast_lanes *ln, const fast_k *k, int lfb, int continuous,
-                                     int rotate, twr_real d[][NL], twr_real acc[][NL],
-                                     twr_real h, twr_real w, int l) {
+TWR_LANE_INLINE void fast_stage_lane(fast_lanes *ln, const fast_k *k, int kind, int reaction,
+                                     int continuous, int rotate, twr_real d[][NL],
+                                     twr_real acc[][NL], twr_real h, twr_real w, int l) {
     twr_real T = ln->T[l], sat, st = 0, xdd, tdd, s, c;
     twr_real e = h * d[TWR_THETA][l];
     twr_real x0 = ln->x[TWR_X][l] + h * d[TWR_X][l];
@@ -215,8 +301,8 @@ TWR_LANE_INLINE void fast_stage_lane(fast_lanes *ln, const fast_k *k, int lfb, i
     twr_real x3 = ln->x[TWR_THETADOT][l] + h * d[TWR_THETADOT][l];
     if (rotate) fast_rotate(ln->s0[l], ln->c0[l], e, &s, &c);
     else twr__sincos(x2, &s, &c);
-    if (continuous) st = fast_stage_point(k, lfb, x0, x1, x2, x3, s, c, &xdd, &tdd);
-    else fast_point(k, lfb, 0, x0, x1, x2, x3, s, c, &T, &sat, &st, &xdd, &tdd);
+    if (continuous) st = fast_stage_point(k, kind, reaction, x0, x1, x2, x3, s, c, &xdd, &tdd);
+    else fast_point(k, kind, reaction, 0, x0, x1, x2, x3, s, c, &T, &sat, &st, &xdd, &tdd);
     d[TWR_X][l] = x1;
     d[TWR_XDOT][l] = xdd;
     d[TWR_THETA][l] = x3;
@@ -254,17 +340,16 @@ TWR_LANE_INLINE void fast_step_end_lane(fast_lanes *ln, const fast_k *k, twr_rea
 
 /* One RK4 step of every lane; returns 1 when a lane needs attention (a stage or the law
  * failed, or the member fell or went non-finite). */
-TWR_LANE_INLINE int fast_step_body(fast_lanes *restrict ln, const fast_k *restrict k, int lfb,
-                                   int continuous,
-                                   twr_real dt) {
+TWR_LANE_INLINE int fast_step_body(fast_lanes *restrict ln, const fast_k *restrict k, int kind,
+                                   int reaction, int continuous, twr_real dt) {
     twr_real acc[TWR_STATE_SIZE][NL], d[TWR_STATE_SIZE][NL], flag[NL];
     twr_real h2 = TWR_R(0.5) * dt, h6 = dt / TWR_R(6.0);
     int l, stage, any = 0;
     for (l = 0; l < NL; l++) {
         twr_real dummy_sat, dummy_st, T = ln->T[l], xdd = ln->xdd0[l], tdd = ln->tdd0[l];
         if (!continuous)
-            fast_point(k, lfb, 0, 0, ln->x[TWR_XDOT][l], 0, ln->x[TWR_THETADOT][l], ln->s0[l],
-                       ln->c0[l], &T, &dummy_sat, &dummy_st, &xdd, &tdd);
+            fast_point(k, kind, reaction, 0, 0, ln->x[TWR_XDOT][l], 0, ln->x[TWR_THETADOT][l],
+                       ln->s0[l], ln->c0[l], &T, &dummy_sat, &dummy_st, &xdd, &tdd);
         d[TWR_X][l] = acc[TWR_X][l] = ln->x[TWR_XDOT][l];
         d[TWR_XDOT][l] = acc[TWR_XDOT][l] = xdd;
         d[TWR_THETA][l] = acc[TWR_THETA][l] = ln->x[TWR_THETADOT][l];
@@ -276,9 +361,11 @@ TWR_LANE_INLINE int fast_step_body(fast_lanes *restrict ln, const fast_k *restri
         int big = 0; /* an integer reduction vectorises (a floating-point sum would not) */
         for (l = 0; l < NL; l++) big |= TWR_FABS(h * d[TWR_THETA][l]) > ROTATE_MAX;
         if (big == 0) /* (the comparison is false for NaN: such lanes end anyway) */
-            for (l = 0; l < NL; l++) fast_stage_lane(ln, k, lfb, continuous, 1, d, acc, h, w, l);
+            for (l = 0; l < NL; l++)
+                fast_stage_lane(ln, k, kind, reaction, continuous, 1, d, acc, h, w, l);
         else
-            for (l = 0; l < NL; l++) fast_stage_lane(ln, k, lfb, continuous, 0, d, acc, h, w, l);
+            for (l = 0; l < NL; l++)
+                fast_stage_lane(ln, k, kind, reaction, continuous, 0, d, acc, h, w, l);
     }
     if (k->within)
         for (l = 0; l < NL; l++) fast_step_end_lane(ln, k, acc, h6, 1, l);
@@ -286,8 +373,9 @@ TWR_LANE_INLINE int fast_step_body(fast_lanes *restrict ln, const fast_k *restri
         for (l = 0; l < NL; l++) fast_step_end_lane(ln, k, acc, h6, 0, l);
     for (l = 0; l < NL; l++) {
         twr_real Tn = 0, satn = 0, csn = 0, xdd, tdd;
-        fast_point(k, lfb, 1, ln->x[TWR_X][l], ln->x[TWR_XDOT][l], ln->x[TWR_THETA][l],
-                   ln->x[TWR_THETADOT][l], ln->s0[l], ln->c0[l], &Tn, &satn, &csn, &xdd, &tdd);
+        fast_point(k, kind, reaction, 1, ln->x[TWR_X][l], ln->x[TWR_XDOT][l],
+                   ln->x[TWR_THETA][l], ln->x[TWR_THETADOT][l], ln->s0[l], ln->c0[l], &Tn, &satn,
+                   &csn, &xdd, &tdd);
         ln->xdd0[l] = xdd;
         ln->tdd0[l] = tdd;
         ln->Tn[l] = Tn;
@@ -304,12 +392,20 @@ TWR_LANE_INLINE int fast_step_body(fast_lanes *restrict ln, const fast_k *restri
     return any;
 }
 
-/* The step, specialised for the law and the control mode. */
+/* The step, specialised for the law, the plant and the control mode. */
+#define FAST_STEP_PLANT(kind)                                                                \
+    {                                                                                        \
+        if (k->reaction)                                                                     \
+            return continuous ? fast_step_body(ln, k, kind, 1, 1, dt)                        \
+                              : fast_step_body(ln, k, kind, 1, 0, dt);                       \
+        return continuous ? fast_step_body(ln, k, kind, 0, 1, dt)                            \
+                          : fast_step_body(ln, k, kind, 0, 0, dt);                           \
+    }
 #define FAST_STEP_BODY                                                                       \
     {                                                                                        \
-        if (k->lfb)                                                                          \
-            return continuous ? fast_step_body(ln, k, 1, 1, dt) : fast_step_body(ln, k, 1, 0, dt); \
-        return continuous ? fast_step_body(ln, k, 0, 1, dt) : fast_step_body(ln, k, 0, 0, dt);  \
+        if (k->law == FAST_LFB) FAST_STEP_PLANT(FAST_LFB)                                    \
+        if (k->law == FAST_LFB_REACTION) FAST_STEP_PLANT(FAST_LFB_REACTION)                  \
+        FAST_STEP_PLANT(FAST_LQR)                                                            \
     }
 
 typedef int (*fast_step_fn)(fast_lanes *, const fast_k *, int, twr_real);
@@ -351,8 +447,9 @@ static void fast_load(fast_lanes *ln, int l, const twr__sink *s, const fast_k *k
         st = twr__terminal(x, s->fall);
         if (st == TWR_SIM_COMPLETED) {
             twr__sincos(x[TWR_THETA], &ln->s0[l], &ln->c0[l]);
-            fast_point(k, k->lfb, 1, x[TWR_X], x[TWR_XDOT], x[TWR_THETA], x[TWR_THETADOT],
-                       ln->s0[l], ln->c0[l], &T, &sat, &cs, &ln->xdd0[l], &ln->tdd0[l]);
+            fast_point(k, k->law, k->reaction, 1, x[TWR_X], x[TWR_XDOT], x[TWR_THETA],
+                       x[TWR_THETADOT], ln->s0[l], ln->c0[l], &T, &sat, &cs, &ln->xdd0[l],
+                       &ln->tdd0[l]);
             if (cs != (twr_real)TWR_CTRL_OK) st = twr__sim_code(cs);
         }
         if (st != TWR_SIM_COMPLETED) {
@@ -410,11 +507,8 @@ int twr_rollout_fast(const twr_params *plant, const twr_controller *ctrl,
     size_t next = 0;
     fast_step_fn step;
     if (err) return err;
-    /* the fast arithmetic is the paper's plant and laws, without the step metrics; anything
-       else (or a metrics array to fill) runs the exact kernel */
-    if (cfg->plant != TWR_PLANT_PAPER || ctrl->kind == TWR_CONTROLLER_LFB_REACTION ||
-        out->metrics != NULL)
-        return twr_rollout(plant, ctrl, cfg, n, x0, out);
+    /* the fast arithmetic has no step metrics: a metrics array to fill runs the exact kernel */
+    if (out->metrics != NULL) return twr_rollout(plant, ctrl, cfg, n, x0, out);
     step = fast_step_pick();
     s = twr__make_sink(cfg, out, plant, ctrl);
     k = fast_constants(plant, ctrl, cfg);

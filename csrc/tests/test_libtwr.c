@@ -799,22 +799,30 @@ static void test_fast_consistency(void) {
     twr_params p;
     twr_lfb lfb;
     twr_lqr lqr;
+    twr_lfb_reaction lfbr;
     twr_controller ctrl;
     twr_rollout_config cfg = {(twr_real)1e-3, STEPS, (twr_real)0.1, 0, 0, REC,
                               (twr_real)1.5707963267948966, TWR_PLANT_PAPER};
+    /* the reaction plant's law of the vectors (design_lfb_reaction at 89 deg) */
+    twr_lfb_gains gr = {1.1887113881785962, 0.4020236757781213, 1.0, 0.08469068549318359};
     paper_setup(&p, &lfb, &lqr);
+    twr_lfb_reaction_init(&lfbr, &p, &gr, (twr_real)1e-3);
     for (i = 0; i < N; i++) {
         x0[i * 4 + 0] = 0;
         x0[i * 4 + 1] = 0;
         x0[i * 4 + 2] = (twr_real)(-1.0 + 2.0 * i / (N - 1));
         x0[i * 4 + 3] = (twr_real)(0.5 * ((i % 5) - 2));
     }
-    for (variant = 0; variant < 6; variant++) {
+    /* each law (the paper's LFB, the LQR, the reaction plant's LFB) on each plant, with and
+     * without a torque limit, continuous and sampled */
+    for (variant = 0; variant < 24; variant++) {
         int same = 1, close = 1;
-        if (variant % 2) twr_controller_lqr(&ctrl, &lqr);
+        if (variant % 3 == 1) twr_controller_lqr(&ctrl, &lqr);
+        else if (variant % 3 == 2) twr_controller_lfb_reaction(&ctrl, &lfbr);
         else twr_controller_lfb(&ctrl, &lfb);
-        cfg.torque_limit = variant >= 2 ? (twr_real)150 : 0;
-        cfg.hold_steps = variant >= 4 ? 4 : 0;
+        cfg.torque_limit = (variant / 3) % 2 ? (twr_real)150 : 0;
+        cfg.hold_steps = (variant / 6) % 2 ? 4 : 0;
+        cfg.plant = variant >= 12 ? TWR_PLANT_REACTION : TWR_PLANT_PAPER;
         for (c = 0; c < 3; c++) {
             twr_rollout_output out = {sa[c], ta[c], sat[c], st[c], end[c], NULL, NULL, NULL};
             int err = c == 0   ? twr_rollout_fast(&p, &ctrl, &cfg, N, x0, &out)

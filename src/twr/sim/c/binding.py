@@ -300,12 +300,12 @@ def rk4_batch(
     the plain scalar loop instead of the SIMD-lane kernel (identical results, slower);
     ``kernel="fast"`` runs the fast kernel (about 2.5x faster, agrees to FAST_KERNEL). The
     horizon runs in chunks (:mod:`twr.sim.chunking`: identical results), so Ctrl-C stops it.
-    ``plant`` is a plant with a libtwr code, or its name (the fast kernel implements the
-    paper's plant and runs the exact one for the other, or for the reaction plant's law).
+    ``plant`` is a plant with a libtwr code, or its name (the fast kernel runs both plants
+    and the three laws).
     """
     x0 = c_states(x0, "initial_state")
     cfg = _config(dt, n_steps, speed_ref, torque_limit, hold_steps, record_every, fall_angle, plant)
-    exact = kernel == "exact" or cfg.plant != 0 or type(controller) is LFBReactionController
+    exact = kernel == "exact"
     n_rec = int(_lib().twr_rollout_n_records(cfg))
     n_metrics = int(_lib().TWR_N_METRICS)
     structs = _structs(params, controller)
