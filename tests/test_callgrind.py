@@ -12,20 +12,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tolerances import CALLGRIND_RISE, FAST_KERNEL
+from tolerances import CALLGRIND_RISE, FAST_KERNEL, FAST_REACTION_MAX_RATIO
 from tools import require_tool
 from twr.bench.kernels import callgrind_per_state_step, rollout_states
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 
 
+KERNELS = {"EXACT": "exact", "FAST": "fast", "FAST_REACTION": "fast-reaction"}
+
+
 def recorded() -> dict:
-    """The counts of the last `make bench` (CALLGRIND_EXACT and CALLGRIND_FAST)."""
+    """The counts of the last `make bench` (CALLGRIND_EXACT, CALLGRIND_FAST and
+    CALLGRIND_FAST_REACTION), by kernel name."""
     text = BENCHMARKS.read_text()
-    found = dict(re.findall(r"CALLGRIND_(EXACT|FAST) ([\d.]+)", text))
-    if set(found) != {"EXACT", "FAST"}:
+    found = dict(re.findall(r"CALLGRIND_(EXACT|FAST_REACTION|FAST) ([\d.]+)", text))
+    if set(found) != set(KERNELS):
         pytest.fail(f"{BENCHMARKS.name} records no callgrind counts; run `make bench`")
-    return {k.lower(): float(v) for k, v in found.items()}
+    return {KERNELS[k]: float(v) for k, v in found.items()}
 
 
 def test_instructions_per_state_step_do_not_rise():
@@ -40,6 +44,9 @@ def test_instructions_per_state_step_do_not_rise():
         )
     # the fast kernel is the cheaper one, or it has no reason to exist
     assert got["fast"] < got["exact"]
+    # the reaction plant with its own law costs the fast kernel little more than the paper's
+    ratio = got["fast-reaction"] / got["fast"]
+    assert ratio <= FAST_REACTION_MAX_RATIO, f"reaction / paper plant: {ratio:.2f}x"
 
 
 def test_the_kernels_avx2_code_agrees_with_the_code_this_cpu_runs():

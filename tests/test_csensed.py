@@ -220,3 +220,39 @@ def test_a_run_cut_into_calls_of_whole_members_is_the_same_run(monkeypatch):
     np.testing.assert_array_equal(cut.torque, whole.torque)
     for key in whole.step_metrics:
         np.testing.assert_array_equal(cut.step_metrics[key], whole.step_metrics[key])
+
+
+LANE_CASES = {
+    "kalman-motor-reaction": dict(
+        plant="reaction", control_period=0.005, instruments=IMU, estimator=KalmanFilter()
+    ),
+    "complementary-delay": dict(
+        control_period=0.005,
+        instruments=EXACT_ENCODERS,
+        estimator=ComplementaryFilter(),
+        sensor=SensorModel(delay_periods=2),
+    ),
+    "noise-delay": dict(
+        control_period=0.005, sensor=SensorModel(noise_std=NOISE, delay_periods=1, seed=2)
+    ),
+    "continuous-motor": dict(control_period=None),
+}
+
+
+@pytest.mark.parametrize("case", list(LANE_CASES), ids=list(LANE_CASES))
+def test_the_lanes_give_the_plain_loops_bits(case):
+    """twr_rollout_sensed (members in lanes, compiled as the extension is: -O3, the CPU's
+    vector code) and twr_rollout_sensed_scalar (one member at a time) on more members than
+    lanes, some of which fall: every output the same, bit for bit."""
+    starts = [[0.0, 0.0, math.radians(d), 0.0] for d in np.linspace(-75.0, 75.0, 21)]
+    spec = LoopSpec(
+        params=H, controller=HOBBY_LFB, t_final=1.0, dt=1e-3, motor=MOTOR, **LANE_CASES[case]
+    )
+    lanes = run_sensed(np.array(starts), spec)
+    plain = run_sensed(np.array(starts), spec, scalar=True)
+    status = lanes[4]
+    assert (status == SimStatus.COMPLETED).any() and (status != SimStatus.COMPLETED).any()
+    for a, b in zip(lanes[1:6], plain[1:6], strict=True):
+        np.testing.assert_array_equal(a, b)
+    for key in lanes[6]:
+        np.testing.assert_array_equal(lanes[6][key], plain[6][key], err_msg=key)

@@ -14,6 +14,10 @@ FAST_KERNEL = 1e-10
 #: Allowed rise of the callgrind instructions per state-step over docs/benchmarks.md (the
 #: count is deterministic for one compiler; 10 % leaves room for a compiler update).
 CALLGRIND_RISE = 0.10
+#: Largest ratio of the fast kernel's instructions per state-step on the reaction plant with its
+#: LFB law to those on the paper's plant and law (issue 26's target: the two extra plant terms
+#: and the longer law stay within half the paper plant's cost).
+FAST_REACTION_MAX_RATIO = 1.5
 #: The float build's own sin/cos, max abs error: one float ulp at 1 (2^-23 = 1.19e-7).
 FLOAT_SINCOS = 1.2e-7
 #: Float (single-precision) C build against the double reference, relative.

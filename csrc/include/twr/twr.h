@@ -454,10 +454,10 @@ int twr_rollout_scalar(const twr_params *plant, const twr_controller *ctrl,
  *  division per stage, more lanes). It agrees with twr_rollout() to rounding amplified
  *  by the closed loop (tests/tolerances.py FAST_KERNEL), not bit for bit; a member exactly
  *  at a status threshold (fall angle, singular guard) may end one step apart.
- *  It accumulates no step metrics and counts no stiff steps: a call with a metrics array
- *  runs twr_rollout() instead, and so does another plant or the reaction plant's law (it
- *  implements the paper's plant with the LFB and linear laws). Arguments and result as
- *  twr_rollout(). */
+ *  It runs both plants (the paper's and the reaction plant) with the three laws (the LFB,
+ *  the linear law and the reaction plant's LFB). It accumulates no step metrics and counts
+ *  no stiff steps: a call with a metrics array runs twr_rollout() instead. Arguments and
+ *  result as twr_rollout(). */
 int twr_rollout_fast(const twr_params *plant, const twr_controller *ctrl,
                      const twr_rollout_config *cfg, size_t n, const twr_real *x0,
                      twr_rollout_output *out);

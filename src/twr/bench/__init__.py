@@ -29,6 +29,7 @@ from twr.bench.kernels import (
     machine_description,
     numpy_final,
 )
+from twr.bench.sensed import sensed_callgrind_per_member_step, sensed_rates, sensed_report_lines
 from twr.controllers import LFBController
 from twr.design import PAPER_THETA_TILDE_DEG, paper_scaling_gains
 from twr.firmware.m4_trace import m4_measure, m4_trace_line
@@ -242,7 +243,11 @@ def bench_all(quick: bool = False) -> str:
     acc = _accuracy(p, ctrl)
     n_numpy = plan["numpy"][1]
     dev = deviation_from_numpy(*_controller(), roa_states(max(8, n_numpy // 10)), T_FINAL, DT)
-    cg = _unless_missing(lambda: callgrind_per_state_step(("exact", "fast", "scalar")))
+    cg = _unless_missing(
+        lambda: callgrind_per_state_step(("exact", "fast", "fast-reaction", "scalar"))
+    )
+    sensed = _unless_missing(lambda: sensed_rates(rounds=3 if quick else 5))
+    sensed_cg = _unless_missing(sensed_callgrind_per_member_step)
     r = {k: v["state_steps_per_s"] for k, v in rows.items()}
     lines = _engine_table(rows, r, dev)
     lines += _target_lines(r, fast_vs_exact, two_vs_one, long_ns, laws)
@@ -251,6 +256,7 @@ def bench_all(quick: bool = False) -> str:
     lines += c_report_lines(cg, m4, c_rates, FLOPS_PER_STATE_STEP)
     traced = _unless_missing(m4_measure)
     lines += ["", m4_trace_line(traced)]
+    lines += ["", *sensed_report_lines(sensed, sensed_cg)]
     raw = {
         "rates": rows,
         "fast_vs_exact_median_round_ratio": fast_vs_exact,
@@ -260,6 +266,8 @@ def bench_all(quick: bool = False) -> str:
         "m4": m4,
         "m4_traced": traced,
         "callgrind_instructions_per_state_step": cg,
+        "sensed_rates": sensed,
+        "sensed_callgrind_instructions_per_member_step": sensed_cg,
         "deviation_from_numpy": dev,
         "accuracy": acc,
     }

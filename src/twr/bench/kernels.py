@@ -23,6 +23,7 @@ __all__ = [
     "ToolMissing",
     "HOST_FLAGS",
     "callgrind_per_state_step",
+    "callgrind_per_step",
     "law_ns_per_call",
     "m4_cycle_estimate",
     "M4_LFB_TARGET",
@@ -75,23 +76,35 @@ def callgrind_per_state_step(
 ) -> dict:
     """Instructions per state-step of each batch kernel on the workload, counted by
     ``valgrind --tool=callgrind``: the difference of two runs of different length divided
-    by the extra state-steps, so start-up and the first step of each member cancel.
+    by the extra state-steps, so start-up and the first step of each member cancel. A name
+    ending in ``-reaction`` (``fast-reaction``) is the kernel on the reaction plant with its
+    own LFB law (``csrc/bench/bench_rollout.c``).
 
     Valgrind reports no AVX-512, so the count is of the AVX2 (+FMA) code on x86-64.
     """
+    return callgrind_per_step(
+        "bench_rollout.c", lambda kernel, s: [kernel, str(n), str(s)], kernels, n, steps
+    )
+
+
+def callgrind_per_step(main: str, argv, kernels, n: int, steps: tuple[int, int]) -> dict:
+    """Instructions per member-step of the bench program ``csrc/bench/<main>`` (compiled with
+    the extension's flags) for each kernel, by ``valgrind --tool=callgrind``: the difference
+    of the runs of ``steps[0]`` and ``steps[1]`` steps of ``n`` members divided by the extra
+    member-steps. ``argv(kernel, steps)`` gives the program's arguments."""
     valgrind = shutil.which("valgrind")
     if not valgrind:
         raise ToolMissing("valgrind not found (apt-get install valgrind)")
     counts = {}
     with tempfile.TemporaryDirectory() as tmp:
-        exe = Path(tmp) / "bench_rollout"
-        _host_compile("bench_rollout.c", exe)
+        exe = Path(tmp) / Path(main).stem
+        _host_compile(main, exe)
         for kernel in kernels:
             total = []
             for s in steps:
                 run = subprocess.run(
-                    [valgrind, "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out"]
-                    + [str(exe), kernel, str(n), str(s)],
+                    [valgrind, "--tool=callgrind", f"--callgrind-out-file={tmp}/cg.out", str(exe)]
+                    + argv(kernel, s),
                     capture_output=True,
                     text=True,
                     check=True,
@@ -165,6 +178,7 @@ def c_report_lines(cg: dict, m4: dict, rates: dict, flops_per_step: int) -> list
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     names = {"fast": "libtwr fast kernel", "exact": "libtwr exact kernel"}
+    names |= {"fast-reaction": "libtwr fast kernel, reaction plant and its LFB law"}
     names |= {"scalar": "plain scalar C loop", "numpy": "numpy batch"}
     for label, rate in rates.items():
         count = cg.get(label)
@@ -178,10 +192,15 @@ def c_report_lines(cg: dict, m4: dict, rates: dict, flops_per_step: int) -> list
     if "error" in cg:
         lines.append(f"Callgrind counts: not available ({cg['error']}).")
     else:
-        marks = ", ".join(f"CALLGRIND_{k.upper()} {v:.1f}" for k, v in cg.items() if k != "scalar")
+        marks = ", ".join(
+            f"CALLGRIND_{k.upper().replace('-', '_')} {v:.1f}"
+            for k, v in cg.items()
+            if k != "scalar"
+        )
         lines.append(
             f"Recorded counts ({marks}): tests/test_callgrind.py fails when a kernel's count "
-            "rises more than 10 % above them."
+            "rises more than 10 % above them, or the fast kernel's reaction plant costs more than "
+            "FAST_REACTION_MAX_RATIO times its paper plant."
         )
     lines.append("")
     if "error" in m4:
