@@ -1002,9 +1002,13 @@ static void test_sensed_errors(void) {
     for (q = 0; q < 12; q++) x0[q] = 0;
     check(twr_rollout_sensed(&p, &ctrl, &cfg, NULL, 1, x0, &out) == TWR_ERR_NULL, "NULL sensed",
           "sensed-err", 0);
+    check(twr_rollout_sensed_scalar(&p, &ctrl, &cfg, NULL, 1, x0, &out) == TWR_ERR_NULL,
+          "NULL sensed, plain loop", "sensed-err", 0);
     ss.estimator = 7;
     check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_VARIANT,
           "unknown estimator", "sensed-err", 0);
+    check(twr_rollout_sensed_scalar(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_VARIANT,
+          "unknown estimator, plain loop", "sensed-err", 0);
     ss.estimator = TWR_ESTIMATOR_KALMAN;
     ss.n_samples = 11;
     check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
