@@ -543,6 +543,61 @@ static void sensed_record(const reader *r, sensed_block *b) {
     }
 }
 
+/* Bits equal, NaN equal to NaN. */
+static int same_reals(const twr_real *a, const twr_real *b, size_t n) {
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (!(a[i] == b[i] || (a[i] != a[i] && b[i] != b[i])) ||
+            (a[i] == 0 && b[i] == 0 && signbit(a[i]) != signbit(b[i])))
+            return 0;
+    return 1;
+}
+
+/* The lanes of twr_rollout_sensed() against the plain loop twr_rollout_sensed_scalar() on a
+ * block's settings, with more members than lanes (some fall, one starts fallen, one is not
+ * finite) and every output: the same bits. */
+static void check_sensed_lanes(const rollout_setup *s, const sensed_block *b, const twr_real *x0,
+                               int n, const reader *r) {
+    enum { N = 37, SAMPLES = 64, REC = 512 };
+    static twr_real numbers[N * SAMPLES * 4], xs[N * 4], st[2][N * REC * 4], tq[2][N * REC];
+    static twr_real met[2][N * TWR_N_METRICS], fin[2][N * 4];
+    static unsigned char sat[2][N * REC];
+    int status[2][N], i, q, k, same = 1;
+    long end[2][N], n_rec = twr_rollout_n_records(&s->cfg);
+    twr_sensed ss = b->ss;
+    size_t per = (size_t)b->ss.n_samples * 4;
+    if (n < 1 || n_rec > REC || b->ss.n_samples > SAMPLES) {
+        check(0, "sensed lanes: the block fits", r->name, r->line);
+        return;
+    }
+    for (i = 0; i < N; i++) {
+        twr_real grow = (twr_real)(1.0 + 0.15 * (double)(i / n));
+        for (q = 0; q < 4; q++) xs[i * 4 + q] = x0[(i % n) * 4 + q];
+        xs[i * 4 + TWR_THETA] *= grow;
+        for (q = 0; q < (int)per && (b->ss.noise || b->ss.draws); q++) {
+            const twr_real *from = b->ss.noise ? b->ss.noise : b->ss.draws;
+            numbers[(size_t)i * per + (size_t)q] = from[(size_t)(i % n) * per + (size_t)q] * grow;
+        }
+    }
+    xs[5 * 4 + TWR_THETA] = (twr_real)2.0; /* fallen at step 0 */
+    xs[9 * 4 + TWR_XDOT] = (twr_real)NAN;  /* not finite at step 0 */
+    if (ss.noise) ss.noise = numbers;
+    if (ss.draws) ss.draws = numbers;
+    for (k = 0; k < 2; k++) {
+        twr_rollout_output out = {st[k], tq[k], sat[k], status[k], end[k], fin[k], met[k], NULL};
+        int err = k == 0 ? twr_rollout_sensed(&s->p, &s->ctrl, &s->cfg, &ss, N, xs, &out)
+                         : twr_rollout_sensed_scalar(&s->p, &s->ctrl, &s->cfg, &ss, N, xs, &out);
+        check(err == TWR_OK, "sensed lanes: both run", r->name, r->line);
+    }
+    same &= same_reals(st[0], st[1], (size_t)N * (size_t)n_rec * 4);
+    same &= same_reals(tq[0], tq[1], (size_t)N * (size_t)n_rec);
+    same &= same_reals(met[0], met[1], (size_t)N * TWR_N_METRICS);
+    same &= same_reals(fin[0], fin[1], (size_t)N * 4);
+    same &= !memcmp(sat[0], sat[1], (size_t)N * (size_t)n_rec);
+    same &= !memcmp(status[0], status[1], sizeof status[0]) && !memcmp(end[0], end[1], sizeof end[0]);
+    check(same, "sensed lanes = the plain loop, bit for bit", r->name, r->line);
+}
+
 static void test_sensed_vectors(const char *dir) {
     enum { NMAX = 8 };
     static sensed_block b;
@@ -565,6 +620,7 @@ static void test_sensed_vectors(const char *dir) {
              * reading across a count's edge) */
             check_ends(&r, "sensed", n, status, end, fin, want,
                        b.ss.instruments.encoder_step > 0);
+            check_sensed_lanes(&s, &b, x0, n, &r);
             n = 0;
             s.have_cfg = 0;
             blocks++;
@@ -743,22 +799,30 @@ static void test_fast_consistency(void) {
     twr_params p;
     twr_lfb lfb;
     twr_lqr lqr;
+    twr_lfb_reaction lfbr;
     twr_controller ctrl;
     twr_rollout_config cfg = {(twr_real)1e-3, STEPS, (twr_real)0.1, 0, 0, REC,
                               (twr_real)1.5707963267948966, TWR_PLANT_PAPER};
+    /* the reaction plant's law of the vectors (design_lfb_reaction at 89 deg) */
+    twr_lfb_gains gr = {1.1887113881785962, 0.4020236757781213, 1.0, 0.08469068549318359};
     paper_setup(&p, &lfb, &lqr);
+    twr_lfb_reaction_init(&lfbr, &p, &gr, (twr_real)1e-3);
     for (i = 0; i < N; i++) {
         x0[i * 4 + 0] = 0;
         x0[i * 4 + 1] = 0;
         x0[i * 4 + 2] = (twr_real)(-1.0 + 2.0 * i / (N - 1));
         x0[i * 4 + 3] = (twr_real)(0.5 * ((i % 5) - 2));
     }
-    for (variant = 0; variant < 6; variant++) {
+    /* each law (the paper's LFB, the LQR, the reaction plant's LFB) on each plant, with and
+     * without a torque limit, continuous and sampled */
+    for (variant = 0; variant < 24; variant++) {
         int same = 1, close = 1;
-        if (variant % 2) twr_controller_lqr(&ctrl, &lqr);
+        if (variant % 3 == 1) twr_controller_lqr(&ctrl, &lqr);
+        else if (variant % 3 == 2) twr_controller_lfb_reaction(&ctrl, &lfbr);
         else twr_controller_lfb(&ctrl, &lfb);
-        cfg.torque_limit = variant >= 2 ? (twr_real)150 : 0;
-        cfg.hold_steps = variant >= 4 ? 4 : 0;
+        cfg.torque_limit = (variant / 3) % 2 ? (twr_real)150 : 0;
+        cfg.hold_steps = (variant / 6) % 2 ? 4 : 0;
+        cfg.plant = variant >= 12 ? TWR_PLANT_REACTION : TWR_PLANT_PAPER;
         for (c = 0; c < 3; c++) {
             twr_rollout_output out = {sa[c], ta[c], sat[c], st[c], end[c], NULL, NULL, NULL};
             int err = c == 0   ? twr_rollout_fast(&p, &ctrl, &cfg, N, x0, &out)
@@ -924,11 +988,11 @@ static void test_sensed_errors(void) {
     twr_lqr lqr;
     twr_controller ctrl;
     static twr_real numbers[3 * 11 * 4];
-    twr_real x0[12], line[6], fin[12];
+    twr_real x0[12], line[6], fin[12], fin_lanes[12];
     twr_rollout_config cfg = {(twr_real)1e-3, 50, 0, 0, 5, 1, (twr_real)1.5707963267948966,
                               TWR_PLANT_PAPER};
-    int status[3], i, q, ok = 1;
-    long end[3];
+    int status[3], status_lanes[3], i, q, ok = 1, same = 1;
+    long end[3], end_lanes[3];
     twr_rollout_output out = {NULL, NULL, NULL, status, end, fin, NULL, NULL};
     twr_sensed ss;
     twr_motor m = {(twr_real)0.5, (twr_real)0.33, (twr_real)2.2, (twr_real)5.5, 12, 0, 0};
@@ -938,9 +1002,13 @@ static void test_sensed_errors(void) {
     for (q = 0; q < 12; q++) x0[q] = 0;
     check(twr_rollout_sensed(&p, &ctrl, &cfg, NULL, 1, x0, &out) == TWR_ERR_NULL, "NULL sensed",
           "sensed-err", 0);
+    check(twr_rollout_sensed_scalar(&p, &ctrl, &cfg, NULL, 1, x0, &out) == TWR_ERR_NULL,
+          "NULL sensed, plain loop", "sensed-err", 0);
     ss.estimator = 7;
     check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_VARIANT,
           "unknown estimator", "sensed-err", 0);
+    check(twr_rollout_sensed_scalar(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_VARIANT,
+          "unknown estimator, plain loop", "sensed-err", 0);
     ss.estimator = TWR_ESTIMATOR_KALMAN;
     ss.n_samples = 11;
     check(twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 1, x0, &out) == TWR_ERR_CONFIG,
@@ -984,8 +1052,14 @@ static void test_sensed_errors(void) {
         m.decay = (twr_real)0.1;
         ok &= twr_rollout_sensed(&p, &ctrl, &cfg, &ss, 3, x0, &out) == TWR_OK;
         for (q = 0; q < 3; q++) ok &= status[q] >= 0 && status[q] <= 3;
+        for (q = 0; q < 3; q++) status_lanes[q] = status[q], end_lanes[q] = end[q];
+        for (q = 0; q < 12; q++) fin_lanes[q] = fin[q];
+        ok &= twr_rollout_sensed_scalar(&p, &ctrl, &cfg, &ss, 3, x0, &out) == TWR_OK;
+        same &= !memcmp(status, status_lanes, sizeof status) &&
+                !memcmp(end, end_lanes, sizeof end) && same_reals(fin, fin_lanes, 12);
     }
     check(ok, "sensed fuzz: rollouts end with a status", "sensed-fuzz", 300);
+    check(same, "sensed fuzz: the lanes = the plain loop, bit for bit", "sensed-fuzz", 300);
 }
 
 int main(int argc, char **argv) {
